@@ -10,6 +10,7 @@
 #include "graspdb/grasp_statistics.hpp"
 #include "gripper/gripper.hpp"
 #include "planner/candidate_planner.hpp"
+#include "rollout/episode_runner.hpp"
 #include "render/snapshot_recorder.hpp"
 #include "learner/dqn_agent.hpp"
 #include "sim/pile_sim.hpp"
@@ -459,6 +460,85 @@ nlohmann::json benchRender(const RenderBenchOptions& opt) {
   return out;
 }
 
+struct EpisodesBenchOptions {
+  std::string catalog_dir;
+  std::vector<std::string> policies = {"lowest", "random", "greedy", "greedy_highest", "highest"};
+  int episodes = 100;
+  std::uint64_t seed = 1;
+  int threads = 0;
+  std::string graspdb_cache;   // empty: build the database in memory
+  std::string config_path;
+  deepbin::RunConfig run;
+};
+
+// In-process episodes (no LCM) of each policy on the same seeds: returns, why episodes end,
+// candidates per step, and Welch's test between neighbours in the seed paper's order.
+nlohmann::json benchEpisodes(const EpisodesBenchOptions& opt) {
+  deepbin::Catalog catalog = deepbin::loadRunCatalog(opt.catalog_dir, opt.run);
+  deepbin::GraspDatabaseOrigin origin{true, "no cache file given"};
+  const deepbin::GraspDatabase database =
+      opt.graspdb_cache.empty()
+          ? deepbin::buildGraspDatabase(catalog, opt.run.gripper, opt.run.grasps, opt.threads)
+          : deepbin::loadOrBuildGraspDatabase(opt.graspdb_cache, catalog, opt.run.gripper, opt.run.grasps, opt.threads,
+                                              &origin);
+  deepbin::RolloutSetup setup;
+  setup.catalog = &catalog;
+  setup.database = &database;
+  setup.sim = opt.run.sim;
+  setup.gripper = opt.run.gripper;
+  setup.planner = opt.run.planner;
+  nlohmann::json out;
+  out["benchmark"] = "episodes";
+  out["catalog"] = opt.catalog_dir.empty() ? "builtin" : opt.catalog_dir;
+  out["episodes"] = opt.episodes;
+  out["items_per_episode"] = opt.run.sim.items_per_episode;
+  std::map<std::string, std::vector<double>> returns;
+  for (const std::string& name : opt.policies) {
+    const deepbin::RolloutPolicy policy = deepbin::parseRolloutPolicy(name);
+    const auto t0 = Clock::now();
+    const std::vector<deepbin::RolloutEpisode> eps =
+        deepbin::runEpisodes(setup, policy, opt.seed, 1, opt.episodes, opt.threads);
+    const double wall = seconds(t0, Clock::now());
+    std::vector<deepbin::EpisodeRecord> records;
+    std::map<std::string, int> ends;
+    double candidates = 0, plans = 0;
+    std::vector<double> first_candidates;
+    for (const auto& e : eps) {
+      records.push_back(e.record);
+      returns[name].push_back(e.record.discounted_return);
+      ends[deepbin::toString(e.record.termination)]++;
+      for (int c : e.candidates_per_step) candidates += c, plans += 1;
+      if (!e.candidates_per_step.empty()) first_candidates.push_back(e.candidates_per_step.front());
+    }
+    const deepbin::EvaluationSummary s = deepbin::summarize(records, wall);
+    double first_mean = 0;
+    for (double c : first_candidates) first_mean += c / std::max<std::size_t>(1, first_candidates.size());
+    out["policies"][name] = {{"mean_return", s.mean_return},
+                             {"ci95", s.ci95},
+                             {"sd_return", s.sd_return},
+                             {"removed_per_episode", s.removed_per_episode},
+                             {"extraneous_per_episode", s.extraneous_per_episode},
+                             {"attempts_per_episode", s.grasp_attempts_per_episode},
+                             {"candidates_per_step", plans > 0 ? candidates / plans : 0.0},
+                             {"candidates_first_step", first_mean},
+                             {"terminations", ends},
+                             {"attempts_per_s", s.grasp_attempts / std::max(wall, 1e-9)},
+                             {"wall_s", wall}};
+  }
+  // Welch p-values (one-sided, H1: the later policy of the pair is better) in the paper's order.
+  const std::vector<std::string> order = {"lowest", "random", "greedy", "greedy_highest", "highest"};
+  for (std::size_t i = 0; i + 1 < order.size(); ++i) {
+    const auto a = returns.find(order[i]), b = returns.find(order[i + 1]);
+    if (a == returns.end() || b == returns.end() || a->second.size() < 2) continue;
+    try {
+      out["p_better"][order[i + 1] + ">" + order[i]] = deepbin::welchTTest(b->second, a->second).p_greater;
+    } catch (const std::exception&) {
+      out["p_better"][order[i + 1] + ">" + order[i]] = nullptr;  // both samples constant
+    }
+  }
+  return out;
+}
+
 int main(int argc, char** argv) {
   CLI::App app{"deepbin benchmarks: each prints one JSON object"};
   app.require_subcommand(1);
@@ -511,6 +591,15 @@ int main(int argc, char** argv) {
   render_cmd->add_option("--seed", render.seed, "seed of the piles");
   render_cmd->add_option("--queue", render.queue, "the recorder's queue capacity (removals)")->check(CLI::Range(1, 100000));
   render_cmd->add_option("--view", render.view, "camera")->check(CLI::IsMember({"oblique", "top"}));
+  EpisodesBenchOptions episodes;
+  CLI::App* episodes_cmd = app.add_subcommand("episodes", "baseline/oracle policies' returns from in-process episodes (no LCM)");
+  episodes_cmd->add_option("--catalog", episodes.catalog_dir, "folder of meshes (default: built-in catalog)");
+  episodes_cmd->add_option("--policies", episodes.policies, "policies to run (default: all five of seed §3.5)");
+  episodes_cmd->add_option("--episodes", episodes.episodes, "episodes per policy")->check(CLI::Range(2, 1000000));
+  episodes_cmd->add_option("--seed", episodes.seed, "seed of the episodes");
+  episodes_cmd->add_option("--threads", episodes.threads, "threads (0: all cores)")->check(CLI::NonNegativeNumber);
+  episodes_cmd->add_option("--graspdb-cache", episodes.graspdb_cache, "reuse/write this grasp database cache");
+  episodes_cmd->add_option("--config", episodes.config_path, "run config file (TOML; default: every default)");
   CLI11_PARSE(app, argc, argv);
   spdlog::set_level(verbose ? spdlog::level::debug : spdlog::level::warn);
   // Config file, then the options given on the command line; a bad file: its error and exit code 2.
@@ -524,6 +613,10 @@ int main(int argc, char** argv) {
         physics.run.sim.drop_height_m = physics.drop_height_m;
       }
       physics.run.sim.validate();
+    }
+    if (episodes_cmd->parsed()) {
+      episodes.run = deepbin::loadRunConfigOrDefaults(episodes.config_path);
+      for (const auto& name : episodes.policies) deepbin::parseRolloutPolicy(name);
     }
     if (planner_cmd->parsed()) {
       planner.run = deepbin::loadRunConfigOrDefaults(planner.config_path);
@@ -541,6 +634,7 @@ int main(int argc, char** argv) {
     if (planner_cmd->parsed()) std::cout << benchPlanner(planner).dump(2) << std::endl;
     if (learner_cmd->parsed()) std::cout << benchLearner(learner).dump(2) << std::endl;
     if (render_cmd->parsed()) std::cout << benchRender(render).dump(2) << std::endl;
+    if (episodes_cmd->parsed()) std::cout << benchEpisodes(episodes).dump(2) << std::endl;
   } catch (const std::exception& e) {
     std::cerr << "deepbin_bench: " << e.what() << std::endl;
     return 1;

@@ -161,11 +161,19 @@ void writeGrasps(TableWriter& t, const GraspSamplingParams& p) {
 void readCheck(TableReader& t, GripperCheckConfig& c) {
   t.read("fingertip_below_center_m", c.fingertip_below_center_m);
   t.read("approach_clearance_m", c.approach_clearance_m);
+  t.readFiniteOrInfinity("approach_distance_m", c.approach_distance_m);
+  t.read("pregrasp_clearance_m", c.pregrasp_clearance_m);
+  t.read("retry_fully_open", c.retry_fully_open);
+  t.read("check_crate", c.check_crate);
   t.finish();
 }
 void writeCheck(TableWriter& t, const GripperCheckConfig& c) {
   t.write("fingertip_below_center_m", c.fingertip_below_center_m);
   t.write("approach_clearance_m", c.approach_clearance_m);
+  t.write("approach_distance_m", c.approach_distance_m);
+  t.write("pregrasp_clearance_m", c.pregrasp_clearance_m);
+  t.write("retry_fully_open", c.retry_fully_open);
+  t.write("check_crate", c.check_crate);
 }
 
 void readPlanner(TableReader& t, PlannerConfig& p) {

@@ -104,7 +104,10 @@ void TableReader::record(std::string_view key, std::string value_text, std::opti
   records_->push_back({table_path_, std::string(key), std::move(value_text), where});
 }
 
-void TableReader::read(std::string_view key, double& value) {
+void TableReader::read(std::string_view key, double& value) { readNumber(key, value, false); }
+void TableReader::readFiniteOrInfinity(std::string_view key, double& value) { readNumber(key, value, true); }
+
+void TableReader::readNumber(std::string_view key, double& value, bool allow_plus_infinity) {
   std::optional<toml::source_position> where;
   if (const toml::node* node = find(key, where)) {
     double read_value = 0.0;
@@ -115,7 +118,11 @@ void TableReader::read(std::string_view key, double& value) {
     } else {
       fail(key, where, nodeText(*node), fmt::format("wrong type: {}, expected a number", typeName(*node)));
     }
-    if (!std::isfinite(read_value)) fail(key, where, nodeText(*node), "out of range (must be a finite number)");
+    const bool infinity_ok = allow_plus_infinity && std::isinf(read_value) && read_value > 0;
+    if (!std::isfinite(read_value) && !infinity_ok) {
+      fail(key, where, nodeText(*node),
+           allow_plus_infinity ? "out of range (must be a finite number or inf)" : "out of range (must be a finite number)");
+    }
     value = read_value;
   }
   record(key, tomlFloat(value), where);

@@ -36,6 +36,8 @@ class TableReader {
               std::optional<toml::source_position> table_where = std::nullopt);
 
   void read(std::string_view key, double& value);        // TOML float or integer; finite
+  /// As read(double) but TOML `inf` (+infinity) is accepted too, for "no limit" values.
+  void readFiniteOrInfinity(std::string_view key, double& value);
   void read(std::string_view key, int& value);           // TOML integer within int
   void read(std::string_view key, std::uint64_t& value); // TOML integer >= 0
   void read(std::string_view key, bool& value);
@@ -59,6 +61,7 @@ class TableReader {
   const std::string& tablePath() const { return table_path_; }
 
  private:
+  void readNumber(std::string_view key, double& value, bool allow_plus_infinity);
   const toml::node* find(std::string_view key, std::optional<toml::source_position>& where);
   void record(std::string_view key, std::string value_text, std::optional<toml::source_position> where);
   [[noreturn]] void fail(std::string_view key, const std::optional<toml::source_position>& where,

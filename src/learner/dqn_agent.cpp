@@ -195,14 +195,14 @@ double DqnAgent::learningRate() const { return config_.learningRateSchedule().va
 std::vector<double> DqnAgent::qValues(const PileState& state, const std::vector<ActionFeatures>& candidates) {
   if (candidates.empty()) return {};
   const FeatureBatch batch = features_.build(state, candidates);
-  online_.forward(batch, q_);
+  online_.evaluate(batch, q_);
   return std::vector<double>(q_.data(), q_.data() + q_.size());
 }
 
 double DqnAgent::targetMaxQ(const PileState& state, const std::vector<ActionFeatures>& candidates) {
   if (candidates.empty()) return 0.0;
   const FeatureBatch batch = features_.build(state, candidates);
-  target_.forward(batch, next_q_);
+  target_.evaluate(batch, next_q_);
   return next_q_.maxCoeff();
 }
 
@@ -253,7 +253,7 @@ void DqnAgent::computeTargets(const std::vector<int>& slots) {
   td_target_.resize(n);
   for (int i = 0; i < n; ++i) td_target_[i] = replay_.reward(slots[i]);
   if (next_batch_.samples() == 0) return;
-  target_.forward(next_batch_, next_q_);
+  target_.evaluate(next_batch_, next_q_);
   const float gamma = static_cast<float>(config_.gamma);
   const int m = next_batch_.samples();
   if (!config_.double_dqn) {
@@ -266,8 +266,8 @@ void DqnAgent::computeTargets(const std::vector<int>& slots) {
     }
     return;
   }
-  Eigen::VectorXf online_q;
-  online_.forward(next_batch_, online_q);
+  Eigen::VectorXf& online_q = next_online_q_;
+  online_.evaluate(next_batch_, online_q);
   for (int j = 0; j < m;) {
     const int owner = next_sample_owner_[j];
     int best = j;
@@ -321,8 +321,12 @@ double DqnAgent::learnOnce() {
     online_.applySgdStep(batch_, dq_, learningRate());
     optimizer_->setStepCount(optimizer_->stepCount() + 1);
   } else {
-    online_.backward(batch_, dq_, gradient_);
+    // gradient_ stays zero in the first-layer state columns between updates, so only the
+    // columns this batch touches are written and cleared again (no dense clearing).
+    if (gradient_.size() != online_.parameterCount()) gradient_.setZero(online_.parameterCount());
+    online_.backwardSparse(batch_, dq_, gradient_);
     optimizer_->step(online_.parameters(), gradient_, learningRate());
+    online_.clearStateGradient(batch_, gradient_);
   }
   ++updates_;
   last_loss_ = loss / n;

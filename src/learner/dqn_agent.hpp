@@ -149,7 +149,7 @@ class DqnAgent {
   double last_loss_;
   // scratch
   FeatureBatch batch_, next_batch_;
-  Eigen::VectorXf q_, next_q_, dq_, gradient_, td_target_;
+  Eigen::VectorXf q_, next_q_, next_online_q_, dq_, gradient_, td_target_;
   std::vector<ItemPose> items_scratch_;
   std::vector<int> next_sample_owner_;
 };

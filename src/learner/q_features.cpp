@@ -5,7 +5,6 @@
 
 #include <algorithm>
 #include <cmath>
-#include <numeric>
 #include <stdexcept>
 
 namespace deepbin {
@@ -86,13 +85,38 @@ int FeatureBuilder::addState(FeatureBatch& batch, const ItemPose* items, int ite
       throw std::invalid_argument(fmt::format("features: items[{}] (item {}) has a non-finite pose", i, p.item_id));
     }
   }
-  order_.resize(item_count);
-  std::iota(order_.begin(), order_.end(), 0);
-  std::stable_sort(order_.begin(), order_.end(), [&](int a, int b) {
+  // The same order as std::stable_sort by this comparison (which would allocate a buffer on
+  // every call) for the few items of a state.
+  auto before = [&](int a, int b) {
     const double za = items[a].position_m.z(), zb = items[b].position_m.z();
     if (za != zb) return za > zb;
     return items[a].item_id < items[b].item_id;
-  });
+  };
+  order_.resize(item_count);
+  constexpr int kRankedMax = 32;
+  if (item_count <= kRankedMax) {
+    // Rank by counting (branch-free, faster than a data-dependent sort for a few items):
+    // rank(i) = #{j : j sorts before i}, with the original index as the last tie-break.
+    double z[kRankedMax];
+    int id[kRankedMax];
+    for (int i = 0; i < item_count; ++i) {
+      z[i] = items[i].position_m.z();
+      id[i] = items[i].item_id;
+    }
+    for (int i = 0; i < item_count; ++i) {
+      int rank = 0;
+      for (int j = 0; j < item_count; ++j) {
+        rank += (z[j] > z[i]) | ((z[j] == z[i]) & ((id[j] < id[i]) | ((id[j] == id[i]) & (j < i))));
+      }
+      order_[rank] = i;
+    }
+  } else {
+    for (int i = 0; i < item_count; ++i) {
+      int k = i;
+      for (; k > 0 && before(i, order_[k - 1]); --k) order_[k] = order_[k - 1];
+      order_[k] = i;
+    }
+  }
   const int slot_dim = spec_.slotDim();
   for (int k = 0; k < item_count; ++k) {
     const ItemPose& p = items[order_[k]];

@@ -42,6 +42,8 @@ QModel::QModel(const ModelShape& shape) : shape_(shape) {
     offset_w3_ = offset_b2_ + h2;
     offset_b3_ = offset_w3_ + h2;
     parameters_ = Eigen::VectorXf::Zero(offset_b3_ + 1);
+    hidden2_index_.resize(h2);
+    for (int r = 0; r < h2; ++r) hidden2_index_[r] = r;
   }
 }
 
@@ -132,9 +134,9 @@ void QModel::forward(const FeatureBatch& batch, Eigen::VectorXf& q) {
   for (int s = 0; s < states; ++s) {
     auto column = state_projection_.col(s);
     column = b1;
-    for (int k = batch.state_start[s]; k < batch.state_start[s + 1]; ++k) {
-      kernels::axpy(batch.state_value[k], W1.col(batch.state_index[k]).data(), column.data(), h1);
-    }
+    const int first = batch.state_start[s];
+    kernels::gatherAxpy(W1.data(), batch.state_index.data() + first, batch.state_value.data() + first,
+                        batch.state_start[s + 1] - first, column.data(), h1);
   }
   auto H1 = h1_.leftCols(n);
   auto H2 = h2_.leftCols(n);
@@ -148,11 +150,55 @@ void QModel::forward(const FeatureBatch& batch, Eigen::VectorXf& q) {
     kernels::projectRelu(state_projection_.col(batch.sample_state[j]).data(), action_columns.data(),
                          action_values + static_cast<std::size_t>(j) * a_dim, a_dim, H1.col(j).data(), h1);
   }
-  H2.noalias() = W2 * H1;
-  H2.colwise() += b2;
-  H2 = H2.cwiseMax(0.0f);
+  // Second layer per sample with W2's rows contiguous (h2 = 10 accumulators in registers).
+  buildW2Rows();
+  for (int j = 0; j < n; ++j) kernels::denseRelu(eval_w2_rows_.data(), b2.data(), H1.col(j).data(), h1, h2, H2.col(j).data());
   q.noalias() = H2.transpose() * w3;
   q.array() += b3;
+}
+
+void QModel::buildW2Rows() {
+  const int h1 = shape_.hidden1, h2 = shape_.hidden2;
+  eval_w2_rows_.resize(static_cast<Eigen::Index>(h2) * h1);
+  Eigen::Map<Eigen::Matrix<float, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>>(eval_w2_rows_.data(), h2, h1) =
+      Eigen::Map<const Eigen::MatrixXf>(parameters_.data() + offset_W2_, h2, h1);
+}
+
+void QModel::evaluate(const FeatureBatch& batch, Eigen::VectorXf& q) {
+  if (shape_.kind == ModelKind::Linear) {
+    // No activations to cache beyond linear_state_, which backward() does not use.
+    forward(batch, q);
+    return;
+  }
+  checkBatch(shape_, batch);
+  const int n = batch.samples();
+  const int states = batch.states();
+  const int h1 = shape_.hidden1, h2 = shape_.hidden2;
+  const float* p = parameters_.data();
+  const Eigen::Map<const Eigen::VectorXf> b1(p + offset_b1_, h1);
+  q.resize(n);
+  reserveColumns(eval_projection_, h1, states);
+  eval_h1_.resize(h1);
+  buildW2Rows();  // W2 is column-major (h2 x h1); the fused kernel wants each output's weights contiguous
+  for (int s = 0; s < states; ++s) {
+    float* column = eval_projection_.col(s).data();
+    Eigen::Map<Eigen::VectorXf>(column, h1) = b1;
+    const int first = batch.state_start[s];
+    kernels::gatherAxpy(p, batch.state_index.data() + first, batch.state_value.data() + first,
+                        batch.state_start[s + 1] - first, column, h1);
+  }
+  const int a_dim = shape_.action_dim;
+  action_columns_.resize(a_dim);
+  for (int c = 0; c < a_dim; ++c) action_columns_[c] = p + static_cast<std::size_t>(shape_.state_dim + c) * h1;
+  const float* action_values = batch.actions.data();
+  const float* b2 = p + offset_b2_;
+  const float* w3 = p + offset_w3_;
+  const float b3 = p[offset_b3_];
+  for (int j = 0; j < n; ++j) {
+    q[j] = kernels::mlpQ(eval_projection_.col(batch.sample_state[j]).data(), action_columns_.data(),
+                         action_values + static_cast<std::size_t>(j) * a_dim, a_dim, h1, eval_w2_rows_.data(), b2, w3,
+                         b3, h2, eval_h1_.data());
+  }
 }
 
 void QModel::reserveColumns(Eigen::MatrixXf& m, int rows, int cols) {
@@ -171,24 +217,52 @@ void QModel::computeDeltas(const FeatureBatch& batch, const Eigen::VectorXf& dq)
   auto D2 = d2_.leftCols(n);
   D2.noalias() = w3 * dq.transpose();
   D2.array() *= (h2_.leftCols(n).array() > 0.0f).cast<float>();
-  D1.noalias() = W2.transpose() * D2;
-  D1.array() *= (h1_.leftCols(n).array() > 0.0f).cast<float>();
+  // D1 = W2^T D2 per sample as a sum of W2's rows (contiguous copy), masked by the ReLU.
+  buildW2Rows();
+  const auto H1 = h1_.leftCols(n);
+  for (int j = 0; j < n; ++j) {
+    float* d1 = D1.col(j).data();
+    std::fill_n(d1, h1, 0.0f);
+    kernels::gatherAxpy(eval_w2_rows_.data(), hidden2_index_.data(), D2.col(j).data(), h2, d1, h1);
+    const float* a = H1.col(j).data();
+    for (int i = 0; i < h1; ++i) d1[i] = a[i] > 0.0f ? d1[i] : 0.0f;
+  }
 }
 
 void QModel::backward(const FeatureBatch& batch, const Eigen::VectorXf& dq, Eigen::VectorXf& gradient) {
+  gradient.setZero(parameters_.size());
+  backwardSparse(batch, dq, gradient);
+}
+
+void QModel::clearStateGradient(const FeatureBatch& batch, Eigen::VectorXf& gradient) const {
+  if (gradient.size() != parameters_.size()) {
+    throw std::invalid_argument(fmt::format("QModel::clearStateGradient: gradient has {} values, the model has {}",
+                                            gradient.size(), parameters_.size()));
+  }
+  const int rows = shape_.kind == ModelKind::Linear ? 1 : shape_.hidden1;
+  for (int k = 0; k < batch.state_start[batch.states()]; ++k) {
+    std::fill_n(gradient.data() + static_cast<std::size_t>(batch.state_index[k]) * rows, rows, 0.0f);
+  }
+}
+
+void QModel::backwardSparse(const FeatureBatch& batch, const Eigen::VectorXf& dq, Eigen::VectorXf& gradient) {
   checkBatch(shape_, batch);
   const int n = batch.samples();
   if (dq.size() != n) throw std::invalid_argument(fmt::format("QModel::backward: dq has {} values for {} samples", dq.size(), n));
+  if (gradient.size() != parameters_.size()) {
+    throw std::invalid_argument(fmt::format("QModel::backwardSparse: gradient has {} values, the model has {}",
+                                            gradient.size(), parameters_.size()));
+  }
   const int d = shape_.inputDim();
   const auto actions = batch.actions.leftCols(n);
-  gradient.setZero(parameters_.size());
   if (shape_.kind == ModelKind::Linear) {
     float* g = gradient.data();
+    // The state entries accumulate; the action entries and the bias are overwritten below.
     for (int j = 0; j < n; ++j) {
       const int s = batch.sample_state[j];
       for (int k = batch.state_start[s]; k < batch.state_start[s + 1]; ++k) g[batch.state_index[k]] += dq[j] * batch.state_value[k];
     }
-    Eigen::Map<Eigen::VectorXf>(g + shape_.state_dim, shape_.action_dim).noalias() += actions * dq;
+    Eigen::Map<Eigen::VectorXf>(g + shape_.state_dim, shape_.action_dim).noalias() = actions * dq;
     gradient[offset_b1_] = dq.sum();
     return;
   }
@@ -207,9 +281,9 @@ void QModel::backward(const FeatureBatch& batch, const Eigen::VectorXf& dq, Eige
   Eigen::Map<Eigen::VectorXf>(gradient.data() + offset_b1_, h1) = D1.rowwise().sum();
   for (int j = 0; j < n; ++j) {
     const int s = batch.sample_state[j];
-    for (int k = batch.state_start[s]; k < batch.state_start[s + 1]; ++k) {
-      kernels::axpy(batch.state_value[k], D1.col(j).data(), gW1.col(batch.state_index[k]).data(), h1);
-    }
+    const int first = batch.state_start[s];
+    kernels::scatterAxpy(1.0f, D1.col(j).data(), batch.state_index.data() + first, batch.state_value.data() + first,
+                         batch.state_start[s + 1] - first, gW1.data(), h1);
   }
 }
 
@@ -246,9 +320,9 @@ void QModel::applySgdStep(const FeatureBatch& batch, const Eigen::VectorXf& dq, 
   Eigen::Map<Eigen::VectorXf>(p + offset_b1_, h1) -= lr * D1.rowwise().sum();
   for (int j = 0; j < n; ++j) {
     const int s = batch.sample_state[j];
-    for (int k = batch.state_start[s]; k < batch.state_start[s + 1]; ++k) {
-      kernels::axpy(-lr * batch.state_value[k], D1.col(j).data(), W1.col(batch.state_index[k]).data(), h1);
-    }
+    const int first = batch.state_start[s];
+    kernels::scatterAxpy(-lr, D1.col(j).data(), batch.state_index.data() + first, batch.state_value.data() + first,
+                         batch.state_start[s + 1] - first, W1.data(), h1);
   }
 }
 
@@ -315,15 +389,15 @@ class AdamOptimizer final : public Optimizer {
   void step(Eigen::VectorXf& parameters, const Eigen::VectorXf& gradient, double learning_rate) override {
     checkSizes(parameters, gradient, m_.size());
     ++steps_;
-    const float b1 = static_cast<float>(beta1_), b2 = static_cast<float>(beta2_);
     const double t = static_cast<double>(steps_);
     // Bias corrections folded into the step size and epsilon (Kingma & Ba, end of §2).
     const double c1 = 1.0 - std::pow(beta1_, t), c2 = 1.0 - std::pow(beta2_, t);
     const float step_size = static_cast<float>(learning_rate * std::sqrt(c2) / c1);
     const float eps_hat = static_cast<float>(epsilon_ * std::sqrt(c2));
-    m_.array() = b1 * m_.array() + (1.0f - b1) * gradient.array();
-    v_.array() = b2 * v_.array() + (1.0f - b2) * gradient.array().square();
-    parameters.array() -= step_size * m_.array() / (v_.array().sqrt() + eps_hat);
+    // One fused pass over parameters, m, v and gradient. Every parameter moves each step while
+    // its m != 0, so the step is dense; its cost is one sqrt and one division per parameter.
+    kernels::adamStep(parameters.data(), m_.data(), v_.data(), gradient.data(), static_cast<int>(parameters.size()),
+                      static_cast<float>(beta1_), static_cast<float>(beta2_), step_size, eps_hat);
   }
   std::vector<Eigen::VectorXf*> stateVectors() override { return {&m_, &v_}; }
 

@@ -56,10 +56,23 @@ class QModel {
   /// q for every sample of `batch` into `q` (samples). Caches what backward() needs.
   /// Throws std::invalid_argument when the batch's dimensions differ from the shape.
   void forward(const FeatureBatch& batch, Eigen::VectorXf& q);
+  /// The same q as forward() (up to float rounding order), for inference only: caches nothing,
+  /// so a forward()/backward() pair stays valid across it. The MLP path fuses the layers per
+  /// sample (no hidden1 x samples matrix); this is what target networks and action choice use.
+  void evaluate(const FeatureBatch& batch, Eigen::VectorXf& q);
+
   /// Gradient of sum_j dq[j] * q_j with respect to the parameters into `gradient`
   /// (resized and overwritten, same layout as parameters()). Must follow forward() on the
   /// same batch with unchanged parameters.
   void backward(const FeatureBatch& batch, const Eigen::VectorXf& dq, Eigen::VectorXf& gradient);
+
+  /// backward() for a `gradient` already of parameterCount() values that is zero in the
+  /// first-layer columns of the state block: those are written only where the batch has
+  /// non-zeros (no dense clearing), everything else is overwritten. clearStateGradient() on
+  /// the same batch restores the zeros afterwards. Throws std::invalid_argument on a wrong size.
+  void backwardSparse(const FeatureBatch& batch, const Eigen::VectorXf& dq, Eigen::VectorXf& gradient);
+  /// Zeroes the first-layer state columns of `gradient` that `batch` touches.
+  void clearStateGradient(const FeatureBatch& batch, Eigen::VectorXf& gradient) const;
 
   /// parameters -= learning_rate * gradient, as backward() + a plain SGD step would do, but
   /// touching only the first-layer columns the batch's non-zeros select (no dense gradient).
@@ -74,6 +87,8 @@ class QModel {
   static void reserveColumns(Eigen::MatrixXf& m, int rows, int cols);
   /// d2_, d1_ (first `samples` columns) from dq and the cached activations.
   void computeDeltas(const FeatureBatch& batch, const Eigen::VectorXf& dq);
+  /// eval_w2_rows_ <- W2 in row-major order (each output's weights contiguous).
+  void buildW2Rows();
 
   ModelShape shape_;
   Eigen::VectorXf parameters_;
@@ -85,6 +100,12 @@ class QModel {
   Eigen::MatrixXf h2_;                // (hidden2 x samples) after ReLU
   Eigen::MatrixXf d1_, d2_;           // backprop deltas
   Eigen::VectorXf linear_state_;      // (states) Linear: w_state · x_state
+  // scratch of evaluate()
+  Eigen::MatrixXf eval_projection_;   // (hidden1 x states)
+  Eigen::VectorXf eval_h1_;           // (hidden1)
+  Eigen::VectorXf eval_w2_rows_;      // W2 row-major (hidden2 * hidden1), forward/evaluate/deltas
+  std::vector<const float*> action_columns_;
+  std::vector<int> hidden2_index_;    // 0 .. hidden2 - 1 (rows of W2 for the gather kernel)
 };
 
 enum class OptimizerKind { Sgd, Adam };

@@ -269,7 +269,9 @@ void GripperCollisionChecker::setState(const PileState& state) {
     impl.slot_objects.push_back(object);
     registered.push_back(object);
   }
-  for (auto& crate_object : impl.crate_objects) registered.push_back(crate_object.get());
+  if (config_.check_crate) {
+    for (auto& crate_object : impl.crate_objects) registered.push_back(crate_object.get());
+  }
   impl.manager.registerObjects(registered);
   impl.manager.setup();
   impl.sweep_top_tip_z_m = std::max(crate_.inner_size_m, pile_top_z) + config_.approach_clearance_m;

@@ -39,6 +39,10 @@ struct GripperCheckConfig {
   /// When the pre-shaped opening is blocked, check the fully open gripper too (a grasp is
   /// free when either opening is). false: the pre-shaped opening only.
   bool retry_fully_open = true;
+  /// Check the gripper against the crate (floor and walls). false models the seed's setup,
+  /// whose Dex-Net collision checker was given the items only: a grasp beside a wall counts
+  /// as free (the real gripper would hit the wall). For reproducing the paper, not for use.
+  bool check_crate = true;
 
   /// Throws std::invalid_argument naming the field and value when out of range.
   void validate() const;

@@ -22,6 +22,7 @@ using ode_contact::GeomInfo;
 constexpr double kCrateFriction = 0.5;
 constexpr double kFloorCollisionThickness_m = 0.05;
 constexpr int kContactBuffer = 32;
+constexpr double kDropStartGap_m = 0.01;  // a dropped item starts this far above what is under it
 
 double uniform(std::mt19937_64& rng, double lo, double hi) {
   // Our own mapping (53 random bits), identical on every standard library.
@@ -538,9 +539,24 @@ const PileState& PileSim::reset(std::uint64_t seed, std::int64_t episode_id) {
       p[k] = lo <= hi ? std::clamp(p[k], lo, hi) : 0.5 * (lo + hi);
     }
     p.z() = std::max({p.z(), rim_z + 0.005 - box.min().z(), pile_top + 0.005 - box.min().z()});
+    // Free fall is done in closed form: the item starts 1 cm above the highest thing under its
+    // footprint with the speed it gains falling from the drop point (v = sqrt(2 g h); air and
+    // ODE's tiny damping left out), so no steps are spent in the air - same path, ~0.2 s less
+    // simulated time per drop. Nothing moves meanwhile: the pile below is at rest.
+    double support_z = 0.0;
+    for (std::size_t i = 0; i < w.pile.size(); ++i) {
+      const Eigen::AlignedBox3d other = w.bounds(i);
+      const bool overlaps = other.min().x() < p.x() + box.max().x() && other.max().x() > p.x() + box.min().x() &&
+                            other.min().y() < p.y() + box.max().y() && other.max().y() > p.y() + box.min().y();
+      if (overlaps) support_z = std::max(support_z, other.max().z());
+    }
+    const double fall_m = std::max(0.0, p.z() + box.min().z() - (support_z + kDropStartGap_m));
+    p.z() -= fall_m;
+    const double impact_speed_m_s = std::sqrt(2.0 * config_.gravity_m_s2 * fall_m);
     spdlog::debug("drop '{}' at {:.3f} {:.3f} {:.3f}, footprint x [{:.3f}, {:.3f}] y [{:.3f}, {:.3f}] z [{:.3f}, {:.3f}]", model.name, p.x(), p.y(), p.z(), p.x() + box.min().x(), p.x() + box.max().x(), p.y() + box.min().y(), p.y() + box.max().y(), p.z() + box.min().z(), p.z() + box.max().z());
     w.addItem(item_id, model, p, q, friction);
-    w.enableAll();
+    dBodySetLinearVel(w.pile.back().body, 0, 0, -impact_speed_m_s);
+    // The resting pile stays asleep; ODE wakes every body the falling item touches.
     seedPhysics(static_cast<std::uint64_t>(attempts));
     fell_out_during_settle_.clear();
     const SettleStats stats = settle();
@@ -714,6 +730,14 @@ void PileSim::liftOut(std::size_t slot, SettleStats& stats) {
     }
   }
   w.lifted = nullptr;
+}
+
+/// Fault injection for tests (see pile_sim.hpp): wakes every item and throws it upwards.
+void PileSim::injectVelocityForTesting(double speed_m_s) {
+  for (World::PileBody& b : world_->pile) {
+    dBodyEnable(b.body);
+    dBodySetLinearVel(b.body, 0, 0, speed_m_s);
+  }
 }
 
 }  // namespace deepbin

@@ -99,6 +99,10 @@ class PileSim {
   void placeItems(const std::vector<ItemPose>& items, std::int64_t episode_id = 0);
   /// Simulates until static equilibrium or the cap; refreshes state().
   SettleStats settle();
+  /// Fault injection, for tests only: gives every item a linear velocity of `speed_m_s`
+  /// (upwards). Above config().explosion_speed_m_s, the next step that simulates (a lift or
+  /// settle) finds the physics exploded and ends the episode with PhysicsFailure.
+  void injectVelocityForTesting(double speed_m_s);
 
  private:
   struct World;

@@ -21,7 +21,11 @@ struct SimConfig {
   double friction_max = 0.6;        //   [min, max] for items without their own
   // Physics engine (ODE quickstep).
   double step_s = 0.001;
-  int solver_iterations = 50;
+  // 30 with our multi-point contact manifolds: measured (30 episodes, 10 items) against 50,
+  // rest penetration 0.64 vs 1.2 mm built-in and 0.51 vs 0.51 mm random_objects, no settle cap,
+  // no explosion, 32% (built-in) / 16% (random_objects) less CPU. libccd's single contacts
+  // needed 50-100 (DESIGN.md).
+  int solver_iterations = 30;
   double erp = 0.2;
   double cfm = 1e-5;
   double max_correcting_velocity_m_s = 0.3;

@@ -9,6 +9,7 @@
 #include <filesystem>
 #include <fstream>
 #include <functional>
+#include <limits>
 #include <set>
 #include <sstream>
 
@@ -54,10 +55,12 @@ void expectSame(const RunConfig& a, const RunConfig& b) {
   SAME(planner.max_axis_tilt_rad); SAME(planner.min_candidates); SAME(planner.fully_searched_items);
   SAME(planner.sampled_ranks); SAME(planner.unlikely_rounds); SAME(planner.seed_salt);
   SAME(planner.check.fingertip_below_center_m); SAME(planner.check.approach_clearance_m);
+  SAME(planner.check.approach_distance_m); SAME(planner.check.pregrasp_clearance_m);
+  SAME(planner.check.retry_fully_open); SAME(planner.check.check_crate);
   SAME(catalog.scale); SAME(catalog.density_kg_m3); SAME(catalog.max_triangles); SAME(catalog.allow_non_manifold);
 #undef SAME
 }
-constexpr int kFieldCount = 2 + 31 + 7 + 3 + 7 + 6 + 2 + 4;
+constexpr int kFieldCount = 2 + 31 + 7 + 3 + 7 + 6 + 6 + 4;
 
 /// Every field moved off its default to another valid value (awkward decimals on purpose).
 RunConfig everyFieldChanged() {
@@ -83,7 +86,8 @@ RunConfig everyFieldChanged() {
   PlannerConfig& q = c.planner;
   q.max_axis_tilt_rad = 0.2; q.min_candidates = 4; q.fully_searched_items = 3; q.sampled_ranks = {1, 5, 30, 2};
   q.unlikely_rounds = 6; q.seed_salt = 99; q.check.fingertip_below_center_m = 0.004;
-  q.check.approach_clearance_m = 0.015;
+  q.check.approach_clearance_m = 0.015; q.check.approach_distance_m = 0.1; q.check.pregrasp_clearance_m = 0.02;
+  q.check.retry_fully_open = false; q.check.check_crate = false;
   c.catalog.scale = 0.015; c.catalog.density_kg_m3 = 650.0; c.catalog.max_triangles = 12345;
   c.catalog.allow_non_manifold = true;
   return c;
@@ -229,6 +233,13 @@ TEST(RunConfigErrors, NumbersTheFieldsCannotHoldAreRefused) {
   EXPECT_EQ(parseError("[planner]\nsampled_ranks = [0, 9999999999]\n"),
             "run.toml:2:1: [planner] sampled_ranks = [ 0, 9999999999 ]: out of range (element 1 does not fit a 32-bit "
             "integer)");
+  // The approach distance alone takes inf (the full sweep from above the rim), never nan or -inf.
+  EXPECT_EQ(parseRunConfig("[planner.check]\napproach_distance_m = inf\n", "run.toml").planner.check.approach_distance_m,
+            std::numeric_limits<double>::infinity());
+  EXPECT_EQ(parseError("[planner.check]\napproach_distance_m = nan\n"),
+            "run.toml:2:1: [planner.check] approach_distance_m = nan: out of range (must be a finite number or inf)");
+  EXPECT_EQ(parseError("[planner.check]\napproach_distance_m = -inf\n"),
+            "run.toml:2:1: [planner.check] approach_distance_m = -inf: out of range (must be a finite number or inf)");
   RunConfig huge_seed;
   huge_seed.grasps.seed = ~0ULL;
   EXPECT_CONTAINS(errorOf([&] { dumpRunConfig(huge_seed); }), "[grasps] seed = 18446744073709551615");

@@ -5,8 +5,10 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <random>
+#include <utility>
 
 namespace deepbin {
 namespace {
@@ -79,6 +81,37 @@ TEST(Features, SimpleIsZTimesOneHotInHeightOrder) {
   const Eigen::VectorXf y = builder.dense(s, action(1, 0, 0, 0, 0.01, 0.5));
   EXPECT_EQ(y.segment(10, 5).squaredNorm(), 0.0f);
   EXPECT_FLOAT_EQ(y[17], 0.25f);
+}
+
+// Slot order on many ties (equal z, repeated ids) equals std::stable_sort by (z desc, id asc),
+// for the counting path (<= 32 items) and the insertion path (more).
+TEST(Features, SlotOrderEqualsStableSortWithTies) {
+  std::mt19937_64 rng(31);
+  for (const int count : {1, 2, 7, 12, 32, 40}) {
+    FeatureBuilder builder(FeatureSpec{FeatureKind::Complete, 4, count});
+    for (int trial = 0; trial < 20; ++trial) {
+      std::uniform_int_distribution<int> z_level(0, 2), id(0, 3);
+      PileState s;
+      for (int i = 0; i < count; ++i) s.items.push_back(pose(id(rng), 0.001 * i, 0, 0.1 * (1 + z_level(rng))));
+      std::vector<int> expected(count);
+      for (int i = 0; i < count; ++i) expected[i] = i;
+      std::stable_sort(expected.begin(), expected.end(), [&](int a, int b) {
+        const double za = s.items[a].position_m.z(), zb = s.items[b].position_m.z();
+        if (za != zb) return za > zb;
+        return s.items[a].item_id < s.items[b].item_id;
+      });
+      FeatureBatch batch;
+      batch.clear(builder.spec().stateDim(), builder.spec().actionDim());
+      builder.addState(batch, s);
+      ASSERT_EQ(batch.state_index.size(), static_cast<std::size_t>(8 * count));
+      for (int k = 0; k < count; ++k) {
+        // Slot k: one-hot id then x_m (= 0.001 * original index) at offset catalog_size.
+        const int x_entry = 8 * k + 1;
+        ASSERT_EQ(batch.state_index[x_entry], k * 11 + 4);
+        EXPECT_EQ(std::lround(batch.state_value[x_entry] / 0.001f), expected[k]) << "count " << count << " slot " << k;
+      }
+    }
+  }
 }
 
 TEST(Features, CompleteEncodesPoseAndDoubledAngle) {
@@ -258,6 +291,109 @@ TEST_P(ModelTest, SparseSgdStepEqualsDenseGradientStep) {
   }
 }
 
+// Dense double-precision reference of q and of d(sum_j c_j q_j)/dθ for the documented layout,
+// from the dense feature matrix (every input column, zeros included).
+struct DenseReference {
+  Eigen::VectorXd q;
+  Eigen::VectorXd gradient;
+};
+
+DenseReference denseReference(const QModel& model, const Eigen::MatrixXd& x, const Eigen::VectorXd& c) {
+  const ModelShape& sh = model.shape();
+  const Eigen::VectorXd p = model.parameters().cast<double>();
+  const int d = sh.inputDim();
+  DenseReference out;
+  out.gradient = Eigen::VectorXd::Zero(p.size());
+  if (sh.kind == ModelKind::Linear) {
+    out.q = (p.head(d).transpose() * x).transpose().array() + p[d];
+    out.gradient.head(d) = x * c;
+    out.gradient[d] = c.sum();
+    return out;
+  }
+  const int h1 = sh.hidden1, h2 = sh.hidden2;
+  int o = 0;
+  const Eigen::Map<const Eigen::MatrixXd> W1(p.data(), h1, d);
+  o += h1 * d;
+  const int o_b1 = o;
+  const Eigen::Map<const Eigen::VectorXd> b1(p.data() + o, h1);
+  o += h1;
+  const int o_W2 = o;
+  const Eigen::Map<const Eigen::MatrixXd> W2(p.data() + o, h2, h1);
+  o += h2 * h1;
+  const int o_b2 = o;
+  const Eigen::Map<const Eigen::VectorXd> b2(p.data() + o, h2);
+  o += h2;
+  const int o_w3 = o;
+  const Eigen::Map<const Eigen::VectorXd> w3(p.data() + o, h2);
+  o += h2;
+  const Eigen::MatrixXd z1 = (W1 * x).colwise() + b1;
+  const Eigen::MatrixXd a1 = z1.cwiseMax(0.0);
+  const Eigen::MatrixXd z2 = (W2 * a1).colwise() + b2;
+  const Eigen::MatrixXd a2 = z2.cwiseMax(0.0);
+  out.q = (a2.transpose() * w3).array() + p[o];
+  const Eigen::MatrixXd D2 = ((w3 * c.transpose()).array() * (z2.array() > 0.0).cast<double>()).matrix();
+  const Eigen::MatrixXd D1 = ((W2.transpose() * D2).array() * (z1.array() > 0.0).cast<double>()).matrix();
+  Eigen::Map<Eigen::MatrixXd>(out.gradient.data(), h1, d) = D1 * x.transpose();
+  out.gradient.segment(o_b1, h1) = D1.rowwise().sum();
+  Eigen::Map<Eigen::MatrixXd>(out.gradient.data() + o_W2, h2, h1) = D2 * a1.transpose();
+  out.gradient.segment(o_b2, h2) = D2.rowwise().sum();
+  out.gradient.segment(o_w3, h2) = a2 * c;
+  out.gradient[o] = c.sum();
+  return out;
+}
+
+// The sparse float path (forward, evaluate, backward, backwardSparse on a reused buffer)
+// against the dense double reference on random inputs. The model is float32, so agreement
+// is to float rounding (~1e-6 relative), not to 1e-12.
+TEST_P(ModelTest, SparsePathMatchesDenseDoubleReferenceForQAndGradient) {
+  std::mt19937_64 rng(23);
+  FeatureBuilder builder(FeatureSpec{GetParam().features, 30, 10});
+  // 200-10 as used; 13-29 exercises the vector tails and several output groups of the kernels.
+  for (const auto& [hidden1, hidden2] : {std::pair{200, 10}, std::pair{13, 29}}) {
+    SCOPED_TRACE(testing::Message() << "hidden " << hidden1 << "-" << hidden2);
+    const ModelShape shape{GetParam().model, builder.spec().stateDim(), builder.spec().actionDim(), hidden1, hidden2};
+    QModel model(shape);
+    model.initialize(rng);
+    std::normal_distribution<float> normal(0.0f, 0.1f);
+    for (int i = 0; i < model.parameterCount(); ++i) model.parameters()[i] += normal(rng);
+    Eigen::VectorXf reused = Eigen::VectorXf::Zero(model.parameterCount());  // as DqnAgent keeps it
+    for (int round = 0; round < 3; ++round) {
+      const FeatureBatch batch = randomBatch(builder, rng, 12);
+      Eigen::VectorXf c(batch.samples());
+      for (int j = 0; j < c.size(); ++j) c[j] = normal(rng) * 10.0f;
+      const DenseReference ref = denseReference(model, batch.dense().cast<double>(), c.cast<double>());
+
+      Eigen::VectorXf q_eval, q, gradient;
+      model.evaluate(batch, q_eval);
+      model.forward(batch, q);
+      model.backward(batch, c, gradient);
+      ASSERT_EQ(q.size(), ref.q.size());
+      for (int j = 0; j < q.size(); ++j) {
+        EXPECT_NEAR(q[j], ref.q[j], 1e-5 * (1.0 + std::abs(ref.q[j]))) << "forward, sample " << j;
+        EXPECT_NEAR(q_eval[j], ref.q[j], 1e-5 * (1.0 + std::abs(ref.q[j]))) << "evaluate, sample " << j;
+      }
+      const double scale = ref.gradient.cwiseAbs().maxCoeff();
+      ASSERT_GT(scale, 0.0);
+      int nonzero = 0;
+      for (int i = 0; i < model.parameterCount(); ++i) {
+        if (ref.gradient[i] == 0.0) {
+          // Untouched inputs (and dead units) give exact zeros, not rounding noise.
+          ASSERT_EQ(gradient[i], 0.0f) << i;
+        } else {
+          ++nonzero;
+          ASSERT_NEAR(gradient[i], ref.gradient[i], 1e-5 * scale + 1e-5 * std::abs(ref.gradient[i])) << i;
+        }
+      }
+      EXPECT_GT(nonzero, model.parameterCount() / 50);
+      // The buffer-reusing path gives the same numbers as backward().
+      model.backwardSparse(batch, c, reused);
+      for (int i = 0; i < model.parameterCount(); ++i) ASSERT_EQ(reused[i], gradient[i]) << "round " << round << ", " << i;
+      model.clearStateGradient(batch, reused);
+      EXPECT_EQ(reused.head(shape.state_dim * (shape.kind == ModelKind::Mlp ? shape.hidden1 : 1)).cwiseAbs().maxCoeff(), 0.0f);
+    }
+  }
+}
+
 INSTANTIATE_TEST_SUITE_P(All, ModelTest,
                          ::testing::Values(ModelCase{FeatureKind::Simple, ModelKind::Linear},
                                            ModelCase{FeatureKind::Simple, ModelKind::Mlp},
@@ -302,6 +438,31 @@ TEST(Optimizer, SgdStepIsExactOnQuadratic) {
   const Eigen::VectorXf g1 = a.cwiseProduct(y - c);
   momentum->step(y, g1, 0.1);
   EXPECT_TRUE(y.isApprox(-0.1f * g0 - 0.1f * (0.5f * g0 + g1)));
+}
+
+// Adam over a size that is not a multiple of the vector width against a double evaluation
+// of the same formula, several steps, some gradients exactly zero.
+TEST(Optimizer, AdamMatchesReferenceFormulaOverManySteps) {
+  const int n = 37;
+  OptimizerConfig config{OptimizerKind::Adam};
+  auto adam = makeOptimizer(config, n);
+  std::mt19937_64 rng(9);
+  std::normal_distribution<float> normal(0.0f, 1.0f);
+  Eigen::VectorXf x(n);
+  for (int i = 0; i < n; ++i) x[i] = normal(rng);
+  Eigen::VectorXd xr = x.cast<double>(), m = Eigen::VectorXd::Zero(n), v = Eigen::VectorXd::Zero(n);
+  const double lr = 0.01;
+  for (int t = 1; t <= 5; ++t) {
+    Eigen::VectorXf g(n);
+    for (int i = 0; i < n; ++i) g[i] = (i % 4 == t % 4) ? 0.0f : normal(rng);
+    adam->step(x, g, lr);
+    const Eigen::VectorXd gd = g.cast<double>();
+    m = config.beta1 * m + (1.0 - config.beta1) * gd;
+    v = config.beta2 * v + (1.0 - config.beta2) * gd.cwiseProduct(gd);
+    const double c1 = 1.0 - std::pow(config.beta1, t), c2 = 1.0 - std::pow(config.beta2, t);
+    xr.array() -= lr * (m.array() / c1) / ((v.array() / c2).sqrt() + config.epsilon);
+  }
+  for (int i = 0; i < n; ++i) EXPECT_NEAR(x[i], xr[i], 1e-5 * (1.0 + std::abs(xr[i]))) << i;
 }
 
 TEST(Optimizer, AdamFirstStepIsLearningRateTimesSignAndConverges) {

@@ -90,6 +90,30 @@ TEST_F(GripperCheck, WallTooCloseBlocksTheJaws) {
   EXPECT_EQ(check(clear, Eigen::Vector3d::UnitX(), 0.03), GraspBlock::Free);
 }
 
+TEST(GripperCollisionChecker, WithoutTheCrateWallsAndFloorDoNotBlock) {
+  // The seed's checker knew the items only: the same grasps are free with check_crate off.
+  const double inner_half = CrateConfig{}.inner_size_m / 2;
+  GripperCheckConfig seed_like;
+  seed_like.check_crate = false;
+  GripperCollisionChecker checker(sceneCatalog(), ParallelJawGripper{}, CrateConfig{}, seed_like);
+  const PileState near_wall = pileOf({poseAt(kCube, {inner_half - 0.015 - 0.003, 0, 0.015})});
+  checker.setState(near_wall);
+  const auto g = toTopDownGrasp(centredGrasp(Eigen::Vector3d::UnitX(), 0.03, 0.5), near_wall.items[0], degrees(15));
+  ASSERT_TRUE(g.has_value());
+  EXPECT_EQ(checker.check(0, *g), GraspBlock::Free);
+  const PileState flat = pileOf({poseAt(kFlat, {0, 0, 0.004})});
+  checker.setState(flat);
+  const auto g_flat = toTopDownGrasp(centredGrasp(Eigen::Vector3d::UnitX(), 0.03, 0.5), flat.items[0], degrees(15));
+  ASSERT_TRUE(g_flat.has_value());
+  EXPECT_EQ(checker.check(0, *g_flat), GraspBlock::Free);
+  // Other items still block.
+  const PileState across = pileOf({poseAt(kCube, {0, 0, 0.015}), poseAt(kPlank, {0, 0, 0.0351})});
+  checker.setState(across);
+  const auto g_across = toTopDownGrasp(centredGrasp(Eigen::Vector3d::UnitX(), 0.03, 0.5), across.items[0], degrees(15));
+  ASSERT_TRUE(g_across.has_value());
+  EXPECT_EQ(checker.check(0, *g_across), GraspBlock::ApproachHitsOther);
+}
+
 TEST_F(GripperCheck, FloorBlocksFingertipsBelowIt) {
   // A grasp centre 4 mm above the floor puts the fingertips (5 mm below the centre) in it.
   const PileState flat = pileOf({poseAt(kFlat, {0, 0, 0.004})});

@@ -1,0 +1,195 @@
+// In-process episode loop (sim + planner + baseline/oracle policy) and its thread pool.
+#include "rollout/episode_runner.hpp"
+
+#include "common/hashing.hpp"
+
+#include <cerrno>
+#include <chrono>
+#include <cstdio>
+#include <cstring>
+#include <stdexcept>
+#include <thread>
+
+#include <sys/wait.h>
+#include <unistd.h>
+
+namespace deepbin {
+
+RolloutPolicy parseRolloutPolicy(const std::string& name) {
+  RolloutPolicy policy;
+  policy.name = name;
+  if (isBaselinePolicyName(name)) {
+    policy.baseline = parseBaselinePolicy(name);
+    return policy;
+  }
+  if (name == "lowest" || name == "highest") {
+    policy.is_oracle = true;
+    policy.oracle = parseOraclePolicy(name);
+    return policy;
+  }
+  throw std::invalid_argument("unknown policy '" + name +
+                              "' (in-process rollouts take random, greedy, greedy_highest, lowest, highest)");
+}
+
+namespace {
+const RolloutSetup& checked(const RolloutSetup& setup) {
+  if (setup.catalog == nullptr) throw std::invalid_argument("rollout setup: no catalog");
+  if (setup.database == nullptr) throw std::invalid_argument("rollout setup: no grasp database");
+  return setup;
+}
+}  // namespace
+
+EpisodeRunner::EpisodeRunner(const RolloutSetup& setup)
+    : sim_(*checked(setup).catalog, setup.sim),
+      planner_(*setup.catalog, *setup.database, setup.gripper, setup.sim.crate, setup.planner) {}
+
+RolloutEpisode EpisodeRunner::run(const RolloutPolicy& policy, std::uint64_t seed, std::int64_t episode_id) {
+  const auto start = std::chrono::steady_clock::now();
+  RolloutEpisode out;
+  std::mt19937_64 policy_rng(splitmix64(splitmix64(seed ^ 0x706f6c696379ULL) + static_cast<std::uint64_t>(episode_id)));
+  sim_.reset(seed, episode_id);
+  out.items_at_start = static_cast<int>(sim_.state().items.size());
+  EpisodeAccumulator accumulator(episode_id, sim_.config().gamma);
+  std::vector<GraspAction> actions;
+  while (!sim_.done()) {
+    const PileState& state = sim_.state();
+    GraspAction action;
+    if (policy.is_oracle) {
+      action = chooseOracleAction(policy.oracle, state);
+    } else {
+      const std::vector<Candidate> candidates = planner_.plan(state, SearchMode::Heuristic);
+      out.candidates_per_step.push_back(static_cast<int>(candidates.size()));
+      actions.clear();
+      for (const Candidate& c : candidates) actions.push_back(c.action);
+      action = chooseBaselineAction(policy.baseline, state, actions, policy_rng);
+    }
+    accumulator.addStep(sim_.step(action));
+  }
+  out.record = accumulator.record(std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count());
+  return out;
+}
+
+namespace {
+
+// A child's results travel through a pipe as plain fields (the child is a fork of this
+// process, so the layout is the same on both ends).
+struct WireRecord {
+  std::int64_t index, episode_id;
+  int steps, removed, fell_out, grasp_attempts, termination, items_at_start, candidate_steps;
+  double discounted_return, undiscounted_return, wall_s;
+};
+
+bool writeAll(int fd, const void* data, std::size_t size) {
+  const char* p = static_cast<const char*>(data);
+  while (size > 0) {
+    const ssize_t n = ::write(fd, p, size);
+    if (n < 0 && errno == EINTR) continue;
+    if (n <= 0) return false;
+    p += n;
+    size -= static_cast<std::size_t>(n);
+  }
+  return true;
+}
+
+bool readAll(int fd, void* data, std::size_t size) {
+  char* p = static_cast<char*>(data);
+  while (size > 0) {
+    const ssize_t n = ::read(fd, p, size);
+    if (n < 0 && errno == EINTR) continue;
+    if (n <= 0) return false;
+    p += n;
+    size -= static_cast<std::size_t>(n);
+  }
+  return true;
+}
+
+[[noreturn]] void runChild(const RolloutSetup& setup, const RolloutPolicy& policy, std::uint64_t seed,
+                           std::int64_t first_episode, int count, int stride, int offset, int fd) {
+  try {
+    EpisodeRunner runner(setup);
+    for (int i = offset; i < count; i += stride) {
+      const RolloutEpisode e = runner.run(policy, seed, first_episode + i);
+      const WireRecord w{i, e.record.episode_id, e.record.steps, e.record.removed, e.record.fell_out,
+                         e.record.grasp_attempts, static_cast<int>(e.record.termination), e.items_at_start,
+                         static_cast<int>(e.candidates_per_step.size()), e.record.discounted_return,
+                         e.record.undiscounted_return, e.record.wall_s};
+      if (!writeAll(fd, &w, sizeof w) ||
+          !writeAll(fd, e.candidates_per_step.data(), e.candidates_per_step.size() * sizeof(int)))
+        ::_exit(3);
+    }
+  } catch (const std::exception& ex) {
+    std::fprintf(stderr, "rollout worker %d: %s\n", offset, ex.what());
+    ::_exit(2);
+  }
+  ::_exit(0);
+}
+
+}  // namespace
+
+std::vector<RolloutEpisode> runEpisodes(const RolloutSetup& setup, const RolloutPolicy& policy, std::uint64_t seed,
+                                        std::int64_t first_episode, int count, int workers) {
+  if (count < 0) throw std::invalid_argument("runEpisodes: negative episode count " + std::to_string(count));
+  if (workers <= 0) workers = static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
+  workers = std::min(workers, std::max(count, 1));
+  std::vector<RolloutEpisode> results(static_cast<std::size_t>(count));
+  if (workers == 1) {
+    EpisodeRunner runner(setup);
+    for (int i = 0; i < count; ++i) results[static_cast<std::size_t>(i)] = runner.run(policy, seed, first_episode + i);
+    return results;
+  }
+  // ODE keeps its random generator (constraint order) and per-thread data in globals, so
+  // parallel episodes run in forked processes, each with its own ODE.
+  std::vector<pid_t> children;
+  std::vector<int> fds;
+  std::fflush(nullptr);
+  for (int w = 0; w < workers; ++w) {
+    int pipe_fds[2];
+    if (::pipe(pipe_fds) != 0) throw std::runtime_error(std::string("runEpisodes: pipe: ") + std::strerror(errno));
+    const pid_t pid = ::fork();
+    if (pid < 0) throw std::runtime_error(std::string("runEpisodes: fork: ") + std::strerror(errno));
+    if (pid == 0) {
+      ::close(pipe_fds[0]);
+      runChild(setup, policy, seed, first_episode, count, workers, w, pipe_fds[1]);
+    }
+    ::close(pipe_fds[1]);
+    children.push_back(pid);
+    fds.push_back(pipe_fds[0]);
+  }
+  int received = 0;
+  for (int fd : fds) {
+    WireRecord w{};
+    while (readAll(fd, &w, sizeof w)) {
+      if (w.index < 0 || w.index >= count || w.candidate_steps < 0 || w.candidate_steps > 100000) break;
+      RolloutEpisode& e = results[static_cast<std::size_t>(w.index)];
+      e.record.episode_id = w.episode_id;
+      e.record.steps = w.steps;
+      e.record.removed = w.removed;
+      e.record.fell_out = w.fell_out;
+      e.record.grasp_attempts = w.grasp_attempts;
+      e.record.termination = static_cast<Termination>(w.termination);
+      e.record.discounted_return = w.discounted_return;
+      e.record.undiscounted_return = w.undiscounted_return;
+      e.record.wall_s = w.wall_s;
+      e.items_at_start = w.items_at_start;
+      e.candidates_per_step.resize(static_cast<std::size_t>(w.candidate_steps));
+      if (!readAll(fd, e.candidates_per_step.data(), e.candidates_per_step.size() * sizeof(int))) break;
+      ++received;
+    }
+    ::close(fd);
+  }
+  std::string failures;
+  for (std::size_t w = 0; w < children.size(); ++w) {
+    int status = 0;
+    while (::waitpid(children[w], &status, 0) < 0 && errno == EINTR) {
+    }
+    if (!WIFEXITED(status) || WEXITSTATUS(status) != 0)
+      failures += " worker " + std::to_string(w) + (WIFSIGNALED(status) ? " killed by signal " + std::to_string(WTERMSIG(status))
+                                                                        : " exited with " + std::to_string(WEXITSTATUS(status)));
+  }
+  if (!failures.empty() || received != count)
+    throw std::runtime_error("runEpisodes: " + std::to_string(received) + " of " + std::to_string(count) +
+                             " episodes came back;" + failures);
+  return results;
+}
+
+}  // namespace deepbin

@@ -1,0 +1,69 @@
+// In-process episodes: a PileSim, a CandidatePlanner and a policy in one loop, with no LCM.
+// The same episode as the three processes give for the same seed, episode id and policy
+// (the planner is a pure function of the state, the sim owns every random draw), so it is
+// the fast path for experiments and benchmarks; runEpisodes spreads episodes over processes.
+#pragma once
+
+#include "learner/baseline_policies.hpp"
+#include "learner/episode_stats.hpp"
+#include "learner/oracle_policies.hpp"
+#include "planner/candidate_planner.hpp"
+#include "sim/pile_sim.hpp"
+
+#include <cstdint>
+#include <functional>
+#include <string>
+#include <vector>
+
+namespace deepbin {
+
+/// A named baseline or oracle policy (seed §3.5): random, greedy, greedy_highest, lowest, highest.
+struct RolloutPolicy {
+  std::string name;
+  bool is_oracle = false;
+  OraclePolicy oracle = OraclePolicy::Lowest;
+  BaselinePolicy baseline = BaselinePolicy::Random;
+};
+/// Throws std::invalid_argument naming the value and the accepted names.
+RolloutPolicy parseRolloutPolicy(const std::string& name);
+
+/// What one episode looked like besides its return.
+struct RolloutEpisode {
+  EpisodeRecord record;
+  std::vector<int> candidates_per_step;   // planner answers seen before each grasp choice
+  int items_at_start = 0;
+};
+
+/// Everything a rollout worker needs; shared read-only between threads.
+struct RolloutSetup {
+  const Catalog* catalog = nullptr;
+  const GraspDatabase* database = nullptr;
+  SimConfig sim;
+  ParallelJawGripper gripper;
+  PlannerConfig planner;
+  SearchMode search = SearchMode::Heuristic;
+};
+
+class EpisodeRunner {
+ public:
+  /// Throws std::invalid_argument for a missing catalog/database or a bad config.
+  explicit EpisodeRunner(const RolloutSetup& setup);
+  /// Runs episode `episode_id` of `seed` to its end. The random policy draws from a
+  /// generator seeded from (seed, episode_id) only.
+  RolloutEpisode run(const RolloutPolicy& policy, std::uint64_t seed, std::int64_t episode_id);
+  PileSim& sim() { return sim_; }
+  CandidatePlanner& planner() { return planner_; }
+
+ private:
+  PileSim sim_;
+  CandidatePlanner planner_;
+};
+
+/// Episodes first_episode .. first_episode + count - 1 on `workers` forked processes (0 = one
+/// per core; ODE's random generator is process-global, so threads would break determinism),
+/// each with its own simulator and planner; results in episode order, the same whatever the
+/// worker count. Throws std::runtime_error naming the worker when one fails.
+std::vector<RolloutEpisode> runEpisodes(const RolloutSetup& setup, const RolloutPolicy& policy, std::uint64_t seed,
+                                        std::int64_t first_episode, int count, int workers = 0);
+
+}  // namespace deepbin

@@ -1,0 +1,94 @@
+// Tests of in-process rollouts: episodes are a function of (seed, episode id, policy) only,
+// the same in one process or spread over forked workers, and bad policy names are refused.
+#include "rollout/episode_runner.hpp"
+
+#include "graspdb/grasp_database.hpp"
+
+#include <gtest/gtest.h>
+
+namespace deepbin {
+namespace {
+
+struct Fixture {
+  Catalog catalog;
+  GraspDatabase database;
+  RolloutSetup setup;
+  Fixture() {
+    const Catalog all = builtinCatalog();
+    for (std::size_t i = 0; i < all.items.size(); i += 8) catalog.items.push_back(all.items[i]);  // one per category
+    GraspSamplingParams sampling;
+    sampling.max_grasps_per_item = 30;
+    database = buildGraspDatabase(catalog, setup.gripper, sampling, 1);
+    setup.catalog = &catalog;
+    setup.database = &database;
+    setup.sim.items_per_episode = 5;
+  }
+};
+
+const Fixture& fixture() {
+  static const Fixture f;
+  return f;
+}
+
+void expectSameEpisode(const RolloutEpisode& a, const RolloutEpisode& b) {
+  EXPECT_EQ(a.record.episode_id, b.record.episode_id);
+  EXPECT_EQ(a.record.steps, b.record.steps);
+  EXPECT_EQ(a.record.removed, b.record.removed);
+  EXPECT_EQ(a.record.fell_out, b.record.fell_out);
+  EXPECT_EQ(a.record.termination, b.record.termination);
+  EXPECT_EQ(a.record.discounted_return, b.record.discounted_return);  // bit for bit
+  EXPECT_EQ(a.candidates_per_step, b.candidates_per_step);
+  EXPECT_EQ(a.items_at_start, b.items_at_start);
+}
+
+TEST(EpisodeRunner, SameSeedSameEpisodeDifferentSeedOtherPile) {
+  EpisodeRunner runner(fixture().setup);
+  const RolloutPolicy random = parseRolloutPolicy("random");
+  const RolloutEpisode a = runner.run(random, 7, 3);
+  const RolloutEpisode other = runner.run(random, 7, 4);  // in between: the runner keeps no state
+  const RolloutEpisode b = runner.run(random, 7, 3);
+  expectSameEpisode(a, b);
+  EXPECT_EQ(a.items_at_start, 5);
+  EXPECT_GT(a.record.steps, 0);
+  EXPECT_EQ(static_cast<int>(a.candidates_per_step.size()), a.record.steps);  // one plan per choice
+  EXPECT_NE(a.record.termination, Termination::NotDone);
+  (void)other;
+}
+
+TEST(EpisodeRunner, OracleHighestRemovesEveryItemWithoutPlanning) {
+  EpisodeRunner runner(fixture().setup);
+  const RolloutEpisode e = runner.run(parseRolloutPolicy("highest"), 1, 1);
+  EXPECT_TRUE(e.candidates_per_step.empty());
+  EXPECT_EQ(e.record.removed + e.record.fell_out, e.items_at_start);
+  EXPECT_EQ(e.record.termination, Termination::CrateEmpty);
+}
+
+TEST(RunEpisodes, ForkedWorkersGiveTheSameEpisodesInOrder) {
+  const RolloutPolicy greedy = parseRolloutPolicy("greedy_highest");
+  const std::vector<RolloutEpisode> one = runEpisodes(fixture().setup, greedy, 11, 5, 6, 1);
+  const std::vector<RolloutEpisode> three = runEpisodes(fixture().setup, greedy, 11, 5, 6, 3);
+  ASSERT_EQ(one.size(), 6u);
+  ASSERT_EQ(three.size(), 6u);
+  for (std::size_t i = 0; i < one.size(); ++i) {
+    EXPECT_EQ(one[i].record.episode_id, static_cast<std::int64_t>(5 + i));
+    expectSameEpisode(one[i], three[i]);
+  }
+  EXPECT_TRUE(runEpisodes(fixture().setup, greedy, 11, 0, 0, 2).empty());
+}
+
+TEST(RolloutPolicy, UnknownNamesAndMissingSetupAreRefused) {
+  try {
+    parseRolloutPolicy("dqn");
+    FAIL() << "dqn accepted";
+  } catch (const std::invalid_argument& e) {
+    EXPECT_NE(std::string(e.what()).find("'dqn'"), std::string::npos) << e.what();
+  }
+  EXPECT_TRUE(parseRolloutPolicy("lowest").is_oracle);
+  EXPECT_FALSE(parseRolloutPolicy("greedy").is_oracle);
+  RolloutSetup empty;
+  EXPECT_THROW(EpisodeRunner{empty}, std::invalid_argument);
+  EXPECT_THROW(runEpisodes(fixture().setup, parseRolloutPolicy("random"), 1, 0, -1, 1), std::invalid_argument);
+}
+
+}  // namespace
+}  // namespace deepbin
