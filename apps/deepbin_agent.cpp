@@ -28,6 +28,7 @@
 #include <ctime>
 #include <algorithm>
 #include <climits>
+#include <malloc.h>
 #include <csignal>
 #include <fstream>
 #include <sstream>
@@ -74,6 +75,7 @@ struct AgentOptions {
   bool resume = false;
   std::int64_t epsilon_decay_steps = deepbin::DqnConfig{}.epsilon_decay_steps;  // Table 1: 20 000
   std::int64_t lr_decay_steps = deepbin::DqnConfig{}.lr_decay_steps;
+  int replay_capacity = deepbin::DqnConfig{}.replay_capacity;  // transitions held (new runs)
 };
 
 using StepKey = std::pair<std::int64_t, int>;  // (episode id, step index)
@@ -282,6 +284,24 @@ void reloadCurve(const std::filesystem::path& path, std::int64_t max_step, deepb
   }
 }
 
+/// The first `rows` data lines of a curve_workers.csv (those of the curve rows a resume kept);
+/// none when the file is missing (a run from before it existed). Throws for a malformed line.
+std::vector<std::string> reloadWorkerRows(const std::filesystem::path& path, std::size_t rows) {
+  std::vector<std::string> kept;
+  std::ifstream in(path);
+  if (!in) return kept;
+  std::string line;
+  std::getline(in, line);  // header: row,worker_id,episode_id,steps,return
+  while (kept.size() < rows && std::getline(in, line)) {
+    if (std::count(line.begin(), line.end(), ',') != 4 || line.rfind(std::to_string(kept.size()) + ",", 0) != 0) {
+      throw std::runtime_error(fmt::format("'{}' line {}: expected row {} as row,worker_id,episode_id,steps,return, got '{}'",
+                                           path.string(), kept.size() + 2, kept.size(), line));
+    }
+    kept.push_back(line);
+  }
+  return kept;
+}
+
 std::unique_ptr<Policy> makePolicy(const AgentOptions& options) {
   if (options.policy == "lowest" || options.policy == "highest") {
     return std::make_unique<OracleBoundPolicy>(deepbin::parseOraclePolicy(options.policy));
@@ -355,12 +375,18 @@ class Agent {
     if (trainer_) {
       options_.episodes = INT_MAX;  // training runs by steps
       const std::filesystem::path dir(options_.out_dir);
-      if (options_.resume) reloadCurve(dir / "curve.csv", trainer_->steps(), curve_);
+      if (options_.resume) {
+        reloadCurve(dir / "curve.csv", trainer_->steps(), curve_);
+        resumed_worker_rows_ = reloadWorkerRows(dir / "curve_workers.csv", curve_.rows().size());
+      }
       last_checkpoint_steps_ = trainer_->steps();
     }
-    lcm_.subscribe(tx::kPileStateChannel, &Agent::onPileState, this);
-    lcm_.subscribe(tx::kStepResultChannel, &Agent::onStepResult, this);
-    if (policy_->needsCandidates()) lcm_.subscribe(tx::kCandidatesChannel, &Agent::onCandidates, this);
+    // (Deep queues: a flood of junk must not push real messages out while we learn or save.)
+    lcm_.subscribe(tx::kPileStateChannel, &Agent::onPileState, this)->setQueueCapacity(tx::kSubscriptionQueueCapacity);
+    lcm_.subscribe(tx::kStepResultChannel, &Agent::onStepResult, this)->setQueueCapacity(tx::kSubscriptionQueueCapacity);
+    if (policy_->needsCandidates()) {
+      lcm_.subscribe(tx::kCandidatesChannel, &Agent::onCandidates, this)->setQueueCapacity(tx::kSubscriptionQueueCapacity);
+    }
   }
 
   /// 0 when N episodes (or the training steps) were recorded and written, else non-zero.
@@ -776,9 +802,18 @@ class Agent {
       ++w.attempts;
     }
     if (trainer_ && w.open && w.open->key == key) {
-      w.open->reward = result.reward;
-      w.open->has_result = true;
-      if (result.done) observe(w, false, deepbin::PileState{}, {});  // terminal: the target is the reward alone
+      if (result.termination == deepbin::Termination::PhysicsFailure) {
+        // The simulator failed, not the action: its reward (items flung out) would teach a lie.
+        // Not learned from; the episode ends (recorded with its termination) and the next starts.
+        w.open.reset();
+        ++physics_failure_transitions_dropped_;
+        spdlog::warn("worker {} episode {} step {}: physics failure in the simulator; that transition is not "
+                     "learned from", msg.worker_id, msg.episode_id, msg.step_index);
+      } else {
+        w.open->reward = result.reward;
+        w.open->has_result = true;
+        if (result.done) observe(w, false, deepbin::PileState{}, {});  // terminal: the target is the reward alone
+      }
     }
     if (w.episode && !w.episode_done) {
       w.episode->addStep(result);
@@ -842,6 +877,10 @@ class Agent {
     w.open.reset();
     try {  // (an exception must not cross LCM's C dispatch; run() stops on fatal_error_)
       trainer_->observe(t);
+      if (!replay_full_logged_ && trainer_->replay().size() >= trainer_->replay().capacity()) {
+        replay_full_logged_ = true;  // (from here on memory should stay flat: bench soak measures it)
+        spdlog::info("replay buffer full: {} transitions at {} steps", trainer_->replay().capacity(), trainer_->steps());
+      }
       if (trainer_->steps() - last_checkpoint_steps_ >= options_.checkpoint_every) saveTraining();
     } catch (const std::exception& e) {
       fatal_error_ = fmt::format("training step {}: {}", trainer_->steps(), e.what());
@@ -856,26 +895,28 @@ class Agent {
     const auto started = Clock::now();
     trainer_->saveReplay((dir / "replay.bin").string());
     curve_.writeCsv(dir / "curve.csv");
-    writeWorkerEpisodesCsv(dir / "curve_workers.csv");
+    writeWorkerEpisodesCsv(dir / "curve_workers.csv", /*with_resumed_rows=*/true);
     trainer_->saveCheckpoint((dir / "checkpoint.bin").string());
     last_checkpoint_steps_ = trainer_->steps();
-    spdlog::info("checkpoint at {} steps ({} updates) in {:.2f} s: {}", trainer_->steps(), trainer_->updates(),
-                 std::chrono::duration<double>(Clock::now() - started).count(), (dir / "checkpoint.bin").string());
+    const double write_s = std::chrono::duration<double>(Clock::now() - started).count();
+    checkpoint_write_s_.push_back(write_s);
+    spdlog::info("checkpoint at {} steps ({} updates) in {:.3f} s (replay {} transitions): {}", trainer_->steps(),
+                 trainer_->updates(), write_s, trainer_->replay().size(), (dir / "checkpoint.bin").string());
   }
 
-  /// Which worker each recorded episode (row of episodes.csv / curve.csv) came from.
-  void writeWorkerEpisodesCsv(const std::filesystem::path& path) const {
-    const std::filesystem::path tmp = path.string() + ".tmp";
-    {
-      std::ofstream out(tmp);
-      out << "row,worker_id,episode_id,steps,return\n";
-      for (std::size_t i = 0; i < records_.size(); ++i) {
-        out << i << ',' << record_workers_[i] << ',' << records_[i].episode_id << ',' << records_[i].steps << ','
-            << fmt::format("{:.17g}", records_[i].discounted_return) << '\n';
-      }
-      if (!out) throw std::runtime_error(fmt::format("cannot write '{}'", tmp.string()));
+  /// Which worker each recorded episode (row of episodes.csv / curve.csv) came from; after a
+  /// resume the rows of the earlier run (up to the checkpoint) come first.
+  void writeWorkerEpisodesCsv(const std::filesystem::path& path, bool with_resumed_rows) const {
+    std::string csv = "row,worker_id,episode_id,steps,return\n";
+    const std::size_t first_row = with_resumed_rows ? resumed_worker_rows_.size() : 0;
+    if (with_resumed_rows) {
+      for (const std::string& row : resumed_worker_rows_) csv += row + '\n';
     }
-    std::filesystem::rename(tmp, path);
+    for (std::size_t i = 0; i < records_.size(); ++i) {
+      csv += fmt::format("{},{},{},{},{:.17g}\n", first_row + i, record_workers_[i], records_[i].episode_id,
+                         records_[i].steps, records_[i].discounted_return);
+    }
+    deepbin::writeFileAtomically(path, csv);  // (a failed write, e.g. a full disk, throws naming the file)
   }
 
   nlohmann::json healthJson() const {
@@ -929,13 +970,26 @@ class Agent {
     const std::filesystem::path summary_path = dir / (trainer_ ? "train_summary.json" : "summary.json");
     deepbin::writeSummaryJson(summary_path, summary, info);
     deepbin::writeEpisodesCsv(dir / (trainer_ ? "train_episodes.csv" : "episodes.csv"), records_);
-    writeWorkerEpisodesCsv(dir / (trainer_ ? "train_episode_workers.csv" : "episode_workers.csv"));
+    writeWorkerEpisodesCsv(dir / (trainer_ ? "train_episode_workers.csv" : "episode_workers.csv"), false);
     // Per-worker health and the agent's busy time, added to the summary (atomically again).
     nlohmann::json j = nlohmann::json::parse(std::ifstream(summary_path));
     j["workers"] = healthJson();
     j["workers_expected"] = multiWorker() ? options_.workers : 1;
     j["steps_total"] = steps_seen_;        // every completed step, also of unfinished or unrecorded episodes
     j["malformed_messages"] = malformed_messages_;  // rejected by the decoder/validator, never acted on
+    nlohmann::json terminations = nlohmann::json::object();  // recorded episodes by how they ended
+    for (const deepbin::EpisodeRecord& r : records_) {
+      const std::string name = deepbin::toString(r.termination);
+      terminations[name] = terminations.value(name, 0) + 1;
+    }
+    j["terminations"] = terminations;
+    j["physics_failure_transitions_dropped"] = physics_failure_transitions_dropped_;  // training: not learned from
+    if (trainer_) {
+      // Wall time of each save (replay, curve, checkpoint) [s]; the last is the final save.
+      j["checkpoint_write_s"] = checkpoint_write_s_;
+      j["checkpoint_write_s_max"] = checkpoint_write_s_.empty()
+                                        ? 0.0 : *std::max_element(checkpoint_write_s_.begin(), checkpoint_write_s_.end());
+    }
     j["attempts_total"] = attempts_seen_;  // of those, grasp attempts (and oracle removals)
     j["attempts_per_s_total"] = wall_s > 0 ? static_cast<double>(attempts_seen_) / wall_s : 0.0;
     j["agent_busy_s"] = busy_s_;
@@ -944,11 +998,7 @@ class Agent {
     j["forward_passes"] = policy_->forwardPasses();
     j["batched_decisions"] = policy_->batchedDecisions();
     j["largest_batch"] = policy_->largestBatch();
-    {
-      const std::filesystem::path tmp = summary_path.string() + ".tmp";
-      std::ofstream(tmp) << j.dump(2) << '\n';
-      std::filesystem::rename(tmp, summary_path);
-    }
+    deepbin::writeFileAtomically(summary_path, j.dump(2) + '\n');
     logHealth();
     spdlog::info("{} episodes of '{}': mean return {:.3f} +- {:.3f} (95%), {:.2f} episodes/s, {} resends, "
                  "{} no-candidate steps, {} states re-published while waiting for candidates; {} forward passes, "
@@ -989,6 +1039,10 @@ class Agent {
   std::uint64_t malformed_messages_ = 0;  // states, candidates, results that failed decoding or validation
   std::uint64_t warnings_ = 0, resends_ = 0, steps_seen_ = 0, no_candidate_steps_ = 0, states_while_waiting_ = 0;
   std::uint64_t attempts_seen_ = 0;
+  std::uint64_t physics_failure_transitions_dropped_ = 0;  // training: steps the simulator blew up in
+  bool replay_full_logged_ = false;
+  std::vector<double> checkpoint_write_s_;                // training: wall time of each save [s]
+  std::vector<std::string> resumed_worker_rows_;          // curve_workers.csv rows of the run resumed from
   std::int64_t spare_quota_ = 0;  // evaluation: episodes of lost workers, recorded from any other
 };
 
@@ -1042,6 +1096,9 @@ int main(int argc, char** argv) {
       ->check(CLI::PositiveNumber);
   app.add_option("--checkpoint-every", options.checkpoint_every, "training: steps between checkpoints")
       ->check(CLI::PositiveNumber);
+  app.add_option("--replay-capacity", options.replay_capacity, "training: transitions the replay buffer holds "
+                 "(default 100000; a resume keeps the checkpoint's; small for soak tests, so it fills early)")
+      ->check(CLI::PositiveNumber);
   app.add_option("--epsilon-decay-steps", options.epsilon_decay_steps,
                  "training: steps over which epsilon goes 1 -> 0.1 (Table 1: 20000; shorter for short runs)")
       ->check(CLI::NonNegativeNumber);
@@ -1052,6 +1109,10 @@ int main(int argc, char** argv) {
   app.add_option("--config", config_path, "the run's config file (TOML; default: every default): its catalog "
                  "options, gripper and crate (dqn: the catalog's size and hash) and [sim] gamma");
   CLI11_PARSE(app, argc, argv);
+  // Large buffers (a checkpoint's replay image, several MB) from mmap, so their memory goes back
+  // to the system after each save; glibc's dynamic threshold would otherwise keep them in the
+  // heap and the resident size would jump by a replay image for minutes (seen in bench soak).
+  mallopt(M_MMAP_THRESHOLD, 1 << 20);
   // A bad config file stops us before anything starts: its error (file:line:column) and exit code 2.
   deepbin::RunConfig run_config;
   try {
@@ -1094,6 +1155,9 @@ int main(int argc, char** argv) {
                                                   (out / "checkpoint.bin").string(), deepbin::toString(dqn->featureKind()),
                                                   deepbin::toString(dqn->modelKind()), options.features, options.model));
         }
+        if (app.count("--replay-capacity")) {
+          spdlog::warn("--replay-capacity is ignored with --resume: the checkpoint's replay capacity is kept");
+        }
         if (std::filesystem::exists(out / "replay.bin")) dqn->loadReplay((out / "replay.bin").string());
         spdlog::info("resumed from {} at {} steps, {} updates, {} transitions in replay", (out / "checkpoint.bin").string(),
                      dqn->steps(), dqn->updates(), dqn->replay().size());
@@ -1101,6 +1165,7 @@ int main(int argc, char** argv) {
         deepbin::DqnConfig config;
         config.epsilon_decay_steps = options.epsilon_decay_steps;
         config.lr_decay_steps = options.lr_decay_steps;
+        config.replay_capacity = options.replay_capacity;
         dqn = std::make_unique<deepbin::DqnAgent>(config, deepbin::parseFeatureKind(options.features),
                                                   deepbin::parseModelKind(options.model), catalog_size, options.seed);
       }

@@ -52,7 +52,7 @@ class PlannerServer {
                 int catalog_size, std::uint64_t catalog_hash)
       : lcm_(lcm), planner_(planner), mode_(mode), worker_filter_(worker_filter), catalog_hash_(catalog_hash) {
     limits_.catalog_size = catalog_size;
-    lcm_.subscribe(tx::kPileStateChannel, &PlannerServer::onPileState, this);
+    lcm_.subscribe(tx::kPileStateChannel, &PlannerServer::onPileState, this)->setQueueCapacity(tx::kSubscriptionQueueCapacity);
   }
 
   int run() {
@@ -61,7 +61,7 @@ class PlannerServer {
     const double wall_s = std::chrono::duration<double>(Clock::now() - run_started).count();
     std::sort(plan_ms_.begin(), plan_ms_.end());
     const double median_ms = plan_ms_.empty() ? 0.0 : plan_ms_[plan_ms_.size() / 2];
-    spdlog::info("stopping (signal): {} states planned (median {:.3f} ms), {} re-sent states answered from cache",
+    spdlog::info("stopping (signal): {} states planned (median {:.3f} ms of the last ones), {} re-sent states answered from cache",
                  planned_, median_ms, answered_from_cache_);
     for (const auto& [kind, n] : log_.counts()) spdlog::info("{} x {}", n, kind);
     spdlog::info("busy: busy_s={:.3f} wall_s={:.3f} busy_fraction={:.3f} cpu_s={:.3f} states={}", busy_s_, wall_s,
@@ -116,7 +116,13 @@ class PlannerServer {
       }
       const auto started = Clock::now();
       const std::vector<deepbin::Candidate> candidates = planner_.plan(state, mode_);
-      plan_ms_.push_back(std::chrono::duration<double, std::milli>(Clock::now() - started).count());
+      // (The last kPlanTimesKept only: a planner serving for days must not grow with every state.)
+      const double plan_ms = std::chrono::duration<double, std::milli>(Clock::now() - started).count();
+      if (plan_ms_.size() < kPlanTimesKept) {
+        plan_ms_.push_back(plan_ms);
+      } else {
+        plan_ms_[static_cast<std::size_t>(planned_) % kPlanTimesKept] = plan_ms;
+      }
       ++planned_;
       std::vector<tx::PlannedGrasp> planned;
       planned.reserve(candidates.size());
@@ -143,7 +149,8 @@ class PlannerServer {
   tx::ValidationLimits limits_;
   RateLimitedLog log_;
   std::map<int, LastReply> last_reply_;  // per worker
-  std::vector<double> plan_ms_;
+  static constexpr std::size_t kPlanTimesKept = 10000;
+  std::vector<double> plan_ms_;  // planning times [ms] of the last kPlanTimesKept states (for the median)
   double busy_s_ = 0.0;  // wall time in the state handler (decode, plan, publish) [s]
   std::uint64_t planned_ = 0, answered_from_cache_ = 0;
 };

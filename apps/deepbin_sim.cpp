@@ -2,6 +2,7 @@
 // worker, current episode and step) -> step -> STEP_RESULT -> next PILE_STATE; stale,
 // foreign or malformed actions are ignored or rejected, silence re-publishes the state.
 // `--replay LOG` instead re-executes a recorded run and checks it bit for bit (no network).
+// `--inject-explosion EPISODE:STEP` (tests only) makes the physics blow up before that step.
 #include "transport/process_control.hpp"
 #include "catalog/catalog.hpp"
 #include "config/run_catalog.hpp"
@@ -15,6 +16,7 @@
 #include <lcm/lcm-cpp.hpp>
 #include <spdlog/spdlog.h>
 
+#include <algorithm>
 #include <chrono>
 #include <ctime>
 #include <fstream>
@@ -24,6 +26,8 @@
 #include <limits>
 #include <map>
 #include <optional>
+#include <utility>
+#include <vector>
 
 namespace {
 
@@ -48,7 +52,27 @@ struct SimOptions {
   std::string replay_log;          // non-empty: re-execute this log instead of serving
   std::string config_path;         // run config file (TOML); empty: every default
   std::string dump_config_path;    // non-empty: write the effective config here and exit
+  // Fault injection (tests only): (episode id, step index) before whose action the physics is
+  // made to explode; a step that does not simulate (a failed grasp) passes it to the next one.
+  std::vector<std::pair<std::int64_t, int>> inject_explosions;
 };
+
+/// "EPISODE:STEP" (two non-negative integers) of --inject-explosion; throws naming the text.
+std::pair<std::int64_t, int> parseEpisodeStep(const std::string& text) {
+  const auto colon = text.find(':');
+  try {
+    if (colon == std::string::npos) throw std::invalid_argument("no ':'");
+    std::size_t used_episode = 0, used_step = 0;
+    const long long episode = std::stoll(text.substr(0, colon), &used_episode);
+    const int step = std::stoi(text.substr(colon + 1), &used_step);
+    if (used_episode != colon || used_step != text.size() - colon - 1 || episode < 0 || step < 0) {
+      throw std::invalid_argument("not two non-negative integers");
+    }
+    return {episode, step};
+  } catch (const std::exception&) {
+    throw std::invalid_argument("--inject-explosion '" + text + "': expected EPISODE:STEP (non-negative integers)");
+  }
+}
 
 class SimServer {
  public:
@@ -56,7 +80,7 @@ class SimServer {
       : lcm_(lcm), sim_(sim), options_(options), catalog_hash_(catalog_hash),
         pile_seed_(splitmix64(options.seed ^ splitmix64(static_cast<std::uint64_t>(options.worker_id)))) {
     limits_.catalog_size = static_cast<int>(sim.catalog().items.size());
-    lcm_.subscribe(tx::kActionChannel, &SimServer::onAction, this);
+    lcm_.subscribe(tx::kActionChannel, &SimServer::onAction, this)->setQueueCapacity(tx::kSubscriptionQueueCapacity);
   }
 
   int run() {
@@ -153,9 +177,27 @@ class SimServer {
                                                   msg.step_index, state.episode_id, state.step_index));
   }
 
+  /// True when --inject-explosion names this step (or a failed grasp carried it here).
+  bool explosionDue(std::int64_t episode_id, int step_index) {
+    const std::pair<std::int64_t, int> key{episode_id, step_index};
+    if (explosion_carried_ == key) {
+      explosion_carried_.reset();
+      return true;
+    }
+    const auto& wanted = options_.inject_explosions;
+    return std::find(wanted.begin(), wanted.end(), key) != wanted.end();
+  }
+
   void execute(const deepbin::grasp_action_t& msg) {
     const deepbin::GraspAction action = tx::fromMessage(msg, limits_);
     const tx::MessageHeader header{0, options_.worker_id, msg.episode_id, msg.step_index};
+    const bool inject = explosionDue(msg.episode_id, msg.step_index);
+    if (inject) {
+      // A real blow-up: far above the explosion speed, found by the physics' own check.
+      sim_.injectVelocityForTesting(1000.0 * sim_.config().explosion_speed_m_s);
+      spdlog::warn("worker {} episode {} step {}: fault injection: physics made to explode", options_.worker_id,
+                   msg.episode_id, msg.step_index);
+    }
     const auto started = Clock::now();
     deepbin::StepResult result;
     try {
@@ -173,6 +215,14 @@ class SimServer {
     lcm_.publish(tx::kStepResultChannel, &*last_result_);
     if (result.settle.hit_cap) {
       log_.warn("settle hit the cap", fmt::format("episode {} step {}", msg.episode_id, msg.step_index));
+    }
+    if (inject) {
+      if (result.settle.exploded || result.done) {
+        spdlog::warn("worker {} episode {} step {}: fault injection: episode ended ({})", options_.worker_id,
+                     msg.episode_id, msg.step_index, deepbin::toString(result.termination));
+      } else {
+        explosion_carried_ = {msg.episode_id, msg.step_index + 1};  // nothing simulated (failed grasp): next step
+      }
     }
     if (!result.done) {
       publishState();
@@ -197,6 +247,7 @@ class SimServer {
   tx::ValidationLimits limits_;
   RateLimitedLog log_;
   std::optional<deepbin::step_result_t> last_result_;
+  std::optional<std::pair<std::int64_t, int>> explosion_carried_;  // fault injection passed on by a failed grasp
   Clock::time_point last_state_publish_{};
   bool finished_ = false;
   Clock::time_point finished_at_{};
@@ -227,7 +278,17 @@ int main(int argc, char** argv) {
                  "default); options given on the command line (--items) override it");
   app.add_option("--dump-config", options.dump_config_path, "write the effective config (file + command line) as "
                  "TOML to this file and exit");
+  std::vector<std::string> inject_explosion_texts;
+  app.add_option("--inject-explosion", inject_explosion_texts, "FOR TESTS (fault injection): EPISODE:STEP, make the "
+                 "physics explode (every item thrown up at 1000x the explosion speed) just before that step, so the "
+                 "real detection ends the episode with physics_failure; repeatable");
   CLI11_PARSE(app, argc, argv);
+  try {
+    for (const std::string& text : inject_explosion_texts) options.inject_explosions.push_back(parseEpisodeStep(text));
+  } catch (const std::exception& e) {
+    std::cerr << "deepbin_sim: " << e.what() << std::endl;
+    return 2;
+  }
   // A bad config file stops us before anything starts: its error (file:line:column) and exit code 2.
   deepbin::RunConfig run_config;
   try {

@@ -5,6 +5,7 @@
 #include <Eigen/Core>
 
 #include <cstdint>
+#include <algorithm>
 #include <cstring>
 #include <filesystem>
 #include <stdexcept>
@@ -49,6 +50,14 @@ class BlobWriter {
     static_assert(std::is_trivially_copyable_v<T>);
     put<std::uint64_t>(v.size());
     blob_.append(reinterpret_cast<const char*>(v.data()), sizeof(T) * v.size());
+  }
+  /// The first `count` values of `v` (count <= v.size()), with the count first.
+  template <typename T>
+  void putArrayPrefix(const std::vector<T>& v, std::size_t count) {
+    static_assert(std::is_trivially_copyable_v<T>);
+    count = std::min(count, v.size());
+    put<std::uint64_t>(count);
+    blob_.append(reinterpret_cast<const char*>(v.data()), sizeof(T) * count);
   }
   const std::string& blob() const { return blob_; }
 
@@ -98,6 +107,21 @@ class BlobReader {
     }
     need(n * sizeof(T), field);
     v.resize(n);
+    std::memcpy(v.data(), blob_.data() + pos_, n * sizeof(T));
+    pos_ += n * sizeof(T);
+  }
+  /// An array of `prefix_size` or `full_size` values (a prefix written by putArrayPrefix, or
+  /// the whole array) copied over the start of `v`, which is resized to `full_size` (values
+  /// past the prefix keep what `v` held); any other length throws naming the field.
+  template <typename T>
+  void getArrayPrefix(const char* field, std::vector<T>& v, std::size_t prefix_size, std::size_t full_size) {
+    const auto n = get<std::uint64_t>(field);
+    if (n != prefix_size && n != full_size) {
+      throw std::runtime_error(what_ + ": field " + field + " has " + std::to_string(n) + " values, expected " +
+                               std::to_string(prefix_size) + " or " + std::to_string(full_size));
+    }
+    need(n * sizeof(T), field);
+    v.resize(full_size);
     std::memcpy(v.data(), blob_.data() + pos_, n * sizeof(T));
     pos_ += n * sizeof(T);
   }

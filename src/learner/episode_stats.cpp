@@ -3,6 +3,8 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cerrno>
+#include <cstring>
 #include <fstream>
 #include <limits>
 #include <stdexcept>
@@ -180,10 +182,18 @@ void writeFileAtomically(const std::filesystem::path& path, const std::string& c
   const std::filesystem::path tmp = path.string() + fmt::format(".tmp.{}", ::getpid());
   {
     std::ofstream out(tmp, std::ios::binary | std::ios::trunc);
-    if (!out) throw std::runtime_error(fmt::format("cannot open '{}' for writing", tmp.string()));
+    if (!out) {
+      throw std::runtime_error(fmt::format("cannot open '{}' for writing: {}", tmp.string(), std::strerror(errno)));
+    }
     out << contents;
     out.flush();
-    if (!out) throw std::runtime_error(fmt::format("writing '{}' failed", tmp.string()));
+    if (!out) {
+      const std::string cause = std::strerror(errno);
+      out.close();
+      std::error_code ignored;
+      std::filesystem::remove(tmp, ignored);  // never leave a partial file behind; `path` is untouched
+      throw std::runtime_error(fmt::format("writing '{}' failed: {}", tmp.string(), cause));
+    }
   }
   std::error_code ec;
   std::filesystem::rename(tmp, path, ec);

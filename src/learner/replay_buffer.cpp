@@ -211,16 +211,20 @@ void ReplayBuffer::save(const std::filesystem::path& path) const {
   w.put<std::int32_t>(size_);
   w.put<std::int32_t>(next_slot_);
   w.put<std::int64_t>(total_added_);
+  // Slots 0 .. size_ - 1 are the filled ones (the buffer fills from slot 0 and only wraps once
+  // full): only those are written, so a young buffer makes a small file.
+  const std::size_t n = static_cast<std::size_t>(size_);
+  const std::size_t items = static_cast<std::size_t>(config_.max_items);
   for (int k = 0; k < 2; ++k) {
-    w.putArray(item_count_[k]);
-    w.putArray(item_id_[k]);
-    w.putArray(item_pose_[k]);
+    w.putArrayPrefix(item_count_[k], n);
+    w.putArrayPrefix(item_id_[k], n * items);
+    w.putArrayPrefix(item_pose_[k], n * items * 7);
   }
-  w.putArray(action_);
-  w.putArray(reward_);
-  w.putArray(done_);
-  w.putArray(candidate_count_);
-  w.putArray(candidates_);
+  w.putArrayPrefix(action_, n);
+  w.putArrayPrefix(reward_, n);
+  w.putArrayPrefix(done_, n);
+  w.putArrayPrefix(candidate_count_, n);
+  w.putArrayPrefix(candidates_, n * static_cast<std::size_t>(config_.max_candidates));
   writeContainerFile(path, kReplayMagic, kReplayVersion, w.blob());
 }
 
@@ -244,17 +248,20 @@ ReplayBuffer ReplayBuffer::load(const std::filesystem::path& path) {
     throw std::runtime_error(fmt::format("'{}': size {} / next slot {} inconsistent with capacity {}", path.string(),
                                          buffer.size_, buffer.next_slot_, config.capacity));
   }
-  const std::size_t cap = static_cast<std::size_t>(config.capacity);
+  // Files hold the filled slots only (older files: every slot).
+  const std::size_t cap = static_cast<std::size_t>(config.capacity), n = static_cast<std::size_t>(buffer.size_);
+  const std::size_t items = static_cast<std::size_t>(config.max_items);
+  const std::size_t cands = static_cast<std::size_t>(config.max_candidates);
   for (int k = 0; k < 2; ++k) {
-    r.getArray("item_count", buffer.item_count_[k], cap);
-    r.getArray("item_id", buffer.item_id_[k], cap * config.max_items);
-    r.getArray("item_pose", buffer.item_pose_[k], cap * config.max_items * 7);
+    r.getArrayPrefix("item_count", buffer.item_count_[k], n, cap);
+    r.getArrayPrefix("item_id", buffer.item_id_[k], n * items, cap * items);
+    r.getArrayPrefix("item_pose", buffer.item_pose_[k], n * items * 7, cap * items * 7);
   }
-  r.getArray("action", buffer.action_, cap);
-  r.getArray("reward", buffer.reward_, cap);
-  r.getArray("done", buffer.done_, cap);
-  r.getArray("candidate_count", buffer.candidate_count_, cap);
-  r.getArray("candidates", buffer.candidates_, cap * config.max_candidates);
+  r.getArrayPrefix("action", buffer.action_, n, cap);
+  r.getArrayPrefix("reward", buffer.reward_, n, cap);
+  r.getArrayPrefix("done", buffer.done_, n, cap);
+  r.getArrayPrefix("candidate_count", buffer.candidate_count_, n, cap);
+  r.getArrayPrefix("candidates", buffer.candidates_, n * cands, cap * cands);
   if (!r.atEnd()) throw std::runtime_error(fmt::format("'{}': unexpected bytes after the last field", path.string()));
   return buffer;
 }

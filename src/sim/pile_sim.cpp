@@ -12,6 +12,7 @@
 #include <algorithm>
 #include <cmath>
 #include <mutex>
+#include <limits>
 #include <numeric>
 
 namespace deepbin {
@@ -23,6 +24,8 @@ constexpr double kCrateFriction = 0.5;
 constexpr double kFloorCollisionThickness_m = 0.05;
 constexpr int kContactBuffer = 32;
 constexpr double kDropStartGap_m = 0.01;  // a dropped item starts this far above what is under it
+constexpr double kLiftClearance_m = 0.01;       // the lift ends early once the item hangs this far above the rest
+constexpr double kLiftClearInterval_s = 0.02;   //   and has touched nothing for this long
 
 double uniform(std::mt19937_64& rng, double lo, double hi) {
   // Our own mapping (53 random bits), identical on every standard library.
@@ -153,6 +156,7 @@ struct PileSim::World {
   std::vector<std::unique_ptr<GeomInfo>> crate_infos;
   std::vector<PileBody> pile;
   dBodyID lifted = nullptr;                         // kinematic body being removed
+  int lifted_contacts = 0;                          // contacts of the lifted body in the last step
   double step_max_depth_m = 0.0;                    // deepest item contact this step
   bool exploded = false;
 
@@ -296,6 +300,7 @@ struct PileSim::World {
     if (n == 0) return;
     const bool involves_lifted = self->lifted != nullptr && (b1 == self->lifted || b2 == self->lifted);
     if (involves_lifted) {
+      self->lifted_contacts += n;
       // The kinematic lift does not wake what it touches: wake it here.
       if (b1 != nullptr && b1 != self->lifted) dBodyEnable(b1);
       if (b2 != nullptr && b2 != self->lifted) dBodyEnable(b2);
@@ -321,6 +326,7 @@ struct PileSim::World {
   /// One physics step; returns the deepest contact between items or item and crate.
   double physicsStep() {
     step_max_depth_m = 0.0;
+    lifted_contacts = 0;
     dSpaceCollide(top, this, &World::nearCallback);
     dWorldQuickStep(world, config.step_s);
     dJointGroupEmpty(contact_group);
@@ -667,7 +673,9 @@ StepResult PileSim::step(const GraspAction& action) {
     result.removed_ids.push_back(action.item_id);
     result.reward += config_.reward_removed;
     if (!result.settle.exploded) {
-      w.enableAll();
+      // A deleted (stuck) item vanishes from under what rested on it: wake everything. After a
+      // lift, what it moved is awake already and the rest is at rest.
+      if (result.target_was_stuck) w.enableAll();
       const SettleStats after = settle();
       result.settle.sim_s += after.sim_s;
       result.settle.hit_cap = after.hit_cap;
@@ -706,18 +714,27 @@ StepResult PileSim::step(const GraspAction& action) {
 void PileSim::liftOut(std::size_t slot, SettleStats& stats) {
   World& w = *world_;
   dBodyID body = w.pile[slot].body;
-  w.enableAll();
+  // Only what the lift touches wakes up (nearCallback), and what that touches (ODE's islands);
+  // the rest of the pile stays asleep.
+  dBodyEnable(body);
   dBodySetKinematic(body);
   w.lifted = body;
   const double distance = std::max(0.0, config_.lift_height_m - w.position(slot).z());
   const int lift_steps = static_cast<int>(std::ceil(distance / (config_.lift_speed_m_s * config_.step_s)));
+  const int clear_steps_to_stop = std::max(1, static_cast<int>(std::lround(kLiftClearInterval_s / config_.step_s)));
+  int clear_steps = 0;
   for (int step = 0; step < lift_steps; ++step) {
     dBodySetLinearVel(body, 0, 0, config_.lift_speed_m_s);
     dBodySetAngularVel(body, 0, 0, 0);
     stats.max_penetration_m = std::max(stats.max_penetration_m, w.physicsStep());
     stats.sim_s += config_.step_s;
+    double others_top_z = -std::numeric_limits<double>::infinity();
+    std::size_t lifted_slot = 0;
     for (std::size_t i = w.pile.size(); i-- > 0;) {
-      if (w.pile[i].body == body) continue;
+      if (w.pile[i].body == body) {
+        lifted_slot = i;
+        continue;
+      }
       if (!w.bodyIsSane(i)) {
         stats.exploded = true;
         w.lifted = nullptr;
@@ -726,8 +743,19 @@ void PileSim::liftOut(std::size_t slot, SettleStats& stats) {
       if (w.isGone(i)) {
         fell_out_during_settle_.push_back(w.pile[i].item_id);
         w.removeSlot(i);
+        continue;
+      }
+      others_top_z = std::max(others_top_z, w.bounds(i).max().z());
+    }
+    if (lifted_slot >= w.pile.size() || w.pile[lifted_slot].body != body) {
+      for (lifted_slot = 0; lifted_slot < w.pile.size() && w.pile[lifted_slot].body != body; ++lifted_slot) {
       }
     }
+    // Once the item has touched nothing for a while and hangs above everything else, the rest
+    // of the lift cannot change the pile (nothing rides on it, nothing is above it): stop.
+    const bool clear = w.lifted_contacts == 0 && w.bounds(lifted_slot).min().z() > others_top_z + kLiftClearance_m;
+    clear_steps = clear ? clear_steps + 1 : 0;
+    if (clear_steps >= clear_steps_to_stop) break;
   }
   w.lifted = nullptr;
 }

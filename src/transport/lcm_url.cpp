@@ -2,6 +2,7 @@
 #include "transport/lcm_url.hpp"
 
 #include <cstdlib>
+#include <optional>
 
 #include <fmt/format.h>
 
@@ -32,7 +33,27 @@ bool isMulticastProvider(const std::string& provider) {
   return provider == "udpm" || provider == "mpudpm";
 }
 
+/// The value of option `name` in the options part of a URL, if present.
+std::optional<std::string> urlOption(const std::string& options, const std::string& name) {
+  std::size_t start = 0;
+  while (!options.empty() && start <= options.size()) {
+    const auto end = options.find('&', start);
+    const std::string option = options.substr(start, end == std::string::npos ? std::string::npos : end - start);
+    const auto eq = option.find('=');
+    if (option.substr(0, eq) == name) return eq == std::string::npos ? std::string() : option.substr(eq + 1);
+    if (end == std::string::npos) break;
+    start = end + 1;
+  }
+  return std::nullopt;
+}
+
 }  // namespace
+
+std::string withDefaultReceiveBuffer(const std::string& url, int bytes) {
+  const UrlParts parts = splitUrl(url);
+  if (!isMulticastProvider(parts.provider) || urlOption(parts.options, "recv_buf_size")) return url;
+  return url + (url.find('?') == std::string::npos ? "?" : "&") + "recv_buf_size=" + std::to_string(bytes);
+}
 
 int udpmTtl(const std::string& url) {
   const UrlParts parts = splitUrl(url);
@@ -97,6 +118,7 @@ ResolvedLcmUrl resolveLcmUrl(const std::string& cli_url, const char* env_url, bo
     resolved = {kLcmDefaultUrl, "default"};
   }
   checkUrlStaysOnHost(resolved.url, allow_off_host);
+  resolved.url = withDefaultReceiveBuffer(resolved.url);
   return resolved;
 }
 

@@ -22,8 +22,19 @@ struct ResolvedLcmUrl {
   std::string source;  // "--lcm-url", "LCM_DEFAULT_URL" or "default"
 };
 
+/// Socket receive buffer a udpm URL gets when it names none [bytes]. The kernel's default
+/// (~208 KiB, a few hundred small datagrams) overflows under a junk flood while a process
+/// is busy stepping or learning, and real messages are then lost; the kernel caps the value
+/// at net.core.rmem_max.
+inline constexpr int kDefaultUdpmReceiveBufferBytes = 4 * 1024 * 1024;
+
+/// `url` with `recv_buf_size=bytes` added when it is udpm/mpudpm and has no recv_buf_size
+/// option; any other URL unchanged.
+std::string withDefaultReceiveBuffer(const std::string& url, int bytes = kDefaultUdpmReceiveBufferBytes);
+
 /// Picks `cli_url` when non-empty, else `env_url` when non-null and non-empty, else
-/// kLcmDefaultUrl, then checks it with checkUrlStaysOnHost.
+/// kLcmDefaultUrl, checks it with checkUrlStaysOnHost and adds the default receive buffer
+/// (withDefaultReceiveBuffer).
 ResolvedLcmUrl resolveLcmUrl(const std::string& cli_url, const char* env_url,
                              bool allow_off_host = false);
 /// Same, reading LCM_DEFAULT_URL from the environment.

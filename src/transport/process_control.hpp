@@ -8,6 +8,12 @@
 
 namespace deepbin::transport {
 
+/// Messages LCM may queue for one subscription before it drops new ones. LCM's default (30)
+/// fills within ~10 ms under a junk flood while a process is busy (a step, a reset, a
+/// learning update, a checkpoint write), and then real messages are lost and only re-sends
+/// recover them. Bounded: a stalled process holds at most this many per channel.
+inline constexpr int kSubscriptionQueueCapacity = 20000;
+
 /// Installs SIGINT and SIGTERM handlers that set the flag stopRequested() reads.
 void installStopSignalHandlers();
 /// True once SIGINT or SIGTERM has arrived (async-signal-safe flag).

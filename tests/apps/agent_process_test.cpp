@@ -3,6 +3,7 @@
 // The agent's protocol against a scripted simulator, and through a lossy relay. Also: an
 // agent that never hears a simulator fails with a clear error and a non-zero exit.
 #include "apps/process_harness.hpp"
+#include "transport/lcm_url.hpp"
 #include "transport/messages.hpp"
 
 #include <gtest/gtest.h>
@@ -57,7 +58,7 @@ TEST(AgentProcess, OracleEpisodesAgainstARealSimulator) {
   const nlohmann::json s = nlohmann::json::parse(readFile(out + "/summary.json"));
   EXPECT_EQ(s["policy"], "highest");
   EXPECT_EQ(s["episodes"], 3);
-  EXPECT_EQ(s["lcm_url"], url);
+  EXPECT_EQ(s["lcm_url"], deepbin::transport::withDefaultReceiveBuffer(url));  // the URL opened
   EXPECT_EQ(s["seed"], 4);
   EXPECT_EQ(s["catalog_hash"].get<std::string>().size(), 16u);
   // At most 5 items: each is removed (+1) or falls out (-10).

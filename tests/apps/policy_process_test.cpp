@@ -2,6 +2,7 @@
 // deepbin_planner + deepbin_agent (greedy) for 2 episodes on an isolated LCM port, and
 // deepbin_compare's statistics on evaluation folders with known values.
 #include "apps/process_harness.hpp"
+#include "transport/lcm_url.hpp"
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
 
@@ -54,7 +55,7 @@ TEST(PolicyProcess, GreedyWithPlannerRunsTwoEpisodes) {
   EXPECT_EQ(s["policy"], "greedy");
   EXPECT_EQ(s["episodes"], 2);
   EXPECT_EQ(s["seed"], 3);
-  EXPECT_EQ(s["lcm_url"], url);
+  EXPECT_EQ(s["lcm_url"], deepbin::transport::withDefaultReceiveBuffer(url));  // the URL opened
   EXPECT_EQ(s["catalog_hash"].get<std::string>().size(), 16u);
   const double removed = s["removed_per_episode"], extraneous = s["extraneous_per_episode"];
   EXPECT_LE(removed + extraneous, 6.0 + 1e-12);  // 6 items per pile at most

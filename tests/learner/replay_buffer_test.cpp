@@ -157,6 +157,32 @@ TEST(Replay, SaveAndLoadRoundTrip) {
   std::filesystem::remove(path);
 }
 
+TEST(Replay, APartlyFilledBufferSavesOnlyItsTransitions) {
+  ReplayBuffer young(ReplayConfig{1000, 10, 16});
+  for (int i = 0; i < 3; ++i) young.add(makeTransition(i, 4, 3));
+  ReplayBuffer full_size(ReplayConfig{1000, 10, 16});
+  for (int i = 0; i < 1000; ++i) full_size.add(makeTransition(i, 4, 3));
+  const auto young_path = tempPath("young.bin"), full_path = tempPath("full.bin");
+  young.save(young_path);
+  full_size.save(full_path);
+  // 3 of 1000 slots: well under 1% of the full file.
+  EXPECT_LT(std::filesystem::file_size(young_path) * 100, std::filesystem::file_size(full_path));
+  ReplayBuffer loaded = ReplayBuffer::load(young_path);
+  ASSERT_EQ(loaded.size(), 3);
+  for (int slot = 0; slot < 3; ++slot) {
+    EXPECT_EQ(loaded.reward(slot), young.reward(slot));
+    EXPECT_EQ(loaded.get(slot).next_candidates.size(), 3u);
+  }
+  // It goes on filling like the original: the same transitions in the same slots.
+  for (int i = 3; i < 8; ++i) {
+    loaded.add(makeTransition(i, 4, 3));
+    young.add(makeTransition(i, 4, 3));
+  }
+  for (int slot = 0; slot < 8; ++slot) EXPECT_EQ(loaded.reward(slot), young.reward(slot));
+  std::filesystem::remove(young_path);
+  std::filesystem::remove(full_path);
+}
+
 // Welch's t-test on the first example of the Wikipedia article "Welch's t-test"
 // (t = -2.46, dof = 24.99, two-sided p = 0.021); the values below were computed from the
 // samples by hand (exact t and dof; p by Simpson integration of the t density).

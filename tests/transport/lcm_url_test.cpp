@@ -8,7 +8,7 @@ namespace {
 
 TEST(LcmUrl, CommandLineWinsOverEnvironmentAndDefault) {
   const ResolvedLcmUrl r = resolveLcmUrl("udpm://239.255.76.67:7100?ttl=0", "udpm://239.255.76.67:7200?ttl=0");
-  EXPECT_EQ(r.url, "udpm://239.255.76.67:7100?ttl=0");
+  EXPECT_EQ(r.url, "udpm://239.255.76.67:7100?ttl=0&recv_buf_size=4194304");
   EXPECT_EQ(r.source, "--lcm-url");
 }
 
@@ -19,8 +19,23 @@ TEST(LcmUrl, EnvironmentWinsOverDefault) {
 }
 
 TEST(LcmUrl, EmptyEnvironmentFallsBackToLcmDefault) {
-  EXPECT_EQ(resolveLcmUrl("", nullptr).url, "udpm://239.255.76.67:7667?ttl=0");
+  EXPECT_EQ(resolveLcmUrl("", nullptr).url, "udpm://239.255.76.67:7667?ttl=0&recv_buf_size=4194304");
   EXPECT_EQ(resolveLcmUrl("", "").source, "default");
+}
+
+// udpm URLs get a large socket receive buffer unless they name one; other providers are
+// left alone (a flood of junk must not overflow the kernel's small default buffer).
+TEST(LcmUrl, UdpmGetsADefaultReceiveBufferUnlessItNamesOne) {
+  EXPECT_EQ(withDefaultReceiveBuffer("udpm://239.255.76.67:7667", 1000), "udpm://239.255.76.67:7667?recv_buf_size=1000");
+  EXPECT_EQ(withDefaultReceiveBuffer("udpm://239.255.76.67:7667?ttl=0", 1000),
+            "udpm://239.255.76.67:7667?ttl=0&recv_buf_size=1000");
+  EXPECT_EQ(withDefaultReceiveBuffer("udpm://239.255.76.67:7667?recv_buf_size=65536&ttl=0", 1000),
+            "udpm://239.255.76.67:7667?recv_buf_size=65536&ttl=0");
+  EXPECT_EQ(withDefaultReceiveBuffer("udpm://239.255.76.67:7667?ttl=0&recv_buf_size=65536", 1000),
+            "udpm://239.255.76.67:7667?ttl=0&recv_buf_size=65536");
+  EXPECT_EQ(withDefaultReceiveBuffer("memq://", 1000), "memq://");
+  EXPECT_EQ(withDefaultReceiveBuffer("tcpq://127.0.0.1:7700", 1000), "tcpq://127.0.0.1:7700");
+  EXPECT_EQ(resolveLcmUrl("", "memq://").url, "memq://");
 }
 
 TEST(LcmUrl, TtlParsing) {
