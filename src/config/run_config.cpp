@@ -2,6 +2,7 @@
 // top-level load (syntax errors located, unknown tables refused) and the full dump.
 #include "config/run_config.hpp"
 
+#include "config/learner_table.hpp"
 #include "config/toml_table.hpp"
 
 #include <fmt/format.h>
@@ -241,6 +242,7 @@ void readAllTables(TableReader& root, RunConfig& config) {
   { TableReader t = topTable(root, "grasps"); readGrasps(t, config.grasps); }
   { TableReader t = topTable(root, "planner"); readPlanner(t, config.planner); }
   { TableReader t = topTable(root, "catalog"); readCatalog(t, config.catalog); }
+  { TableReader t = topTable(root, "learner"); readLearner(t, config.learner); }
 }
 std::string writeAllTables(const RunConfig& config) {
   std::string out;
@@ -254,6 +256,7 @@ std::string writeAllTables(const RunConfig& config) {
   table("grasps", writeGrasps, config.grasps);
   table("planner", writePlanner, config.planner);
   table("catalog", writeCatalog, config.catalog);
+  table("learner", writeLearner, config.learner);
   return out;
 }
 

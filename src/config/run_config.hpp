@@ -5,6 +5,7 @@
 #include "catalog/catalog.hpp"
 #include "graspdb/grasp_database.hpp"
 #include "gripper/gripper.hpp"
+#include "learner/dqn_agent.hpp"
 #include "planner/candidate_planner.hpp"
 #include "sim/sim_config.hpp"
 
@@ -29,12 +30,20 @@ class ConfigError : public std::runtime_error {
 ///   [planner] (PlannerConfig), [planner.check] (GripperCheckConfig), [catalog] (ImportOptions).
 /// Extension point: a new table is a member here plus a read and a write function in
 /// run_config.cpp (see the comment above readAllTables there) using config/toml_table.hpp.
+/// [learner]: the DQN's settings (seed Table 1 defaults) and the learning curve's window.
+/// DqnConfig::gamma is not read here: the agent takes [sim] gamma.
+struct LearnerSettings {
+  DqnConfig dqn;
+  int running_average_episodes = 250;  // Table 1: running average over 250 episodes
+};
+
 struct RunConfig {
   SimConfig sim;
   ParallelJawGripper gripper;
   GraspSamplingParams grasps;
   PlannerConfig planner;
   ImportOptions catalog;
+  LearnerSettings learner;
 };
 
 /// Config files larger than this are refused before parsing.

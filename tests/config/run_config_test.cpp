@@ -58,9 +58,15 @@ void expectSame(const RunConfig& a, const RunConfig& b) {
   SAME(planner.check.approach_distance_m); SAME(planner.check.pregrasp_clearance_m);
   SAME(planner.check.retry_fully_open); SAME(planner.check.check_crate);
   SAME(catalog.scale); SAME(catalog.density_kg_m3); SAME(catalog.max_triangles); SAME(catalog.allow_non_manifold);
+  SAME(learner.dqn.batch_size); SAME(learner.dqn.replay_capacity); SAME(learner.dqn.target_update_every);
+  SAME(learner.dqn.learn_every); SAME(learner.dqn.learning_starts); SAME(learner.dqn.learning_rate_start);
+  SAME(learner.dqn.learning_rate_end); SAME(learner.dqn.lr_decay_steps); SAME(learner.dqn.epsilon_start);
+  SAME(learner.dqn.epsilon_end); SAME(learner.dqn.epsilon_decay_steps); SAME(learner.dqn.loss);
+  SAME(learner.dqn.optimizer.kind); SAME(learner.dqn.huber_delta); SAME(learner.dqn.double_dqn);
+  SAME(learner.dqn.hidden1); SAME(learner.dqn.hidden2); SAME(learner.running_average_episodes);
 #undef SAME
 }
-constexpr int kFieldCount = 2 + 31 + 7 + 3 + 7 + 6 + 6 + 4;
+constexpr int kFieldCount = 2 + 31 + 7 + 3 + 7 + 6 + 6 + 4 + 18;
 
 /// Every field moved off its default to another valid value (awkward decimals on purpose).
 RunConfig everyFieldChanged() {
@@ -90,6 +96,12 @@ RunConfig everyFieldChanged() {
   q.check.retry_fully_open = false; q.check.check_crate = false;
   c.catalog.scale = 0.015; c.catalog.density_kg_m3 = 650.0; c.catalog.max_triangles = 12345;
   c.catalog.allow_non_manifold = true;
+  DqnConfig& d = c.learner.dqn;
+  d.batch_size = 32; d.replay_capacity = 5000; d.target_update_every = 500; d.learn_every = 2; d.learning_starts = 300;
+  d.learning_rate_start = 0.003; d.learning_rate_end = 0.0001; d.lr_decay_steps = 30000; d.epsilon_start = 0.9;
+  d.epsilon_end = 0.05; d.epsilon_decay_steps = 15000; d.loss = LossKind::Mse; d.optimizer.kind = OptimizerKind::Sgd;
+  d.huber_delta = 2.0; d.double_dqn = true; d.hidden1 = 64; d.hidden2 = 8;
+  c.learner.running_average_episodes = 100;
   return c;
 }
 
@@ -170,8 +182,13 @@ TEST(RunConfigErrors, UnknownKeysAndTablesAreNamedWithTheirPlace) {
             "solver_iterations, step_s, stuck_penetration_m, surface_layer_m)");
   const std::string nested = parseError("[sim.crate]\ninner_size_m = 0.2\n  depth_m = 1\n");
   EXPECT_CONTAINS(nested, "run.toml:3:3: [sim.crate] depth_m = 1: unknown key (known keys: inner_size_m, wall_m)");
-  EXPECT_CONTAINS(parseError("[learner]\nbatch = 50\n"),
-                  "run.toml:1:2: learner = {...}: unknown table (known tables: catalog, grasps, gripper, planner, sim)");
+  EXPECT_CONTAINS(parseError("[learners]\nbatch = 50\n"),
+                  "run.toml:1:2: learners = {...}: unknown table (known tables: catalog, grasps, gripper, learner, planner, "
+                  "sim)");
+  EXPECT_CONTAINS(parseError("[learner]\nbatch = 50\n"), "run.toml:2:1: [learner] batch = 50: unknown key");
+  EXPECT_CONTAINS(parseError("[learner]\nloss = \"l1\"\n"), "run.toml:2:1: [learner] loss = 'l1'");
+  EXPECT_CONTAINS(parseError("[learner]\nloss = \"l1\"\n"), "expected 'huber' or 'mse'");
+  EXPECT_CONTAINS(parseError("[learner]\nbatch_size = 0\n"), "run.toml:2:1: [learner] batch_size = 0");
   EXPECT_CONTAINS(parseError("seed = 3\n"), "run.toml:1:1: seed = 3: unknown table");
   EXPECT_CONTAINS(parseError("[planner.check]\nclearance = 0.1\n"), "[planner.check] clearance = 0.1: unknown key");
 }
