@@ -133,6 +133,10 @@ class PlannerServer {
       const tx::MessageHeader header{tx::nowUtime(), msg.worker_id, msg.episode_id, msg.step_index};
       LastReply reply{msg.episode_id, msg.step_index, seed, tx::toMessage(planned, header)};
       lcm_.publish(tx::kCandidatesChannel, &reply.reply);
+      if (last_reply_.size() >= kRepliesKept && last_reply_.find(msg.worker_id) == last_reply_.end()) {
+        // (junk worker ids must not grow the cache without bound: forget the lowest id's reply)
+        last_reply_.erase(last_reply_.begin());
+      }
       last_reply_[msg.worker_id] = std::move(reply);
     } catch (const std::exception& e) {
       log_.warn("pile state rejected",
@@ -148,7 +152,8 @@ class PlannerServer {
   std::uint64_t catalog_hash_;
   tx::ValidationLimits limits_;
   RateLimitedLog log_;
-  std::map<int, LastReply> last_reply_;  // per worker
+  std::map<int, LastReply> last_reply_;  // per worker, at most kRepliesKept workers
+  static constexpr std::size_t kRepliesKept = 1024;
   static constexpr std::size_t kPlanTimesKept = 10000;
   std::vector<double> plan_ms_;  // planning times [ms] of the last kPlanTimesKept states (for the median)
   double busy_s_ = 0.0;  // wall time in the state handler (decode, plan, publish) [s]

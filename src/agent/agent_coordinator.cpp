@@ -22,15 +22,20 @@ AgentCoordinator::AgentCoordinator(const AgentOptions& options, std::string lcm_
     : options_(options), lcm_url_(std::move(lcm_url)), policy_(std::move(policy)), send_(std::move(send)),
       trainer_(trainer), expected_catalog_hash_(expected_catalog_hash), now_(std::move(now)),
       curve_(options.running_average_episodes) {
+  const std::filesystem::path dir(options_.out_dir);
   if (trainer_) {
     options_.episodes = INT_MAX;  // training runs by steps
-    const std::filesystem::path dir(options_.out_dir);
     if (options_.resume) {
       reloadCurve(dir / "curve.csv", trainer_->steps(), curve_);
-      resumed_worker_rows_ = reloadWorkerRows(dir / "curve_workers.csv", curve_.rows().size());
+      worker_rows_written_ = worker_rows_total_ =
+          countWorkerRows(dir / "curve_workers.csv", static_cast<std::size_t>(curve_.episodes()));
     }
     last_checkpoint_steps_ = trainer_->steps();
   }
+  episodes_csv_ = std::make_unique<StreamedCsvFile>(dir / (trainer_ ? "train_episodes.csv" : "episodes.csv"),
+                                                    episodesCsvHeader());
+  episode_workers_csv_ = std::make_unique<StreamedCsvFile>(
+      dir / (trainer_ ? "train_episode_workers.csv" : "episode_workers.csv"), workerEpisodesCsvHeader());
 }
 
 void AgentCoordinator::start() {
@@ -40,7 +45,7 @@ void AgentCoordinator::start() {
 }
 
 bool AgentCoordinator::finished() const {
-  return static_cast<int>(records_.size()) >= options_.episodes ||
+  return totals_.episodes() >= options_.episodes ||
          (trainer_ && trainer_->steps() >= options_.train_steps) ||
          (options_.max_wall_s > 0 && catalog_known_ && now_() - first_state_at_ > seconds(options_.max_wall_s));
 }
@@ -66,7 +71,7 @@ std::optional<int> AgentCoordinator::tick() {
   }
   if (seen_any_state_ && now - last_progress_ > seconds(options_.stall_timeout_s)) {
     spdlog::error("no progress for {} s ({}, {} of {} episodes done{})", options_.stall_timeout_s, workerWords(),
-                  records_.size(), options_.episodes, anyWaitingForCandidates() ? ", waiting for candidates" : "");
+                  totals_.episodes(), options_.episodes, anyWaitingForCandidates() ? ", waiting for candidates" : "");
     return 4;
   }
   for (auto& [id, w] : workers_) {
@@ -126,6 +131,13 @@ WorkerSession* AgentCoordinator::session(int id) {
   if (!multiWorker() && id != options_.worker_id) return nullptr;  // another simulator's
   auto found = workers_.find(id);
   if (found == workers_.end()) {
+    // Sessions are bounded: junk worker ids (a flood) must not grow memory without limit.
+    const std::size_t max_sessions = std::max<std::size_t>(64, 4 * static_cast<std::size_t>(options_.workers));
+    if (workers_.size() >= max_sessions) {
+      warnRateLimited(fmt::format("worker {}: ignored, already {} workers known (at most {})", id, workers_.size(),
+                                  max_sessions));
+      return nullptr;
+    }
     WorkerSession w;
     w.worker_id = id;
     w.first_seen = w.last_seen = now_();
@@ -437,21 +449,31 @@ void AgentCoordinator::onStepResult(int worker_id, StepKey key, const StepResult
       ++w.episodes;
       const double wall_s = std::chrono::duration<double>(now_() - w.episode_started_at).count();
       const bool own_share = w.recorded < quota(w.worker_id);
-      if ((own_share || (spare_quota_ > 0 && w.healthy)) && static_cast<int>(records_.size()) < options_.episodes) {
+      if ((own_share || (spare_quota_ > 0 && w.healthy)) && totals_.episodes() < options_.episodes) {
         if (!own_share) {
           --spare_quota_;
           if (w.quota_cap) ++*w.quota_cap;  // (a spare episode, not its own share)
         }
         ++w.recorded;
-        records_.push_back(w.episode->record(wall_s));
-        record_workers_.push_back(w.worker_id);
+        const EpisodeRecord record = w.episode->record(wall_s);
+        // Streamed to the files and the running summary, only the latest few kept in memory.
+        episode_workers_csv_->append(
+            workerEpisodeRow(static_cast<std::size_t>(totals_.episodes()), w.worker_id, record));
+        episodes_csv_->append(episodesCsvRow(record));
+        totals_.add(record);
+        recent_records_.push_back(record);
+        recent_workers_.push_back(w.worker_id);
+        while (recent_records_.size() > kKeptRecords) {
+          recent_records_.pop_front();
+          recent_workers_.pop_front();
+        }
         spdlog::info("worker {} episode {}: {} steps, return {:.3f}, {} ({} done)", w.worker_id, key.first,
-                     records_.back().steps, records_.back().discounted_return, toString(result.termination),
-                     records_.size());
+                     record.steps, record.discounted_return, toString(result.termination), totals_.episodes());
         if (trainer_) {
-          const double average = curve_.addEpisode(trainer_->steps(), records_.back().discounted_return,
+          pending_worker_rows_ += workerEpisodeRow(worker_rows_total_++, w.worker_id, record);
+          const double average = curve_.addEpisode(trainer_->steps(), record.discounted_return,
                                                    trainer_->epsilon(), trainer_->lastLoss());
-          if (curve_.rows().size() % 50 == 0) {
+          if (curve_.episodes() % 50 == 0) {
             spdlog::info("training: {} steps, {} updates, epsilon {:.3f}, loss {:.4f}, running average {:.3f}",
                          trainer_->steps(), trainer_->updates(), trainer_->epsilon(), trainer_->lastLoss(), average);
           }
@@ -509,21 +531,19 @@ void AgentCoordinator::saveTraining() {
   const auto started = now_();
   trainer_->saveReplay((dir / "replay.bin").string());
   curve_.writeCsv(dir / "curve.csv");
-  writeWorkerEpisodesCsv(dir / "curve_workers.csv", /*with_resumed_rows=*/true);
+  // Which worker each curve row came from; after a resume the kept rows of the earlier run come
+  // first (copied from the file; rows there beyond them, of a save whose checkpoint never landed, cut).
+  // (a failed write, e.g. a full disk, throws naming the file)
+  rewriteCsvKeepingRows(dir / "curve_workers.csv", workerEpisodesCsvHeader(), worker_rows_written_,
+                        pending_worker_rows_);
+  worker_rows_written_ = worker_rows_total_;
+  pending_worker_rows_.clear();
   trainer_->saveCheckpoint((dir / "checkpoint.bin").string());
   last_checkpoint_steps_ = trainer_->steps();
   const double write_s = std::chrono::duration<double>(now_() - started).count();
   checkpoint_write_s_.push_back(write_s);
   spdlog::info("checkpoint at {} steps ({} updates) in {:.3f} s (replay {} transitions): {}", trainer_->steps(),
                trainer_->updates(), write_s, trainer_->replay().size(), (dir / "checkpoint.bin").string());
-}
-
-/// Which worker each recorded episode (row of episodes.csv / curve.csv) came from; after a
-/// resume the rows of the earlier run (up to the checkpoint) come first.
-void AgentCoordinator::writeWorkerEpisodesCsv(const std::filesystem::path& path, bool with_resumed_rows) const {
-  // (a failed write, e.g. a full disk, throws naming the file)
-  writeFileAtomically(path, workerEpisodesCsv(with_resumed_rows ? resumed_worker_rows_ : std::vector<std::string>{},
-                                              records_, record_workers_));
 }
 
 nlohmann::json AgentCoordinator::healthJson() const {
@@ -572,12 +592,12 @@ void AgentCoordinator::writeOutputs(double wall_s, double process_wall_s) {
   info.catalog_hash = catalog_hash_;
   info.worker_id = multiWorker() ? -1 : options_.worker_id;
   info.gamma = options_.gamma;
-  const EvaluationSummary summary = summarize(records_, wall_s);
+  const EvaluationSummary summary = totals_.summary(wall_s);
   // A training run's episodes are not an evaluation: other names, so `compare` skips them.
   const std::filesystem::path summary_path = dir / (trainer_ ? "train_summary.json" : "summary.json");
   writeSummaryJson(summary_path, summary, info);
-  writeEpisodesCsv(dir / (trainer_ ? "train_episodes.csv" : "episodes.csv"), records_);
-  writeWorkerEpisodesCsv(dir / (trainer_ ? "train_episode_workers.csv" : "episode_workers.csv"), false);
+  episodes_csv_->commit();
+  episode_workers_csv_->commit();
   // Per-worker health and the agent's busy time, added to the summary (atomically again).
   nlohmann::json j = nlohmann::json::parse(std::ifstream(summary_path));
   j["workers"] = healthJson();
@@ -585,10 +605,7 @@ void AgentCoordinator::writeOutputs(double wall_s, double process_wall_s) {
   j["steps_total"] = steps_seen_;        // every completed step, also of unfinished or unrecorded episodes
   j["malformed_messages"] = malformed_messages_;  // rejected by the decoder/validator, never acted on
   nlohmann::json terminations = nlohmann::json::object();  // recorded episodes by how they ended
-  for (const EpisodeRecord& r : records_) {
-    const std::string name = toString(r.termination);
-    terminations[name] = terminations.value(name, 0) + 1;
-  }
+  for (const auto& [name, count] : totals_.terminations()) terminations[name] = count;
   j["terminations"] = terminations;
   j["physics_failure_transitions_dropped"] = physics_failure_transitions_dropped_;  // training: not learned from
   if (trainer_) {

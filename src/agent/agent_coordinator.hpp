@@ -15,6 +15,7 @@
 #include <nlohmann/json_fwd.hpp>
 
 #include <cstdint>
+#include <deque>
 #include <filesystem>
 #include <functional>
 #include <map>
@@ -77,12 +78,16 @@ class AgentCoordinator {
   void finish();
 
   // For the log and tests.
-  std::size_t recordedEpisodes() const { return records_.size(); }
+  std::size_t recordedEpisodes() const { return static_cast<std::size_t>(totals_.episodes()); }
   int episodesWanted() const { return options_.episodes; }
   const std::map<int, WorkerSession>& workers() const { return workers_; }
-  const std::vector<EpisodeRecord>& records() const { return records_; }
-  const std::vector<int>& recordWorkers() const { return record_workers_; }
+  /// The latest recorded episodes (at most kKeptRecords; every record went to episodes.csv as it
+  /// happened, and into the running summary) and the worker of each.
+  const std::deque<EpisodeRecord>& records() const { return recent_records_; }
+  const std::deque<int>& recordWorkers() const { return recent_workers_; }
   const LearningCurve& curve() const { return curve_; }
+  /// How many records records() holds at most: memory stays bounded over long runs.
+  static constexpr std::size_t kKeptRecords = 256;
 
  private:
   static std::chrono::duration<double> seconds(double s) { return std::chrono::duration<double>(s); }
@@ -99,7 +104,6 @@ class AgentCoordinator {
   void completeOpenTransition(WorkerSession& w, const PileState& state, const std::vector<PlannedCandidate>& candidates);
   void observe(WorkerSession& w, bool has_next, const PileState& next_state, std::vector<ActionFeatures> next);
   void saveTraining();
-  void writeWorkerEpisodesCsv(const std::filesystem::path& path, bool with_resumed_rows) const;
   nlohmann::json healthJson() const;
   void logHealth() const;
   void writeOutputs(double wall_s, double process_wall_s);
@@ -123,8 +127,15 @@ class AgentCoordinator {
   std::uint64_t catalog_hash_ = 0;
   std::optional<Clock::time_point> first_wait_;  // first wait for candidates
   Clock::time_point started_{}, first_state_at_{}, last_progress_{}, last_health_log_{};
-  std::vector<EpisodeRecord> records_;
-  std::vector<int> record_workers_;  // worker of each record
+  EpisodeTotals totals_;                      // running summary of every recorded episode
+  std::deque<EpisodeRecord> recent_records_;  // the latest kKeptRecords records
+  std::deque<int> recent_workers_;            // worker of each of those
+  std::unique_ptr<StreamedCsvFile> episodes_csv_;         // (train_)episodes.csv, a row per record as it happens
+  std::unique_ptr<StreamedCsvFile> episode_workers_csv_;  // (train_)episode_workers.csv, likewise
+  // curve_workers.csv (training): its first worker_rows_written_ rows are on disk (a resume's kept
+  // rows and every save's); the rows recorded since the last save wait in pending_worker_rows_.
+  std::size_t worker_rows_written_ = 0, worker_rows_total_ = 0;
+  std::string pending_worker_rows_;
   double busy_s_ = 0.0;              // time in handlers, decisions and learning [s]
   std::uint64_t malformed_messages_ = 0;  // states, candidates, results that failed decoding or validation
   std::uint64_t warnings_ = 0, resends_ = 0, steps_seen_ = 0, no_candidate_steps_ = 0, states_while_waiting_ = 0;
@@ -132,7 +143,6 @@ class AgentCoordinator {
   std::uint64_t physics_failure_transitions_dropped_ = 0;  // training: steps the simulator blew up in
   bool replay_full_logged_ = false;
   std::vector<double> checkpoint_write_s_;                // training: wall time of each save [s]
-  std::vector<std::string> resumed_worker_rows_;          // curve_workers.csv rows of the run resumed from
   std::int64_t spare_quota_ = 0;  // evaluation: episodes of lost workers, recorded from any other
 };
 

@@ -33,7 +33,17 @@ Choice CandidateBaselinePolicy::choose(const PileState& state, const std::vector
   std::vector<GraspAction> actions;
   actions.reserve(candidates.size());
   for (const PlannedCandidate& c : candidates) actions.push_back(c.grasp);
-  const int index = chooseBaselineCandidate(policy_, state, actions, rng_);
+  Fnv1a64 hash;
+  hash.integer(seed_);
+  hash.integer(static_cast<std::uint64_t>(state.episode_id));
+  hash.integer(static_cast<std::uint64_t>(state.step_index));
+  for (const ItemPose& item : state.items) {
+    hash.integer(static_cast<std::uint64_t>(item.item_id));
+    hash.matrix(item.position_m);
+    hash.matrix(item.orientation.coeffs());
+  }
+  std::mt19937_64 rng(splitmix64(hash.value()));
+  const int index = chooseBaselineCandidate(policy_, state, actions, rng);
   if (index < 0) {
     Choice none;
     none.action.kind = GraspAction::Kind::NoCandidate;

@@ -73,13 +73,15 @@ class OracleBoundPolicy : public Policy {
 
 class CandidateBaselinePolicy : public Policy {
  public:
-  CandidateBaselinePolicy(BaselinePolicy policy, std::uint64_t seed) : policy_(policy), rng_(seed) {}
+  CandidateBaselinePolicy(BaselinePolicy policy, std::uint64_t seed) : policy_(policy), seed_(seed) {}
   bool needsCandidates() const override { return true; }
+  /// Random draws come from a generator seeded by (seed, the state: episode, step, item ids and
+  /// poses), so a choice does not depend on the order in which workers' states arrive.
   Choice choose(const PileState& state, const std::vector<PlannedCandidate>& candidates) override;
 
  private:
   BaselinePolicy policy_;
-  std::mt19937_64 rng_;  // the only source of random draws of this policy
+  std::uint64_t seed_;
 };
 
 /// ε-greedy (training) or greedy (evaluation) over the online network's q. Several pending

@@ -28,31 +28,56 @@ void reloadCurve(const std::filesystem::path& path, std::int64_t max_step, Learn
     if (step > max_step) break;
     curve.addEpisode(step, std::stod(cells[2]), std::stod(cells[4]), std::stod(cells[5]));
   }
+  curve.markWritten();  // those rows are the file's first lines: a save copies them, cuts what follows
 }
+
+namespace {
+/// Reads the first `rows` data lines of a curve_workers.csv, checking each, handing each to `keep`.
+template <typename Keep>
+void readWorkerRows(const std::filesystem::path& path, std::size_t rows, Keep keep) {
+  std::ifstream in(path);
+  if (!in) return;
+  std::string line;
+  std::getline(in, line);  // header: row,worker_id,episode_id,steps,return
+  std::size_t kept = 0;
+  while (kept < rows && std::getline(in, line)) {
+    if (std::count(line.begin(), line.end(), ',') != 4 || line.rfind(std::to_string(kept) + ",", 0) != 0) {
+      throw std::runtime_error(fmt::format("'{}' line {}: expected row {} as row,worker_id,episode_id,steps,return, got '{}'",
+                                           path.string(), kept + 2, kept, line));
+    }
+    keep(line);
+    ++kept;
+  }
+}
+}  // namespace
 
 std::vector<std::string> reloadWorkerRows(const std::filesystem::path& path, std::size_t rows) {
   std::vector<std::string> kept;
-  std::ifstream in(path);
-  if (!in) return kept;
-  std::string line;
-  std::getline(in, line);  // header: row,worker_id,episode_id,steps,return
-  while (kept.size() < rows && std::getline(in, line)) {
-    if (std::count(line.begin(), line.end(), ',') != 4 || line.rfind(std::to_string(kept.size()) + ",", 0) != 0) {
-      throw std::runtime_error(fmt::format("'{}' line {}: expected row {} as row,worker_id,episode_id,steps,return, got '{}'",
-                                           path.string(), kept.size() + 2, kept.size(), line));
-    }
-    kept.push_back(line);
-  }
+  readWorkerRows(path, rows, [&kept](const std::string& line) { kept.push_back(line); });
   return kept;
+}
+
+std::size_t countWorkerRows(const std::filesystem::path& path, std::size_t rows) {
+  std::size_t count = 0;
+  readWorkerRows(path, rows, [&count](const std::string&) { ++count; });
+  return count;
+}
+
+const std::string& workerEpisodesCsvHeader() {
+  static const std::string header = "row,worker_id,episode_id,steps,return\n";
+  return header;
+}
+
+std::string workerEpisodeRow(std::size_t row, int worker_id, const EpisodeRecord& record) {
+  return fmt::format("{},{},{},{},{:.17g}\n", row, worker_id, record.episode_id, record.steps, record.discounted_return);
 }
 
 std::string workerEpisodesCsv(const std::vector<std::string>& earlier_rows, const std::vector<EpisodeRecord>& records,
                               const std::vector<int>& record_workers) {
-  std::string csv = "row,worker_id,episode_id,steps,return\n";
+  std::string csv = workerEpisodesCsvHeader();
   for (const std::string& row : earlier_rows) csv += row + '\n';
   for (std::size_t i = 0; i < records.size(); ++i) {
-    csv += fmt::format("{},{},{},{},{:.17g}\n", earlier_rows.size() + i, record_workers[i], records[i].episode_id,
-                       records[i].steps, records[i].discounted_return);
+    csv += workerEpisodeRow(earlier_rows.size() + i, record_workers[i], records[i]);
   }
   return csv;
 }

@@ -421,7 +421,8 @@ void DqnAgent::loadReplay(const std::string& path) {
   replay_ = std::move(loaded);
 }
 
-LearningCurve::LearningCurve(int window) : window_(window) {
+LearningCurve::LearningCurve(int window, std::size_t kept_written_rows)
+    : window_(window), kept_written_rows_(kept_written_rows) {
   if (window < 1) throw std::invalid_argument(fmt::format("LearningCurve: window = {} must be >= 1", window));
 }
 
@@ -433,18 +434,19 @@ double LearningCurve::addEpisode(std::int64_t step, double episode_return, doubl
     last_.pop_front();
   }
   // Recompute occasionally to keep rounding from drifting over long runs.
-  if (rows_.size() % 1024 == 1023) {
+  if (episodes_ % 1024 == 1023) {
     sum_ = 0.0;
     for (double v : last_) sum_ += v;
   }
   Row row;
-  row.episode = static_cast<std::int64_t>(rows_.size());
+  row.episode = episodes_;
   row.step = step;
   row.episode_return = episode_return;
   row.running_average = runningAverage();
   row.epsilon = epsilon;
   row.loss = loss;
   rows_.push_back(row);
+  ++episodes_;
   return row.running_average;
 }
 
@@ -453,12 +455,33 @@ double LearningCurve::runningAverage() const {
   return sum_ / static_cast<double>(last_.size());
 }
 
-void LearningCurve::writeCsv(const std::filesystem::path& path) const {
-  std::string csv = "episode,step,return,running_average,epsilon,loss\n";
+void LearningCurve::markWritten() {
+  written_rows_ = episodes_;
+  trimWritten();
+}
+
+void LearningCurve::trimWritten() {
+  // Drop the oldest rows that are in the file already, beyond the few kept for inspection.
+  std::size_t written_held = 0;
   for (const Row& r : rows_) {
-    csv += fmt::format("{},{},{},{},{},{}\n", r.episode, r.step, r.episode_return, r.running_average, r.epsilon, r.loss);
+    if (r.episode >= written_rows_) break;
+    ++written_held;
   }
-  writeFileAtomically(path, csv);
+  while (written_held > kept_written_rows_) {
+    rows_.pop_front();
+    --written_held;
+  }
+}
+
+void LearningCurve::writeCsv(const std::filesystem::path& path) {
+  std::string tail;
+  for (const Row& r : rows_) {
+    if (r.episode < written_rows_) continue;
+    tail += fmt::format("{},{},{},{},{},{}\n", r.episode, r.step, r.episode_return, r.running_average, r.epsilon, r.loss);
+  }
+  rewriteCsvKeepingRows(path, "episode,step,return,running_average,epsilon,loss\n",
+                        static_cast<std::size_t>(written_rows_), tail);
+  markWritten();
 }
 
 }  // namespace deepbin

@@ -166,20 +166,35 @@ class LearningCurve {
     double epsilon = 0.0;
     double loss = 0.0;              // last loss
   };
-  explicit LearningCurve(int window = 250);
+  /// Rows already written to curve.csv are kept in memory only up to the last
+  /// `kept_written_rows` (for the log and tests): a long run's memory stays bounded.
+  explicit LearningCurve(int window = 250, std::size_t kept_written_rows = 256);
   /// Appends one episode; returns the new running average.
   double addEpisode(std::int64_t step, double episode_return, double epsilon = 0.0, double loss = 0.0);
   double runningAverage() const;   // NaN before the first episode
   int window() const { return window_; }
-  const std::vector<Row>& rows() const { return rows_; }
-  /// "episode,step,return,running_average,epsilon,loss" and one line per row, atomically.
-  void writeCsv(const std::filesystem::path& path) const;
+  /// Episodes so far (also those no longer held in rows()).
+  std::int64_t episodes() const { return episodes_; }
+  /// The latest rows: every row not yet written, and up to kept_written_rows written ones
+  /// (rows().front().episode is the first one held).
+  const std::deque<Row>& rows() const { return rows_; }
+  /// Rows that are in the curve.csv file already (written by writeCsv, or reloaded on resume).
+  std::int64_t writtenRows() const { return written_rows_; }
+  /// Declares every row so far to be in the file already (after a resume reloaded them from it).
+  void markWritten();
+  /// "episode,step,return,running_average,epsilon,loss" and one line per row, atomically:
+  /// the first writtenRows() data lines are copied from the file at `path` itself (the one this
+  /// curve was written to or reloaded from; later lines there are cut), the newer rows appended.
+  void writeCsv(const std::filesystem::path& path);
 
  private:
+  void trimWritten();
   int window_;
+  std::size_t kept_written_rows_;
   std::deque<double> last_;
   double sum_ = 0.0;
-  std::vector<Row> rows_;
+  std::int64_t episodes_ = 0, written_rows_ = 0;
+  std::deque<Row> rows_;
 };
 
 }  // namespace deepbin

@@ -226,15 +226,166 @@ void writeSummaryJson(const std::filesystem::path& path, const EvaluationSummary
   writeFileAtomically(path, j.dump(2) + "\n");
 }
 
-void writeEpisodesCsv(const std::filesystem::path& path, const std::vector<EpisodeRecord>& episodes) {
-  std::string csv =
+const std::string& episodesCsvHeader() {
+  static const std::string header =
       "episode_id,steps,discounted_return,undiscounted_return,removed,fell_out,grasp_attempts,termination,wall_s\n";
-  for (const EpisodeRecord& e : episodes) {
-    csv += fmt::format("{},{},{},{},{},{},{},{},{}\n", e.episode_id, e.steps, e.discounted_return,
-                       e.undiscounted_return, e.removed, e.fell_out, e.grasp_attempts, toString(e.termination),
-                       e.wall_s);
-  }
+  return header;
+}
+
+std::string episodesCsvRow(const EpisodeRecord& e) {
+  return fmt::format("{},{},{},{},{},{},{},{},{}\n", e.episode_id, e.steps, e.discounted_return, e.undiscounted_return,
+                     e.removed, e.fell_out, e.grasp_attempts, toString(e.termination), e.wall_s);
+}
+
+void writeEpisodesCsv(const std::filesystem::path& path, const std::vector<EpisodeRecord>& episodes) {
+  std::string csv = episodesCsvHeader();
+  for (const EpisodeRecord& e : episodes) csv += episodesCsvRow(e);
   writeFileAtomically(path, csv);
+}
+
+void EpisodeTotals::add(const EpisodeRecord& e) {
+  ++episodes_;
+  // The same sums, in the same order, as summarize(): the means come out bit for bit the same.
+  sum_return_ += e.discounted_return;
+  sum_undiscounted_ += e.undiscounted_return;
+  sum_removed_ += e.removed;
+  sum_fell_ += e.fell_out;
+  grasp_attempts_ += e.grasp_attempts;
+  steps_ += e.steps;
+  const double delta = e.discounted_return - welford_mean_;
+  welford_mean_ += delta / episodes_;
+  welford_m2_ += delta * (e.discounted_return - welford_mean_);
+  ++terminations_[toString(e.termination)];
+}
+
+EvaluationSummary EpisodeTotals::summary(double wall_s) const {
+  EvaluationSummary s;
+  s.episodes = episodes_;
+  s.wall_s = wall_s;
+  const double nan = std::numeric_limits<double>::quiet_NaN();
+  if (episodes_ == 0) {
+    s.mean_return = s.sd_return = s.ci95 = s.mean_undiscounted = nan;
+    s.removed_per_episode = s.extraneous_per_episode = s.grasp_attempts_per_episode = nan;
+    return s;
+  }
+  const double n = static_cast<double>(episodes_);
+  s.grasp_attempts = grasp_attempts_;
+  s.steps = steps_;
+  s.mean_return = sum_return_ / n;
+  s.mean_undiscounted = sum_undiscounted_ / n;
+  s.removed_per_episode = sum_removed_ / n;
+  s.extraneous_per_episode = sum_fell_ / n;
+  s.grasp_attempts_per_episode = s.grasp_attempts / n;
+  if (episodes_ >= 2) {
+    s.sd_return = std::sqrt(std::max(0.0, welford_m2_) / (n - 1.0));
+    s.ci95 = studentTQuantile(0.975, n - 1.0) * s.sd_return / std::sqrt(n);
+  } else {
+    s.sd_return = nan;
+    s.ci95 = nan;
+  }
+  s.steps_per_s = wall_s > 0.0 ? s.steps / wall_s : nan;
+  return s;
+}
+
+StreamedCsvFile::StreamedCsvFile(std::filesystem::path path, std::string header)
+    : path_(std::move(path)), tmp_(path_.string() + fmt::format(".partial.{}", ::getpid())), header_(std::move(header)) {}
+
+StreamedCsvFile::~StreamedCsvFile() {
+  if (!opened_) return;
+  out_.close();
+  std::error_code ignored;
+  std::filesystem::remove(tmp_, ignored);  // not committed: the run did not finish; `path` is untouched
+}
+
+void StreamedCsvFile::open() {
+  opened_ = true;
+  if (path_.has_parent_path()) {
+    std::error_code ignored;
+    std::filesystem::create_directories(path_.parent_path(), ignored);
+  }
+  out_.open(tmp_, std::ios::binary | std::ios::trunc);
+  if (!out_) {
+    failed_ = true;
+    failure_ = fmt::format("cannot open '{}' for writing: {}", tmp_.string(), std::strerror(errno));
+    return;
+  }
+  out_ << header_;
+}
+
+void StreamedCsvFile::append(const std::string& rows) {
+  if (!opened_) open();
+  if (failed_) return;
+  out_ << rows;
+  if (!out_) {
+    failed_ = true;
+    failure_ = fmt::format("writing '{}' failed: {}", tmp_.string(), std::strerror(errno));
+  }
+}
+
+void StreamedCsvFile::commit() {
+  if (!opened_) open();
+  if (!failed_) {
+    out_.flush();
+    if (!out_) {
+      failed_ = true;
+      failure_ = fmt::format("writing '{}' failed: {}", tmp_.string(), std::strerror(errno));
+    }
+  }
+  out_.close();
+  opened_ = false;  // (the destructor has nothing left to remove after this)
+  std::error_code ec;
+  if (failed_) {
+    std::filesystem::remove(tmp_, ec);
+    throw std::runtime_error(failure_);
+  }
+  std::filesystem::rename(tmp_, path_, ec);
+  if (ec) {
+    std::filesystem::remove(tmp_, ec);
+    throw std::runtime_error(fmt::format("cannot rename '{}' to '{}': {}", tmp_.string(), path_.string(), ec.message()));
+  }
+}
+
+void rewriteCsvKeepingRows(const std::filesystem::path& path, const std::string& header, std::size_t kept_rows,
+                           const std::string& tail) {
+  const std::filesystem::path tmp = path.string() + fmt::format(".tmp.{}", ::getpid());
+  std::string error;
+  {
+    std::ofstream out(tmp, std::ios::binary | std::ios::trunc);
+    if (!out) {
+      throw std::runtime_error(fmt::format("cannot open '{}' for writing: {}", tmp.string(), std::strerror(errno)));
+    }
+    out << header;
+    if (kept_rows > 0) {
+      std::ifstream in(path, std::ios::binary);
+      std::string line;
+      std::size_t copied = 0;
+      if (in && std::getline(in, line)) {  // (its header)
+        while (copied < kept_rows && std::getline(in, line)) {
+          out << line << '\n';
+          ++copied;
+        }
+      }
+      if (copied < kept_rows) {
+        error = fmt::format("'{}' has {} data rows, expected at least {} (written earlier by this run): not rewritten",
+                            path.string(), copied, kept_rows);
+      }
+    }
+    if (error.empty()) {
+      out << tail;
+      out.flush();
+      if (!out) error = fmt::format("writing '{}' failed: {}", tmp.string(), std::strerror(errno));
+    }
+  }
+  std::error_code ec;
+  if (!error.empty()) {
+    std::filesystem::remove(tmp, ec);  // never leave a partial file behind; `path` is untouched
+    throw std::runtime_error(error);
+  }
+  std::filesystem::rename(tmp, path, ec);
+  if (ec) {
+    std::filesystem::remove(tmp, ec);
+    throw std::runtime_error(fmt::format("cannot rename '{}' to '{}': {}", tmp.string(), path.string(), ec.message()));
+  }
 }
 
 WelchTTest welchTTest(double mean_a, double sd_a, int n_a, double mean_b, double sd_b, int n_b) {

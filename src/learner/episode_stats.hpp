@@ -6,6 +6,8 @@
 
 #include <cstdint>
 #include <filesystem>
+#include <fstream>
+#include <map>
 #include <string>
 #include <vector>
 
@@ -86,6 +88,61 @@ struct EvaluationSummary {
 /// Summary of `episodes`; `wall_s` is the evaluation's total wall time (not the sum of
 /// the episodes' wall times, which leaves out the gaps between them).
 EvaluationSummary summarize(const std::vector<EpisodeRecord>& episodes, double wall_s);
+
+/// The summary of recorded episodes kept as running figures (sums, Welford's mean and M2 of
+/// the return, termination counts), so a long run need not hold every record. summary() equals
+/// summarize() of the same records: the means are the same sums in the same order, the sd
+/// differs only by rounding (Welford instead of two passes, ~1e-15 relative).
+class EpisodeTotals {
+ public:
+  void add(const EpisodeRecord& e);
+  int episodes() const { return episodes_; }
+  EvaluationSummary summary(double wall_s) const;
+  /// Recorded episodes by how they ended (toString of the termination).
+  const std::map<std::string, std::int64_t>& terminations() const { return terminations_; }
+
+ private:
+  int episodes_ = 0;
+  double sum_return_ = 0.0, sum_undiscounted_ = 0.0, sum_removed_ = 0.0, sum_fell_ = 0.0;
+  int grasp_attempts_ = 0, steps_ = 0;
+  double welford_mean_ = 0.0, welford_m2_ = 0.0;  // of the discounted return
+  std::map<std::string, std::int64_t> terminations_;
+};
+
+/// The header line of episodes.csv (with its newline) and one row of it (with its newline).
+const std::string& episodesCsvHeader();
+std::string episodesCsvRow(const EpisodeRecord& e);
+
+/// A CSV file written row by row as the rows happen, into a temporary beside `path`
+/// (`path`.partial.<pid>), renamed to `path` by commit(): the file appears whole or not at all,
+/// and nothing of it stays in memory. A temporary not committed is removed by the destructor.
+class StreamedCsvFile {
+ public:
+  StreamedCsvFile(std::filesystem::path path, std::string header);
+  ~StreamedCsvFile();
+  StreamedCsvFile(const StreamedCsvFile&) = delete;
+  StreamedCsvFile& operator=(const StreamedCsvFile&) = delete;
+  /// Appends `rows` (whole lines with their newlines). A failed write throws at commit().
+  void append(const std::string& rows);
+  /// Flushes, closes and renames; throws std::runtime_error naming the file when writing failed.
+  void commit();
+  const std::filesystem::path& path() const { return path_; }
+
+ private:
+  void open();
+  std::filesystem::path path_, tmp_;
+  std::string header_;
+  std::ofstream out_;
+  bool opened_ = false, failed_ = false;
+  std::string failure_;
+};
+
+/// Rewrites the CSV `path` atomically (temporary beside it, then rename) as `header`, its
+/// first `kept_rows` data lines copied from the current file (streamed, not held), then `tail`
+/// (whole lines). Throws std::runtime_error naming the path when the file has fewer rows than
+/// `kept_rows` or writing fails; `path` is untouched then.
+void rewriteCsvKeepingRows(const std::filesystem::path& path, const std::string& header, std::size_t kept_rows,
+                           const std::string& tail);
 
 /// What the summary file says about the run besides the numbers.
 struct EvaluationInfo {

@@ -5,6 +5,8 @@
 #include "agent/training_files.hpp"
 
 #include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
+#include <spdlog/spdlog.h>
 
 #include <filesystem>
 #include <fstream>
@@ -373,6 +375,79 @@ TEST(TrainingFiles, WorkerEpisodesCsvNumbersRowsAfterTheEarlierOnes) {
   r.discounted_return = 0.25;
   const std::string csv = workerEpisodesCsv({"0,1,7,2,1", "1,0,8,2,1"}, {r}, {5});
   EXPECT_EQ(csv, "row,worker_id,episode_id,steps,return\n0,1,7,2,1\n1,0,8,2,1\n2,5,42,3,0.25\n");
+}
+
+
+TEST(AgentCoordinator, LongEvaluationHoldsBoundedRecordsAndItsSummaryMatchesTheStreamedFile) {
+  const std::filesystem::path dir = std::filesystem::temp_directory_path() /
+                                    ("deepbin_agent_core_long_" + std::to_string(std::random_device{}()));
+  std::filesystem::remove_all(dir);
+  const int episodes = 10000;
+  AgentOptions options = multiWorkerOptions(0, episodes);
+  options.out_dir = dir.string();
+  const auto level = spdlog::get_level();
+  spdlog::set_level(spdlog::level::warn);  // (one info line per episode otherwise)
+  {
+    OracleHarness h(options);
+    std::mt19937_64 rng(5);
+    std::uniform_real_distribution<double> reward(-1.0, 2.0);
+    for (int e = 0; e < episodes; ++e) {
+      h.playEpisode(0, e, 1 + e % 3, reward(rng));
+      ASSERT_LE(h.coordinator.records().size(), AgentCoordinator::kKeptRecords);
+      h.sent.clear();
+    }
+    EXPECT_TRUE(h.coordinator.finished());
+    EXPECT_EQ(h.coordinator.recordedEpisodes(), static_cast<std::size_t>(episodes));
+    EXPECT_EQ(h.coordinator.records().size(), AgentCoordinator::kKeptRecords);
+    EXPECT_EQ(h.coordinator.recordWorkers().size(), AgentCoordinator::kKeptRecords);
+    EXPECT_EQ(h.coordinator.records().back().episode_id, episodes - 1);
+    h.coordinator.finish();
+  }
+  spdlog::set_level(level);
+  // Every episode is in the streamed file; the summary is that of its rows.
+  const std::vector<std::string> rows = dataLines(dir / "episodes.csv");
+  ASSERT_EQ(rows.size(), static_cast<std::size_t>(episodes));
+  std::vector<EpisodeRecord> from_file;
+  for (const std::string& row : rows) {
+    std::vector<std::string> cells;
+    std::stringstream ls(row);
+    for (std::string cell; std::getline(ls, cell, ',');) cells.push_back(cell);
+    ASSERT_EQ(cells.size(), 9u) << row;
+    EpisodeRecord r;
+    r.episode_id = std::stoll(cells[0]);
+    r.steps = std::stoi(cells[1]);
+    r.discounted_return = std::stod(cells[2]);
+    r.undiscounted_return = std::stod(cells[3]);
+    r.removed = std::stoi(cells[4]);
+    r.fell_out = std::stoi(cells[5]);
+    r.grasp_attempts = std::stoi(cells[6]);
+    from_file.push_back(r);
+  }
+  EXPECT_EQ(from_file.front().episode_id, 0);
+  EXPECT_EQ(from_file.back().episode_id, episodes - 1);
+  const EvaluationSummary expected = summarize(from_file, 1.0);
+  const nlohmann::json summary = nlohmann::json::parse(std::ifstream(dir / "summary.json"));
+  EXPECT_EQ(summary.at("episodes").get<int>(), episodes);
+  EXPECT_EQ(summary.at("mean_return").get<double>(), expected.mean_return);
+  EXPECT_NEAR(summary.at("sd_return").get<double>(), expected.sd_return, 1e-12);
+  EXPECT_NEAR(summary.at("ci95").get<double>(), expected.ci95, 1e-12);
+  EXPECT_EQ(summary.at("steps").get<int>(), expected.steps);
+  EXPECT_EQ(summary.at("terminations").at("crate_empty").get<int>(), episodes);
+  EXPECT_EQ(dataLines(dir / "episode_workers.csv").size(), static_cast<std::size_t>(episodes));
+  for (const auto& entry : std::filesystem::directory_iterator(dir)) {
+    EXPECT_EQ(entry.path().string().find(".partial"), std::string::npos) << "left behind: " << entry.path();
+  }
+  std::filesystem::remove_all(dir);
+}
+
+
+TEST(AgentCoordinator, JunkWorkerIdsDoNotGrowTheSessionsWithoutBound) {
+  OracleHarness h(multiWorkerOptions(2, 10));
+  h.state(0, 0, 0);
+  for (int id = 1; id < 5000; ++id) h.coordinator.onPileState(id, OracleHarness::kCatalogHash, pileState(0, 0, 3));
+  EXPECT_LE(h.coordinator.workers().size(), 64u);
+  EXPECT_EQ(h.coordinator.workers().count(0), 1u) << "a known worker keeps its session";
+  EXPECT_EQ(h.coordinator.workers().count(1), 1u) << "an expected worker among the first ids is served";
 }
 
 }  // namespace

@@ -446,7 +446,9 @@ TEST(FaultProcess, ForcedExplosionEndsOnlyThatEpisodeWithPhysicsFailure) {
     EXPECT_EQ(episode, static_cast<long>(row) - 1);
     const bool forced = episode == 2 || episode == 5;
     EXPECT_EQ(exploded[row].find(",physics_failure") != std::string::npos, forced) << exploded[row];
-    if (!forced) EXPECT_EQ(exploded[row], clean[row]) << "episode " << episode << " changed";
+    if (!forced) {
+      EXPECT_EQ(exploded[row], clean[row]) << "episode " << episode << " changed";
+    }
   }
   const nlohmann::json summary = nlohmann::json::parse(readFile(temp.path / "exploded/out/summary.json"));
   EXPECT_EQ(summary["terminations"].value("physics_failure", 0), 2) << summary.dump();

@@ -9,6 +9,9 @@
 #include <cmath>
 #include <csignal>
 #include <fstream>
+#include <filesystem>
+#include <sstream>
+#include <random>
 #include <thread>
 
 #include <sys/wait.h>
@@ -373,6 +376,35 @@ TEST(LearningCurve, RunningAverageOverTheWindow) {
   EXPECT_EQ(std::count(csv.begin(), csv.end(), '\n'), 5);
   std::filesystem::remove(path);
   EXPECT_THROW(LearningCurve(0), std::invalid_argument);
+}
+
+
+TEST(LearningCurve, WrittenInPiecesEqualsWrittenAtOnceAndStaysBounded) {
+  const std::filesystem::path dir = std::filesystem::temp_directory_path() / ("deepbin_curve_pieces_" + std::to_string(::getpid()));
+  std::filesystem::create_directories(dir);
+  LearningCurve whole(250, 1u << 30);
+  LearningCurve pieces(250, 100);
+  std::mt19937_64 rng(3);
+  std::normal_distribution<double> ret(1.0, 2.0);
+  for (int e = 0; e < 10000; ++e) {
+    const double r = ret(rng);
+    EXPECT_EQ(whole.addEpisode(10 * e, r, 0.5, 0.25), pieces.addEpisode(10 * e, r, 0.5, 0.25));
+    if (e % 337 == 0) pieces.writeCsv(dir / "pieces.csv");
+    EXPECT_LE(pieces.rows().size(), 100u + 337u) << "rows written already are not held beyond the kept few";
+  }
+  pieces.writeCsv(dir / "pieces.csv");
+  whole.writeCsv(dir / "whole.csv");
+  EXPECT_EQ(pieces.episodes(), 10000);
+  EXPECT_EQ(pieces.rows().size(), 100u);
+  EXPECT_EQ(pieces.rows().back().episode, 9999);
+  auto text = [](const std::filesystem::path& p) {
+    std::ifstream in(p);
+    std::stringstream s;
+    s << in.rdbuf();
+    return s.str();
+  };
+  EXPECT_EQ(text(dir / "pieces.csv"), text(dir / "whole.csv"));
+  std::filesystem::remove_all(dir);
 }
 
 }  // namespace

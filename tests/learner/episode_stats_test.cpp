@@ -8,6 +8,7 @@
 #include <algorithm>
 #include <cmath>
 #include <fstream>
+#include <random>
 #include <sstream>
 #include <unistd.h>
 
@@ -144,6 +145,104 @@ TEST(Writers, JsonAndCsvAreWrittenAtomicallyWithAllFields) {
   EXPECT_EQ(std::distance(std::filesystem::directory_iterator(dir), std::filesystem::directory_iterator()), 2);
   EXPECT_THROW(writeEpisodesCsv(dir / "no_such_dir" / "x.csv", episodes), std::runtime_error);
   std::filesystem::remove_all(dir);
+}
+
+
+std::string fileText(const std::filesystem::path& path) {
+  std::ifstream in(path, std::ios::binary);
+  std::stringstream text;
+  text << in.rdbuf();
+  return text.str();
+}
+
+std::vector<EpisodeRecord> syntheticEpisodes(int n, std::uint64_t seed) {
+  std::mt19937_64 rng(seed);
+  std::normal_distribution<double> ret(3.0, 1.7);
+  std::uniform_int_distribution<int> small(0, 9);
+  std::vector<EpisodeRecord> episodes;
+  for (int i = 0; i < n; ++i) {
+    EpisodeRecord e;
+    e.episode_id = i;
+    e.steps = 1 + small(rng);
+    e.discounted_return = ret(rng);
+    e.undiscounted_return = e.discounted_return * 1.3;
+    e.removed = small(rng);
+    e.fell_out = small(rng) / 4;
+    e.grasp_attempts = small(rng);
+    e.termination = i % 7 == 0 ? Termination::StepLimit : Termination::CrateEmpty;
+    e.wall_s = 0.01 * small(rng);
+    episodes.push_back(e);
+  }
+  return episodes;
+}
+
+TEST(EpisodeTotals, StreamedSummaryEqualsTheOneOfAllRecords) {
+  for (const int n : {1, 2, 3, 347}) {
+    const std::vector<EpisodeRecord> episodes = syntheticEpisodes(n, 17 + n);
+    EpisodeTotals totals;
+    for (const EpisodeRecord& e : episodes) totals.add(e);
+    const EvaluationSummary all = summarize(episodes, 12.5);
+    const EvaluationSummary streamed = totals.summary(12.5);
+    EXPECT_EQ(streamed.episodes, n);
+    EXPECT_EQ(streamed.mean_return, all.mean_return) << "same sums in the same order: bit for bit";
+    EXPECT_EQ(streamed.mean_undiscounted, all.mean_undiscounted);
+    EXPECT_EQ(streamed.removed_per_episode, all.removed_per_episode);
+    EXPECT_EQ(streamed.extraneous_per_episode, all.extraneous_per_episode);
+    EXPECT_EQ(streamed.grasp_attempts, all.grasp_attempts);
+    EXPECT_EQ(streamed.grasp_attempts_per_episode, all.grasp_attempts_per_episode);
+    EXPECT_EQ(streamed.steps, all.steps);
+    EXPECT_EQ(streamed.steps_per_s, all.steps_per_s);
+    if (n < 2) {
+      EXPECT_TRUE(std::isnan(streamed.sd_return));
+      EXPECT_TRUE(std::isnan(streamed.ci95));
+    } else {
+      EXPECT_NEAR(streamed.sd_return, all.sd_return, 1e-12);
+      EXPECT_NEAR(streamed.ci95, all.ci95, 1e-12);
+      EXPECT_GT(streamed.sd_return, 0.0);
+    }
+    std::int64_t step_limit = 0;
+    for (const EpisodeRecord& e : episodes) step_limit += e.termination == Termination::StepLimit ? 1 : 0;
+    EXPECT_EQ(totals.terminations().at("step_limit"), step_limit) << toString(Termination::StepLimit);
+  }
+  const EvaluationSummary none = EpisodeTotals().summary(1.0);
+  EXPECT_EQ(none.episodes, 0);
+  EXPECT_TRUE(std::isnan(none.mean_return));
+}
+
+TEST(StreamedCsvFile, AppearsWholeOnCommitWithTheContentOfTheAtomicWriter) {
+  const std::filesystem::path dir = std::filesystem::temp_directory_path() / ("deepbin_streamed_csv_" + std::to_string(::getpid()));
+  std::filesystem::remove_all(dir);
+  const std::vector<EpisodeRecord> episodes = syntheticEpisodes(300, 5);
+  writeEpisodesCsv(dir.string() + "_reference.csv", episodes);  // (creates nothing in dir)
+  {
+    StreamedCsvFile uncommitted(dir / "gone.csv", episodesCsvHeader());
+    uncommitted.append(episodesCsvRow(episodes[0]));
+  }
+  EXPECT_FALSE(std::filesystem::exists(dir / "gone.csv"));
+  for (const auto& entry : std::filesystem::directory_iterator(dir)) ADD_FAILURE() << "left behind: " << entry.path();
+  StreamedCsvFile streamed(dir / "episodes.csv", episodesCsvHeader());
+  for (const EpisodeRecord& e : episodes) streamed.append(episodesCsvRow(e));
+  EXPECT_FALSE(std::filesystem::exists(dir / "episodes.csv")) << "visible before commit";
+  streamed.commit();
+  EXPECT_EQ(fileText(dir / "episodes.csv"), fileText(dir.string() + "_reference.csv"));
+  std::filesystem::remove(dir.string() + "_reference.csv");
+  std::filesystem::remove_all(dir);
+}
+
+TEST(RewriteCsvKeepingRows, KeepsTheFirstRowsCutsTheRestAndRefusesAShortFile) {
+  const std::filesystem::path path =
+      std::filesystem::temp_directory_path() / ("deepbin_rewrite_csv_" + std::to_string(::getpid()) + ".csv");
+  writeFileAtomically(path, "a,b\n1,x\n2,y\n3,z\n");
+  rewriteCsvKeepingRows(path, "a,b\n", 2, "9,w\n");
+  EXPECT_EQ(fileText(path), "a,b\n1,x\n2,y\n9,w\n");
+  try {
+    rewriteCsvKeepingRows(path, "a,b\n", 5, "");
+    ADD_FAILURE() << "no error for a file with fewer rows than kept";
+  } catch (const std::runtime_error& e) {
+    EXPECT_NE(std::string(e.what()).find(path.string()), std::string::npos) << e.what();
+  }
+  EXPECT_EQ(fileText(path), "a,b\n1,x\n2,y\n9,w\n") << "a failed rewrite must leave the file as it was";
+  std::filesystem::remove(path);
 }
 
 }  // namespace

@@ -123,7 +123,9 @@ class ReplayProcessTest : public ::testing::Test {
     ASSERT_EQ(waitExit(agent, 60), 0) << readText(dir_ / "agent.log");
     std::this_thread::sleep_for(std::chrono::milliseconds(300));
     EXPECT_EQ(stop(sim), 0) << readText(dir_ / "sim.log");
-    if (render > 0) EXPECT_EQ(stop(render), 0) << readText(dir_ / "render_live.log");
+    if (render > 0) {
+      EXPECT_EQ(stop(render), 0) << readText(dir_ / "render_live.log");
+    }
     stop(logger);
     ASSERT_TRUE(fs::exists(dir_ / "run.lcmlog"));
   }
