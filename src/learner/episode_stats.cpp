@@ -141,41 +141,9 @@ EpisodeRecord EpisodeAccumulator::record(double wall_s) const {
 }
 
 EvaluationSummary summarize(const std::vector<EpisodeRecord>& episodes, double wall_s) {
-  EvaluationSummary s;
-  s.episodes = static_cast<int>(episodes.size());
-  s.wall_s = wall_s;
-  const double nan = std::numeric_limits<double>::quiet_NaN();
-  if (episodes.empty()) {
-    s.mean_return = s.sd_return = s.ci95 = s.mean_undiscounted = nan;
-    s.removed_per_episode = s.extraneous_per_episode = s.grasp_attempts_per_episode = nan;
-    return s;
-  }
-  const double n = static_cast<double>(episodes.size());
-  double sum_return = 0, sum_undiscounted = 0, sum_removed = 0, sum_fell = 0;
-  for (const EpisodeRecord& e : episodes) {
-    sum_return += e.discounted_return;
-    sum_undiscounted += e.undiscounted_return;
-    sum_removed += e.removed;
-    sum_fell += e.fell_out;
-    s.grasp_attempts += e.grasp_attempts;
-    s.steps += e.steps;
-  }
-  s.mean_return = sum_return / n;
-  s.mean_undiscounted = sum_undiscounted / n;
-  s.removed_per_episode = sum_removed / n;
-  s.extraneous_per_episode = sum_fell / n;
-  s.grasp_attempts_per_episode = s.grasp_attempts / n;
-  if (episodes.size() >= 2) {
-    double sum_sq = 0.0;
-    for (const EpisodeRecord& e : episodes) sum_sq += (e.discounted_return - s.mean_return) * (e.discounted_return - s.mean_return);
-    s.sd_return = std::sqrt(sum_sq / (n - 1.0));
-    s.ci95 = studentTQuantile(0.975, n - 1.0) * s.sd_return / std::sqrt(n);
-  } else {
-    s.sd_return = nan;
-    s.ci95 = nan;
-  }
-  s.steps_per_s = wall_s > 0.0 ? s.steps / wall_s : nan;
-  return s;
+  EpisodeTotals totals;
+  for (const EpisodeRecord& e : episodes) totals.add(e);
+  return totals.summary(wall_s);
 }
 
 void writeFileAtomically(const std::filesystem::path& path, const std::string& contents) {

@@ -181,8 +181,31 @@ TEST(EpisodeTotals, StreamedSummaryEqualsTheOneOfAllRecords) {
     const std::vector<EpisodeRecord> episodes = syntheticEpisodes(n, 17 + n);
     EpisodeTotals totals;
     for (const EpisodeRecord& e : episodes) totals.add(e);
-    const EvaluationSummary all = summarize(episodes, 12.5);
+    // The reference, computed here from all records: sums in order, two-pass sd.
+    EvaluationSummary all;
+    double sum = 0, sum_u = 0, sum_removed = 0, sum_fell = 0;
+    for (const EpisodeRecord& e : episodes) {
+      sum += e.discounted_return;
+      sum_u += e.undiscounted_return;
+      sum_removed += e.removed;
+      sum_fell += e.fell_out;
+      all.grasp_attempts += e.grasp_attempts;
+      all.steps += e.steps;
+    }
+    all.mean_return = sum / n;
+    all.mean_undiscounted = sum_u / n;
+    all.removed_per_episode = sum_removed / n;
+    all.extraneous_per_episode = sum_fell / n;
+    all.grasp_attempts_per_episode = static_cast<double>(all.grasp_attempts) / n;
+    all.steps_per_s = all.steps / 12.5;
+    if (n >= 2) {
+      double sq = 0;
+      for (const EpisodeRecord& e : episodes) sq += (e.discounted_return - all.mean_return) * (e.discounted_return - all.mean_return);
+      all.sd_return = std::sqrt(sq / (n - 1.0));
+      all.ci95 = studentTQuantile(0.975, n - 1.0) * all.sd_return / std::sqrt(static_cast<double>(n));
+    }
     const EvaluationSummary streamed = totals.summary(12.5);
+    EXPECT_EQ(summarize(episodes, 12.5).mean_return, streamed.mean_return);  // summarize() is the same totals
     EXPECT_EQ(streamed.episodes, n);
     EXPECT_EQ(streamed.mean_return, all.mean_return) << "same sums in the same order: bit for bit";
     EXPECT_EQ(streamed.mean_undiscounted, all.mean_undiscounted);
