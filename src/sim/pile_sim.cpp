@@ -341,9 +341,10 @@ struct PileSim::World {
     const dReal* q = dBodyGetQuaternion(pile[slot].body);
     return Eigen::Quaterniond(q[0], q[1], q[2], q[3]);
   }
-  Eigen::AlignedBox3d bounds(std::size_t slot) const {
+  Eigen::AlignedBox3d bounds(std::size_t slot) const { return spaceBounds(pile[slot].space); }
+  static Eigen::AlignedBox3d spaceBounds(dSpaceID space) {
     dReal aabb[6];
-    dGeomGetAABB(reinterpret_cast<dGeomID>(pile[slot].space), aabb);
+    dGeomGetAABB(reinterpret_cast<dGeomID>(space), aabb);
     return Eigen::AlignedBox3d(Eigen::Vector3d(aabb[0], aabb[2], aabb[4]), Eigen::Vector3d(aabb[1], aabb[3], aabb[5]));
   }
 
@@ -714,6 +715,7 @@ StepResult PileSim::step(const GraspAction& action) {
 void PileSim::liftOut(std::size_t slot, SettleStats& stats) {
   World& w = *world_;
   dBodyID body = w.pile[slot].body;
+  const dSpaceID lifted_space = w.pile[slot].space;  // stays valid while other slots are removed
   // Only what the lift touches wakes up (nearCallback), and what that touches (ODE's islands);
   // the rest of the pile stays asleep.
   dBodyEnable(body);
@@ -729,12 +731,8 @@ void PileSim::liftOut(std::size_t slot, SettleStats& stats) {
     stats.max_penetration_m = std::max(stats.max_penetration_m, w.physicsStep());
     stats.sim_s += config_.step_s;
     double others_top_z = -std::numeric_limits<double>::infinity();
-    std::size_t lifted_slot = 0;
     for (std::size_t i = w.pile.size(); i-- > 0;) {
-      if (w.pile[i].body == body) {
-        lifted_slot = i;
-        continue;
-      }
+      if (w.pile[i].body == body) continue;
       if (!w.bodyIsSane(i)) {
         stats.exploded = true;
         w.lifted = nullptr;
@@ -747,13 +745,9 @@ void PileSim::liftOut(std::size_t slot, SettleStats& stats) {
       }
       others_top_z = std::max(others_top_z, w.bounds(i).max().z());
     }
-    if (lifted_slot >= w.pile.size() || w.pile[lifted_slot].body != body) {
-      for (lifted_slot = 0; lifted_slot < w.pile.size() && w.pile[lifted_slot].body != body; ++lifted_slot) {
-      }
-    }
     // Once the item has touched nothing for a while and hangs above everything else, the rest
     // of the lift cannot change the pile (nothing rides on it, nothing is above it): stop.
-    const bool clear = w.lifted_contacts == 0 && w.bounds(lifted_slot).min().z() > others_top_z + kLiftClearance_m;
+    const bool clear = w.lifted_contacts == 0 && World::spaceBounds(lifted_space).min().z() > others_top_z + kLiftClearance_m;
     clear_steps = clear ? clear_steps + 1 : 0;
     if (clear_steps >= clear_steps_to_stop) break;
   }
