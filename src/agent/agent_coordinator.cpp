@@ -496,7 +496,9 @@ void AgentCoordinator::completeOpenTransition(WorkerSession& w, const PileState&
   std::vector<ActionFeatures> next;
   next.reserve(candidates.size());
   for (const PlannedCandidate& c : candidates) next.push_back(toActionFeatures(c.grasp));
-  observe(w, !next.empty(), state, std::move(next));
+  // (has_next first: the by-value parameter may be moved into before other arguments are read)
+  const bool has_next = !next.empty();
+  observe(w, has_next, state, std::move(next));
 }
 
 void AgentCoordinator::observe(WorkerSession& w, bool has_next, const PileState& next_state,

@@ -310,6 +310,18 @@ TEST(AgentCoordinatorTraining, CheckpointIsTheCommitPointOfCurveAndResume) {
     for (std::int64_t e = 0; e < 4; ++e) h.playEpisode(e);
     // Two observed transitions per episode; checkpoints at 3 and 6 steps (8 observed).
     EXPECT_EQ(dqn.steps(), 8);
+    // The first step of each episode bootstraps over the second step's candidates; the
+    // second step is terminal.
+    ASSERT_EQ(dqn.replay().size(), 8);
+    for (int slot = 0; slot < 8; ++slot) {
+      if (slot % 2 == 0) {
+        EXPECT_FALSE(dqn.replay().done(slot)) << slot;
+        EXPECT_EQ(dqn.replay().nextCandidateCount(slot), 2) << slot;
+      } else {
+        EXPECT_TRUE(dqn.replay().done(slot)) << slot;
+        EXPECT_EQ(dqn.replay().nextCandidateCount(slot), 0) << slot;
+      }
+    }
     ASSERT_EQ(h.coordinator.curve().rows().size(), 4u);
     // On disk: the checkpoint of step 6, and the curve as it was when that was written (the
     // episode that ended on step 6 is recorded after its transition, so after the save).
