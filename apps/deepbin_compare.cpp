@@ -1,7 +1,9 @@
 // deepbin_compare: the Table-2-style comparison of evaluations. Reads DIR/summary.json and
 // DIR/episodes.csv of each evaluation, prints policy, mean return, ci95 and n beside the
-// paper's value, Welch t-tests between every pair (one- and two-tailed), the check of the
-// paper's baseline ordering, and writes compare.md, compare.json and a gnuplot bar chart
+// paper's value, Welch t-tests between every pair (one- and two-tailed), paired t-tests where
+// two evaluations ran the same piles (same seed, catalog and config: episodes matched by
+// worker and episode id from episode_workers.csv), the check of the paper's baseline
+// ordering, and writes compare.md, compare.json and a gnuplot bar chart
 // script (compare.gp + compare.dat; `gnuplot compare.gp` renders compare.png, like Fig. 6).
 #include "learner/episode_stats.hpp"
 
@@ -11,6 +13,8 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdint>
+#include <cstdio>
 #include <filesystem>
 #include <fstream>
 #include <map>
@@ -36,6 +40,10 @@ struct Evaluation {
   std::vector<double> returns;  // discounted return per episode, from episodes.csv
   double mean = 0.0, sd = 0.0, ci95 = 0.0;
   double wall_s = 0.0;
+  // What makes two evaluations' piles the same: the pile of (worker, episode) depends on the
+  // seed, the catalog and the simulator/planner config; empty when a part is missing.
+  std::string pile_identity;
+  std::map<std::pair<int, std::int64_t>, double> by_episode;  // (worker, episode) -> return
 };
 
 std::string readText(const fs::path& path) {
@@ -88,6 +96,46 @@ std::vector<double> readReturns(const fs::path& csv_path) {
   return returns;
 }
 
+/// The run config without its [learner] table (which cannot change a pile or a candidate).
+std::string configWithoutLearner(const std::string& text) {
+  std::istringstream in(text);
+  std::string out, line;
+  bool in_learner = false;
+  while (std::getline(in, line)) {
+    const std::size_t first = line.find_first_not_of(" \t");
+    if (first != std::string::npos && line[first] == '[') in_learner = line.compare(first, 9, "[learner]") == 0;
+    if (!in_learner) out += line + "\n";
+  }
+  return out;
+}
+
+/// episode_workers.csv: row,worker_id,episode_id,steps,return -> (worker, episode) -> return.
+std::map<std::pair<int, std::int64_t>, double> readWorkerEpisodes(const fs::path& csv_path) {
+  std::istringstream csv(readText(csv_path));
+  std::string line;
+  if (!std::getline(csv, line) || line != "row,worker_id,episode_id,steps,return") {
+    throw std::runtime_error(fmt::format("'{}': header '{}' is not 'row,worker_id,episode_id,steps,return'",
+                                         csv_path.string(), line));
+  }
+  std::map<std::pair<int, std::int64_t>, double> out;
+  for (int line_number = 2; std::getline(csv, line); ++line_number) {
+    if (line.empty()) continue;
+    long long row = 0, episode = 0;
+    int worker = 0, steps = 0, used = 0;
+    double value = 0.0;
+    if (std::sscanf(line.c_str(), "%lld,%d,%lld,%d,%lf%n", &row, &worker, &episode, &steps, &value, &used) != 5 ||
+        used != static_cast<int>(line.size()) || !std::isfinite(value)) {
+      throw std::runtime_error(fmt::format("'{}' line {}: '{}' is not row,worker_id,episode_id,steps,return",
+                                           csv_path.string(), line_number, line));
+    }
+    if (!out.emplace(std::make_pair(worker, static_cast<std::int64_t>(episode)), value).second) {
+      throw std::runtime_error(fmt::format("'{}' line {}: worker {} episode {} appears twice", csv_path.string(),
+                                           line_number, worker, episode));
+    }
+  }
+  return out;
+}
+
 Evaluation loadEvaluation(const fs::path& dir) {
   Evaluation e;
   e.dir = dir;
@@ -105,6 +153,14 @@ Evaluation loadEvaluation(const fs::path& dir) {
   e.label = e.policy;
   if (summary.contains("wall_s") && summary["wall_s"].is_number()) e.wall_s = summary["wall_s"].get<double>();
   e.returns = readReturns(dir / "episodes.csv");
+  if (summary.contains("seed") && summary["seed"].is_number_integer() && summary.contains("catalog_hash") &&
+      summary["catalog_hash"].is_string() && fs::is_regular_file(dir / "config.toml") &&
+      fs::is_regular_file(dir / "episode_workers.csv")) {
+    e.by_episode = readWorkerEpisodes(dir / "episode_workers.csv");
+    e.pile_identity = fmt::format("seed {} catalog {}\n{}", summary["seed"].get<std::int64_t>(),
+                                  summary["catalog_hash"].get<std::string>(),
+                                  configWithoutLearner(readText(dir / "config.toml")));
+  }
   if (e.returns.size() < 2) {
     throw std::runtime_error(fmt::format("'{}': {} episodes, a comparison needs >= 2", (dir / "episodes.csv").string(),
                                          e.returns.size()));
@@ -131,7 +187,25 @@ struct PairTest {
   std::size_t a = 0, b = 0;  // indices into the sorted evaluations, mean a >= mean b
   deepbin::WelchTTest test;
   bool defined = true;       // false when both samples have zero spread
+  std::optional<deepbin::PairedTTest> paired;  // when both ran the same piles (>= 2 shared, spread > 0)
 };
+
+/// The paired test over the episodes both evaluations ran on the same piles, if they did.
+std::optional<deepbin::PairedTTest> pairedTest(const Evaluation& ea, const Evaluation& eb) {
+  if (ea.pile_identity.empty() || ea.pile_identity != eb.pile_identity) return std::nullopt;
+  std::vector<double> a, b;
+  for (const auto& [key, value] : ea.by_episode) {
+    const auto other = eb.by_episode.find(key);
+    if (other == eb.by_episode.end()) continue;
+    a.push_back(value);
+    b.push_back(other->second);
+  }
+  try {
+    return deepbin::pairedTTest(a, b);
+  } catch (const std::invalid_argument&) {
+    return std::nullopt;  // fewer than 2 shared episodes, or identical differences
+  }
+}
 
 PairTest testPair(const std::vector<Evaluation>& evals, std::size_t a, std::size_t b) {
   PairTest p;
@@ -140,6 +214,7 @@ PairTest testPair(const std::vector<Evaluation>& evals, std::size_t a, std::size
   const Evaluation& ea = evals[a];
   const Evaluation& eb = evals[b];
   if (ea.sd == 0.0 && eb.sd == 0.0) {
+    p.paired = pairedTest(ea, eb);
     p.defined = false;
     p.test.p_greater = ea.mean > eb.mean ? 0.0 : (ea.mean == eb.mean ? 0.5 : 1.0);
     p.test.p_less = 1.0 - p.test.p_greater;
@@ -147,6 +222,7 @@ PairTest testPair(const std::vector<Evaluation>& evals, std::size_t a, std::size
     return p;
   }
   p.test = deepbin::welchTTest(ea.returns, eb.returns);
+  p.paired = pairedTest(ea, eb);
   return p;
 }
 
@@ -162,6 +238,7 @@ struct OrderCheck {
   std::string lower, higher, relation;
   double p_one_tailed = 1.0;   // H1: mean(higher) > mean(lower)
   double p_reverse = 1.0;      // H1: mean(lower) > mean(higher)
+  std::optional<double> p_paired;  // the same H1, paired over shared piles (not the criterion)
   bool holds = false;
 };
 
@@ -182,6 +259,7 @@ std::vector<OrderCheck> checkPaperOrdering(const std::vector<Evaluation>& evals)
     const PairTest t = testPair(evals, hi->second, lo->second);
     c.p_one_tailed = t.test.p_greater;
     c.p_reverse = t.test.p_less;
+    if (t.paired) c.p_paired = t.paired->p_greater;
     c.holds = c.relation == "<" ? c.p_one_tailed < kSignificance : !(c.p_reverse < kSignificance);
     checks.push_back(c);
   }
@@ -235,16 +313,21 @@ int main(int argc, char** argv) {
       j["evaluations"].push_back(row);
     }
     md += "\nWelch's t-test (unequal variances) for every pair, A listed above B (mean A ≥ mean B);\n"
-          "one-tailed p for H1: mean A > mean B, two-tailed for H1: mean A ≠ mean B.\n\n"
-          "| A | B | difference | t | dof | p one-tailed | p two-tailed |\n|---|---|---|---|---|---|---|\n";
+          "one-tailed p for H1: mean A > mean B, two-tailed for H1: mean A ≠ mean B. Where both ran\n"
+          "the same piles (same seed, catalog and config), also the paired t-test over the episodes\n"
+          "they share (matched by worker and episode): it removes what the pile itself contributes.\n\n"
+          "| A | B | difference | t | dof | p one-tailed | p two-tailed | paired n | paired t | paired p one-tailed |\n"
+          "|---|---|---|---|---|---|---|---|---|---|\n";
     j["pairs"] = nlohmann::json::array();
     for (std::size_t a = 0; a < evals.size(); ++a) {
       for (std::size_t b = a + 1; b < evals.size(); ++b) {
         const PairTest p = testPair(evals, a, b);
-        md += fmt::format("| {} | {} | {:.3f} | {} | {} | {} | {} |\n", evals[a].label, evals[b].label,
+        md += fmt::format("| {} | {} | {:.3f} | {} | {} | {} | {} | {} | {} | {} |\n", evals[a].label, evals[b].label,
                           evals[a].mean - evals[b].mean, p.defined ? fmt::format("{:.3f}", p.test.t) : "n/a",
                           p.defined ? fmt::format("{:.1f}", p.test.dof) : "n/a", fmtP(p.test.p_greater),
-                          fmtP(p.test.p_two_sided));
+                          fmtP(p.test.p_two_sided), p.paired ? fmt::format("{}", p.paired->n) : "–",
+                          p.paired ? fmt::format("{:.3f}", p.paired->t) : "–",
+                          p.paired ? fmtP(p.paired->p_greater) : "–");
         nlohmann::ordered_json row;
         row["a"] = evals[a].label;
         row["b"] = evals[b].label;
@@ -252,6 +335,13 @@ int main(int argc, char** argv) {
         row["dof"] = p.defined ? p.test.dof : std::nan("");
         row["p_one_tailed"] = p.test.p_greater;
         row["p_two_tailed"] = p.test.p_two_sided;
+        if (p.paired) {
+          row["paired"] = {{"n", p.paired->n}, {"mean_difference", p.paired->mean_difference},
+                           {"t", p.paired->t}, {"p_one_tailed", p.paired->p_greater},
+                           {"p_two_tailed", p.paired->p_two_sided}};
+        } else {
+          row["paired"] = nullptr;
+        }
         j["pairs"].push_back(row);
       }
     }
@@ -260,18 +350,22 @@ int main(int argc, char** argv) {
     if (!checks.empty()) {
       bool all = true;
       md += "\nThe paper's ordering lowest < random ≤ greedy < greedy_highest < highest, pair by pair\n"
-            "(`<`: one-tailed Welch p < 0.05; `≤`: the reverse is not significant):\n\n"
-            "| pair | p (higher > lower) | p (lower > higher) | holds |\n|---|---|---|---|\n";
+            "(`<`: one-tailed Welch p < 0.05; `≤`: the reverse is not significant; the paired p is\n"
+            "shown beside, it is not the criterion):\n\n"
+            "| pair | p (higher > lower) | p (lower > higher) | paired p (higher > lower) | holds |\n"
+            "|---|---|---|---|---|\n";
       for (const OrderCheck& c : checks) {
         all = all && c.holds;
-        md += fmt::format("| {} {} {} | {} | {} | {} |\n", c.lower, c.relation == "<" ? "<" : "≤", c.higher,
-                          fmtP(c.p_one_tailed), fmtP(c.p_reverse), c.holds ? "yes" : "**no**");
+        md += fmt::format("| {} {} {} | {} | {} | {} | {} |\n", c.lower, c.relation == "<" ? "<" : "≤", c.higher,
+                          fmtP(c.p_one_tailed), fmtP(c.p_reverse), c.p_paired ? fmtP(*c.p_paired) : "–",
+                          c.holds ? "yes" : "**no**");
         nlohmann::ordered_json row;
         row["lower"] = c.lower;
         row["higher"] = c.higher;
         row["relation"] = c.relation;
         row["p_one_tailed"] = c.p_one_tailed;
         row["p_reverse"] = c.p_reverse;
+        row["p_paired"] = c.p_paired ? nlohmann::json(*c.p_paired) : nlohmann::json(nullptr);
         row["holds"] = c.holds;
         j["paper_ordering"].push_back(row);
       }

@@ -6,7 +6,7 @@
 #include "transport/process_control.hpp"
 #include "catalog/catalog.hpp"
 #include "config/run_catalog.hpp"
-#include "sim_replay.hpp"
+#include "transport/sim_log_replay.hpp"
 #include "common/hashing.hpp"
 #include "sim/pile_sim.hpp"
 #include "transport/lcm_url.hpp"

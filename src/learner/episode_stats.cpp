@@ -391,4 +391,30 @@ WelchTTest welchTTest(const std::vector<double>& a, const std::vector<double>& b
   return welchTTest(ma, sa, static_cast<int>(a.size()), mb, sb, static_cast<int>(b.size()));
 }
 
+PairedTTest pairedTTest(const std::vector<double>& a, const std::vector<double>& b) {
+  if (a.size() != b.size()) {
+    throw std::invalid_argument(fmt::format("pairedTTest: {} values against {}: the pairs need equal sizes", a.size(), b.size()));
+  }
+  if (a.size() < 2) throw std::invalid_argument(fmt::format("pairedTTest: {} pairs, needs >= 2", a.size()));
+  PairedTTest r;
+  r.n = static_cast<int>(a.size());
+  for (std::size_t i = 0; i < a.size(); ++i) {
+    if (!std::isfinite(a[i]) || !std::isfinite(b[i])) {
+      throw std::invalid_argument(fmt::format("pairedTTest: pair {} ({}, {}) is not finite", i, a[i], b[i]));
+    }
+    r.mean_difference += a[i] - b[i];
+  }
+  r.mean_difference /= r.n;
+  double ss = 0.0;
+  for (std::size_t i = 0; i < a.size(); ++i) ss += (a[i] - b[i] - r.mean_difference) * (a[i] - b[i] - r.mean_difference);
+  r.sd_difference = std::sqrt(ss / (r.n - 1));
+  if (!(r.sd_difference > 0.0)) throw std::invalid_argument("pairedTTest: every difference is the same (sd = 0)");
+  r.t = r.mean_difference / (r.sd_difference / std::sqrt(static_cast<double>(r.n)));
+  r.dof = r.n - 1;
+  r.p_less = studentTCdf(r.t, r.dof);
+  r.p_greater = studentTCdf(-r.t, r.dof);
+  r.p_two_sided = std::min(1.0, 2.0 * std::min(r.p_less, r.p_greater));
+  return r;
+}
+
 }  // namespace deepbin

@@ -39,6 +39,22 @@ WelchTTest welchTTest(double mean_a, double sd_a, int n_a, double mean_b, double
 /// From the samples themselves.
 WelchTTest welchTTest(const std::vector<double>& a, const std::vector<double>& b);
 
+/// Paired t-test of H0: mean(a - b) = 0 over pairs (a[i], b[i]), e.g. two policies' returns
+/// on the same piles (same seed, worker and episode): t = mean(d) / (sd(d) / sqrt(n)),
+/// n - 1 degrees of freedom. Throws std::invalid_argument when the sizes differ, n < 2, a
+/// value is not finite, or every difference is the same (sd(d) = 0).
+struct PairedTTest {
+  int n = 0;
+  double mean_difference = 0.0;  // mean(a - b)
+  double sd_difference = 0.0;    // sample standard deviation of a - b
+  double t = 0.0;
+  double dof = 0.0;
+  double p_greater = 0.0;        // one-sided, H1: mean(a - b) > 0
+  double p_less = 0.0;           // one-sided, H1: mean(a - b) < 0
+  double p_two_sided = 0.0;
+};
+PairedTTest pairedTTest(const std::vector<double>& a, const std::vector<double>& b);
+
 struct EpisodeRecord {
   std::int64_t episode_id = 0;
   int steps = 0;

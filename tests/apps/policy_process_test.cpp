@@ -13,6 +13,7 @@
 #include <fstream>
 #include <sstream>
 #include <string>
+#include <tuple>
 #include <vector>
 
 #include <sys/wait.h>
@@ -109,6 +110,62 @@ TEST(CompareProcess, WelchStatisticsOnKnownInputs) {
   EXPECT_TRUE(j["paper_ordering"][0]["holds"].get<bool>());
   EXPECT_TRUE(fs::exists(out / "compare.md"));
   EXPECT_TRUE(fs::exists(out / "compare.gp"));
+}
+
+// Evaluations of the same piles (same seed, catalog and config apart from [learner]) are
+// also compared pair by pair over their shared (worker, episode) keys; another seed is not.
+// Differences 1, 2, 3: t = 2 / (1 / sqrt 3) with 2 dof, F(t) = 1/2 + t / (2 sqrt(2 + t^2)).
+TEST(CompareProcess, PairedTestOverTheSamePilesOnly) {
+  ASSERT_TRUE(fs::exists(kApps + "deepbin_compare"));
+  TempDir dir;
+  const std::string header =
+      "episode_id,steps,discounted_return,undiscounted_return,removed,fell_out,grasp_attempts,termination,wall_s\n";
+  const auto evaluation = [&](const std::string& name, const std::string& policy, int seed, const std::string& learner,
+                              const std::vector<std::tuple<int, int, double>>& episodes) {
+    std::string csv = header, workers = "row,worker_id,episode_id,steps,return\n";
+    double sum = 0.0;
+    for (std::size_t i = 0; i < episodes.size(); ++i) {
+      const auto [worker, episode, r] = episodes[i];
+      csv += std::to_string(episode) + ",1," + std::to_string(r) + ",0,0,0,1,crate_empty,0.1\n";
+      workers += std::to_string(i) + "," + std::to_string(worker) + "," + std::to_string(episode) + ",1," +
+                 std::to_string(r) + "\n";
+      sum += r;
+    }
+    writeFile(dir.path / name / "episodes.csv", csv);
+    writeFile(dir.path / name / "episode_workers.csv", workers);
+    writeFile(dir.path / name / "config.toml", "[sim]\nitems_per_episode = 10\n\n[learner]\n" + learner + "\n");
+    writeFile(dir.path / name / "summary.json",
+              "{\"policy\": \"" + policy + "\", \"mean_return\": " + std::to_string(sum / episodes.size()) +
+                  ", \"seed\": " + std::to_string(seed) + ", \"catalog_hash\": \"00000000000000aa\"}\n");
+  };
+  evaluation("a", "dqn", 1, "batch_size = 50", {{0, 0, 1.0}, {0, 1, 5.0}, {1, 0, 10.0}});
+  evaluation("b", "greedy", 1, "batch_size = 10", {{0, 0, 0.0}, {0, 1, 3.0}, {1, 0, 7.0}, {1, 1, 100.0}});
+  evaluation("c", "random", 2, "batch_size = 50", {{0, 0, 0.0}, {0, 1, 3.0}, {1, 0, 7.0}});
+  const fs::path out = dir.path / "cmp";
+  const pid_t p = spawn({kApps + "deepbin_compare", (dir.path / "a").string(), (dir.path / "b").string(),
+                         (dir.path / "c").string(), "--out", out.string()},
+                        (dir.path / "compare.log").string());
+  ASSERT_EQ(waitExitCode(p), 0) << readFile(dir.path / "compare.log");
+  const nlohmann::json j = nlohmann::json::parse(readFile(out / "compare.json"));
+  int checked = 0;
+  for (const nlohmann::json& pair : j["pairs"]) {
+    const std::string a = pair["a"], b = pair["b"];
+    if ((a == "greedy" && b == "dqn") || (a == "dqn" && b == "greedy")) {
+      ASSERT_FALSE(pair["paired"].is_null()) << pair.dump();
+      EXPECT_EQ(pair["paired"]["n"], 3);
+      const double sign = a == "dqn" ? 1.0 : -1.0;
+      EXPECT_NEAR(pair["paired"]["mean_difference"].get<double>(), sign * 2.0, 1e-9);
+      const double t = 2.0 * std::sqrt(3.0);
+      EXPECT_NEAR(pair["paired"]["t"].get<double>(), sign * t, 1e-9);
+      const double p_one = 0.5 - t / (2.0 * std::sqrt(2.0 + t * t));
+      EXPECT_NEAR(pair["paired"]["p_two_tailed"].get<double>(), 2.0 * p_one, 1e-9);
+      ++checked;
+    } else {
+      EXPECT_TRUE(pair["paired"].is_null()) << "seed 2 ran other piles: " << pair.dump();
+    }
+  }
+  EXPECT_EQ(checked, 1);
+  EXPECT_NE(readFile(out / "compare.md").find("paired p one-tailed"), std::string::npos);
 }
 
 TEST(CompareProcess, SummaryThatDisagreesWithItsCsvIsRejected) {

@@ -1,60 +1,32 @@
-// deepbin_sim --replay: reads a run.lcmlog (lcm::LogFile, no network), re-executes every
+// deepbin_sim --replay (implementation): reads a run.lcmlog (lcm::LogFile, no network), re-executes every
 // episode from its logged seed with the logged actions, and compares each pile state and
 // step result with the logged one bit for bit; reports the first mismatch.
-#pragma once
+#include "transport/sim_log_replay.hpp"
 
 #include "catalog/catalog.hpp"
 #include "config/run_catalog.hpp"
 #include "sim/pile_sim.hpp"
 #include "transport/messages.hpp"
 
-#include <deepbin/sim_info_t.hpp>
 #include <fmt/format.h>
+#include <fmt/ranges.h>
 #include <lcm/lcm-cpp.hpp>
 #include <spdlog/spdlog.h>
 
+#include <cstdio>
 #include <cstring>
 #include <filesystem>
-#include <map>
-#include <optional>
 #include <set>
-#include <stdexcept>
-#include <string>
-#include <vector>
 
 namespace deepbin::replay {
 
-/// Published before the first pile state of every episode (what --replay needs).
-inline constexpr const char* kSimInfoChannel = "DEEPBIN_SIM_INFO";
-
 namespace tx = deepbin::transport;
-using StepKey = std::pair<std::int64_t, int>;  // (episode, step)
 
-/// One worker's logged traffic; for states and results the first copy (re-sends are copies).
-struct LoggedWorker {
-  std::optional<deepbin::sim_info_t> info;
-  std::map<StepKey, deepbin::pile_state_t> states;
-  std::map<StepKey, std::vector<deepbin::grasp_action_t>> actions;  // in log order
-  std::map<StepKey, deepbin::step_result_t> results;
-  std::int64_t duplicate_states = 0;
-};
+namespace {
+bool sameBits(double a, double b) { return std::memcmp(&a, &b, sizeof a) == 0; }
+}  // namespace
 
-struct LoggedRun {
-  std::map<int, LoggedWorker> workers;
-  std::int64_t events = 0, undecodable = 0;
-  bool truncated = false;
-  std::string truncation;  // what is wrong at the end of the file
-};
-
-/// Thrown at the first difference between the replay and the log.
-class ReplayMismatch : public std::runtime_error {
- public:
-  using std::runtime_error::runtime_error;
-};
-
-inline bool sameBits(double a, double b) { return std::memcmp(&a, &b, sizeof a) == 0; }
-
-inline LoggedRun readLog(const std::string& path) {
+LoggedRun readLog(const std::string& path) {
   if (!std::filesystem::is_regular_file(path)) throw std::runtime_error(fmt::format("log '{}' is not a file", path));
   const auto file_size = static_cast<long>(std::filesystem::file_size(path));
   lcm::LogFile log(path, "r");
@@ -98,8 +70,7 @@ inline LoggedRun readLog(const std::string& path) {
   return run;
 }
 
-/// Throws ReplayMismatch naming episode, step, item and field at the first difference.
-inline void comparePileStates(const deepbin::pile_state_t& logged, const deepbin::pile_state_t& replayed) {
+void comparePileStates(const deepbin::pile_state_t& logged, const deepbin::pile_state_t& replayed) {
   const std::string where = fmt::format("worker {} episode {} step {}", logged.worker_id, logged.episode_id, logged.step_index);
   if (logged.num_items != replayed.num_items) {
     throw ReplayMismatch(fmt::format("{}: field num_items: logged {}, replayed {}", where, logged.num_items, replayed.num_items));
@@ -125,7 +96,7 @@ inline void comparePileStates(const deepbin::pile_state_t& logged, const deepbin
   }
 }
 
-inline void compareResults(const deepbin::step_result_t& logged, const deepbin::step_result_t& replayed) {
+void compareResults(const deepbin::step_result_t& logged, const deepbin::step_result_t& replayed) {
   const std::string where = fmt::format("worker {} episode {} step {}: step result", logged.worker_id, logged.episode_id,
                                         logged.step_index);
   auto check = [&](const char* field, auto a, auto b) {
@@ -140,11 +111,8 @@ inline void compareResults(const deepbin::step_result_t& logged, const deepbin::
   check("termination", static_cast<int>(logged.termination), static_cast<int>(replayed.termination));
 }
 
-/// Returns the process exit code: 0 when everything matched, 1 at a mismatch or a bad log.
-/// `run_config` is the run's effective config (deepbin_sim --config; the log holds only items per
-/// episode, seeds and catalog): it must be the recorded run's for the piles to be the same.
-inline int replayLog(const std::string& path, const std::optional<std::string>& catalog_override,
-                     const deepbin::RunConfig& run_config = {}) {
+int replayLog(const std::string& path, const std::optional<std::string>& catalog_override,
+              const deepbin::RunConfig& run_config) {
   const LoggedRun run = readLog(path);
   std::map<std::string, deepbin::Catalog> catalogs;  // by folder
   std::int64_t episodes = 0, steps = 0, states_compared = 0, incomplete = 0;
