@@ -102,11 +102,11 @@ void DqnPolicy::chooseMany(const std::vector<Decision>& decisions, std::vector<C
       errors[i] = fmt::format("{} items, the network has {} item slots", state.items.size(), spec_.max_items);
       continue;
     }
-    std::vector<double> target_z(candidates.size());
+    std::vector<TargetInfo> targets(candidates.size());
     try {
       for (std::size_t k = 0; k < candidates.size(); ++k) {
-        target_z[k] = FeatureBuilder::targetZ(state.items.data(), static_cast<int>(state.items.size()),
-                                              candidates[k].grasp.item_id);
+        targets[k] = FeatureBuilder::target(state.items.data(), static_cast<int>(state.items.size()),
+                                            candidates[k].grasp.item_id);
       }
     } catch (const std::exception& e) {
       errors[i] = e.what();
@@ -115,7 +115,7 @@ void DqnPolicy::chooseMany(const std::vector<Decision>& decisions, std::vector<C
     const int block = builder_.addState(batch_, state);
     first_sample[i] = batch_.samples();
     for (std::size_t k = 0; k < candidates.size(); ++k) {
-      builder_.addSample(batch_, block, toActionFeatures(candidates[k].grasp), target_z[k]);
+      builder_.addSample(batch_, block, toActionFeatures(candidates[k].grasp), targets[k]);
     }
   }
   if (batch_.samples() == 0) return;

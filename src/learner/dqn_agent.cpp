@@ -246,7 +246,7 @@ void DqnAgent::computeTargets(const std::vector<int>& slots) {
     const int s = features_.addState(next_batch_, items_scratch_.data(), items);
     for (int k = 0; k < replay_.nextCandidateCount(slot); ++k) {
       const ActionFeatures a = replay_.nextCandidate(slot, k);
-      features_.addSample(next_batch_, s, a, FeatureBuilder::targetZ(items_scratch_.data(), items, a.item_id));
+      features_.addSample(next_batch_, s, a, FeatureBuilder::target(items_scratch_.data(), items, a.item_id));
       next_sample_owner_.push_back(i);
     }
   }
@@ -299,7 +299,7 @@ double DqnAgent::learnOnce() {
     const int items = replay_.stateItems(slots[i], false, items_scratch_.data());
     const int s = features_.addState(batch_, items_scratch_.data(), items);
     const ActionFeatures a = replay_.action(slots[i]);
-    features_.addSample(batch_, s, a, FeatureBuilder::targetZ(items_scratch_.data(), items, a.item_id));
+    features_.addSample(batch_, s, a, FeatureBuilder::target(items_scratch_.data(), items, a.item_id));
   }
   online_.forward(batch_, q_);
   dq_.resize(n);
@@ -366,7 +366,7 @@ DqnAgent DqnAgent::loadCheckpoint(const std::string& path, int expected_catalog_
     const DqnConfig config = getConfig(r);
     const auto feature_kind = r.get<std::int32_t>("feature_kind");
     const auto model_kind = r.get<std::int32_t>("model_kind");
-    if (feature_kind != 0 && feature_kind != 1) throw CheckpointError(fmt::format("{}: feature kind {} unknown", file, feature_kind));
+    if (feature_kind < 0 || feature_kind > 2) throw CheckpointError(fmt::format("{}: feature kind {} unknown", file, feature_kind));
     if (model_kind != 0 && model_kind != 1) throw CheckpointError(fmt::format("{}: model kind {} unknown", file, model_kind));
     const auto catalog_size = r.get<std::int32_t>("catalog_size");
     if (expected_catalog_size >= 0 && catalog_size != expected_catalog_size) {

@@ -1,4 +1,5 @@
-// phi_simple and phi_complete (seed §3.6.1) built as a sparse state block + dense action block.
+// phi_simple and phi_complete (seed §3.6.1) and phi_stack built as a sparse state block + dense
+// action block.
 #include "learner/q_features.hpp"
 
 #include <fmt/format.h>
@@ -30,12 +31,20 @@ std::vector<ActionFeatures> toActionFeatures(const std::vector<GraspAction>& act
 FeatureKind parseFeatureKind(const std::string& name) {
   if (name == "simple") return FeatureKind::Simple;
   if (name == "complete") return FeatureKind::Complete;
-  throw std::invalid_argument(fmt::format("feature kind '{}': expected 'simple' or 'complete'", name));
+  if (name == "stack") return FeatureKind::Stack;
+  throw std::invalid_argument(fmt::format("feature kind '{}': expected 'simple', 'complete' or 'stack'", name));
 }
 
-const char* toString(FeatureKind kind) { return kind == FeatureKind::Simple ? "simple" : "complete"; }
+const char* toString(FeatureKind kind) {
+  switch (kind) {
+    case FeatureKind::Simple: return "simple";
+    case FeatureKind::Complete: return "complete";
+    case FeatureKind::Stack: return "stack";
+  }
+  return "?";
+}
 
-int FeatureSpec::slotDim() const { return kind == FeatureKind::Simple ? catalog_size : catalog_size + 7; }
+int FeatureSpec::slotDim() const { return kind == FeatureKind::Complete ? catalog_size + 7 : catalog_size; }
 int FeatureSpec::stateDim() const { return max_items * slotDim(); }
 int FeatureSpec::actionDim() const { return kind == FeatureKind::Simple ? 3 : 6; }
 
@@ -121,7 +130,7 @@ int FeatureBuilder::addState(FeatureBatch& batch, const ItemPose* items, int ite
   for (int k = 0; k < item_count; ++k) {
     const ItemPose& p = items[order_[k]];
     const int base = k * slot_dim;
-    if (spec_.kind == FeatureKind::Simple) {
+    if (spec_.kind != FeatureKind::Complete) {
       batch.state_index.push_back(base + p.item_id);
       batch.state_value.push_back(static_cast<float>(p.position_m.z()));
     } else {
@@ -140,7 +149,8 @@ int FeatureBuilder::addState(FeatureBatch& batch, const ItemPose* items, int ite
   return batch.states() - 1;
 }
 
-void FeatureBuilder::addSample(FeatureBatch& batch, int state, const ActionFeatures& a, double target_z_m) {
+void FeatureBuilder::addSample(FeatureBatch& batch, int state, const ActionFeatures& a, const TargetInfo& target) {
+  const double target_z_m = target.z_m;
   if (state < 0 || state >= batch.states()) {
     throw std::invalid_argument(fmt::format("FeatureBuilder::addSample: state {} not in the batch ({} states)", state,
                                             batch.states()));
@@ -154,10 +164,15 @@ void FeatureBuilder::addSample(FeatureBatch& batch, int state, const ActionFeatu
   if (batch.actions.cols() <= j) {
     batch.actions.conservativeResize(batch.action_dim, std::max<Eigen::Index>(8, 2 * batch.actions.cols()));
   }
-  if (spec_.kind == FeatureKind::Simple) {
+  if (spec_.kind != FeatureKind::Complete) {
     batch.actions(0, j) = static_cast<float>(a.depth_m);
     batch.actions(1, j) = static_cast<float>(a.p_grasp);
     batch.actions(2, j) = static_cast<float>(target_z_m);
+    if (spec_.kind == FeatureKind::Stack) {
+      batch.actions(3, j) = static_cast<float>(target.below_top_m);
+      batch.actions(4, j) = static_cast<float>(0.1 * target.above_near);
+      batch.actions(5, j) = static_cast<float>(0.1 * target.above);
+    }
   } else {
     batch.actions(0, j) = static_cast<float>(a.x_m);
     batch.actions(1, j) = static_cast<float>(a.y_m);
@@ -175,12 +190,32 @@ double FeatureBuilder::targetZ(const ItemPose* items, int item_count, int item_i
   throw std::invalid_argument(fmt::format("features: action targets item {}, which is not in the state", item_id));
 }
 
+TargetInfo FeatureBuilder::target(const ItemPose* items, int item_count, int item_id) {
+  TargetInfo info;
+  info.z_m = targetZ(items, item_count, item_id);
+  const ItemPose* self = nullptr;
+  for (int i = 0; i < item_count && self == nullptr; ++i) {
+    if (items[i].item_id == item_id) self = &items[i];
+  }
+  double top = info.z_m;
+  for (int i = 0; i < item_count; ++i) {
+    const ItemPose& p = items[i];
+    if (&p == self) continue;
+    top = std::max(top, p.position_m.z());
+    if (p.position_m.z() <= info.z_m) continue;
+    ++info.above;
+    if ((p.position_m.head<2>() - self->position_m.head<2>()).norm() <= kStackRadiusM) ++info.above_near;
+  }
+  info.below_top_m = top - info.z_m;
+  return info;
+}
+
 FeatureBatch FeatureBuilder::build(const PileState& state, const std::vector<ActionFeatures>& candidates) {
   FeatureBatch batch;
   batch.clear(spec_.stateDim(), spec_.actionDim());
   const int s = addState(batch, state);
   for (const ActionFeatures& a : candidates) {
-    addSample(batch, s, a, targetZ(state.items.data(), static_cast<int>(state.items.size()), a.item_id));
+    addSample(batch, s, a, target(state.items.data(), static_cast<int>(state.items.size()), a.item_id));
   }
   batch.actions.conservativeResize(batch.action_dim, batch.samples());
   return batch;

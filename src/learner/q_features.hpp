@@ -1,5 +1,6 @@
-// State-action features of seed §3.6.1 (phi_simple, phi_complete) as a sparse state block
-// shared by all candidates of one state plus a small dense action block per candidate.
+// State-action features of seed §3.6.1 (phi_simple, phi_complete) and our phi_stack as a
+// sparse state block shared by all candidates of one state plus a small dense action block
+// per candidate.
 #pragma once
 
 #include "sim/pile_sim.hpp"
@@ -21,8 +22,8 @@ struct ActionFeatures {
 ActionFeatures toActionFeatures(const GraspAction& action);
 std::vector<ActionFeatures> toActionFeatures(const std::vector<GraspAction>& actions);
 
-enum class FeatureKind { Simple, Complete };
-/// "simple" / "complete"; throws std::invalid_argument naming the value otherwise.
+enum class FeatureKind { Simple, Complete, Stack };
+/// "simple" / "complete" / "stack"; throws std::invalid_argument naming the value otherwise.
 FeatureKind parseFeatureKind(const std::string& name);
 const char* toString(FeatureKind kind);
 
@@ -43,6 +44,12 @@ const char* toString(FeatureKind kind);
 ///                (θ enters as the angle doubled: a parallel-jaw grasp at θ and θ + π is the
 ///                same grasp, and the encoding is continuous across ±π/2)
 ///   state_dim = max_items * (catalog_size + 7); ≤ 8 * max_items non-zeros.
+/// Stack (ours, not the seed's): phi_simple plus how the target item lies in the pile, from the
+/// poses alone (what decides whether lifting it drags others out):
+///   state block  as Simple
+///   action block [depth_m, p_grasp, z_m of the target, z_top - z_target (m),
+///                 items above the target whose centre is within kStackRadiusM horizontally / 10,
+///                 items whose centre is higher than the target's / 10]                  (6)
 struct FeatureSpec {
   FeatureKind kind = FeatureKind::Simple;
   int catalog_size = 96;
@@ -50,7 +57,7 @@ struct FeatureSpec {
 
   int slotDim() const;     // catalog_size (simple) or catalog_size + 7 (complete)
   int stateDim() const;    // max_items * slotDim()
-  int actionDim() const;   // 3 (simple) or 6 (complete)
+  int actionDim() const;   // 3 (simple) or 6 (complete, stack)
   int inputDim() const { return stateDim() + actionDim(); }
   /// Throws std::invalid_argument naming the field when catalog_size or max_items < 1.
   void validate() const;
@@ -75,6 +82,16 @@ struct FeatureBatch {
   Eigen::MatrixXf dense() const;
 };
 
+/// Where the target item of an action lies in its state (what the action blocks use).
+struct TargetInfo {
+  double z_m = 0.0;              // the target's centre-of-mass z
+  double below_top_m = 0.0;      // highest centre z in the state minus z_m (>= 0)
+  int above_near = 0;            // items higher than the target within kStackRadiusM horizontally
+  int above = 0;                 // items higher than the target
+};
+/// Horizontal distance of centres within which a higher item counts as stacked above (phi_stack).
+inline constexpr double kStackRadiusM = 0.05;
+
 /// Builds feature batches for one FeatureSpec. Reuses its scratch buffers (not thread-safe).
 class FeatureBuilder {
  public:
@@ -87,13 +104,15 @@ class FeatureBuilder {
   int addState(FeatureBatch& batch, const PileState& state) {
     return addState(batch, state.items.data(), static_cast<int>(state.items.size()));
   }
-  /// Appends one sample: state block `state` of the batch and the action block of `action`.
-  /// `target_z_m` is the target item's centre-of-mass z (used by Simple only).
-  void addSample(FeatureBatch& batch, int state, const ActionFeatures& action, double target_z_m);
+  /// Appends one sample: state block `state` of the batch and the action block of `action`;
+  /// `target` describes the action's item in that state (FeatureBuilder::target).
+  void addSample(FeatureBatch& batch, int state, const ActionFeatures& action, const TargetInfo& target);
 
   /// Centre-of-mass z of the first item with `item_id`; throws std::invalid_argument naming
   /// the id when the state does not contain it.
   static double targetZ(const ItemPose* items, int item_count, int item_id);
+  /// The first item with `item_id` and the items above it; throws like targetZ.
+  static TargetInfo target(const ItemPose* items, int item_count, int item_id);
 
   /// Convenience: a batch with one state and one sample per candidate.
   FeatureBatch build(const PileState& state, const std::vector<ActionFeatures>& candidates);

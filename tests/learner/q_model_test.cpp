@@ -83,6 +83,38 @@ TEST(Features, SimpleIsZTimesOneHotInHeightOrder) {
   EXPECT_FLOAT_EQ(y[17], 0.25f);
 }
 
+// phi_stack: phi_simple's blocks plus the target's depth below the top item and the items
+// above it, near (centres within 5 cm horizontally) and anywhere.
+TEST(Features, StackCountsTheItemsAboveTheTarget) {
+  FeatureBuilder builder(FeatureSpec{FeatureKind::Stack, 6, 5});
+  PileState s;
+  s.items = {pose(0, 0.00, 0.00, 0.03),    // bottom
+             pose(1, 0.03, 0.00, 0.07),    // on item 0 (3 cm aside)
+             pose(2, 0.00, 0.04, 0.11),    // on item 0 too (4 cm aside), highest
+             pose(3, 0.08, 0.00, 0.05),    // higher than 0 but 8 cm away
+             pose(4, -0.045, 0.00, 0.02)};  // lowest, 4.5 cm from item 0
+  const Eigen::VectorXf x = builder.dense(s, action(0, 0, 0, 0, 0.02, 0.6));
+  ASSERT_EQ(x.size(), 5 * 6 + 6);
+  EXPECT_FLOAT_EQ(x[0 * 6 + 2], 0.11f);  // the state block is phi_simple's
+  EXPECT_FLOAT_EQ(x[30], 0.02f);
+  EXPECT_FLOAT_EQ(x[31], 0.6f);
+  EXPECT_FLOAT_EQ(x[32], 0.03f);
+  EXPECT_FLOAT_EQ(x[33], 0.08f);         // 0.11 - 0.03 below the top
+  EXPECT_FLOAT_EQ(x[34], 0.2f);          // items 1 and 2 near and above
+  EXPECT_FLOAT_EQ(x[35], 0.3f);          // items 1, 2, 3 above
+  const TargetInfo top = FeatureBuilder::target(s.items.data(), 5, 2);
+  EXPECT_EQ(top.above, 0);
+  EXPECT_EQ(top.above_near, 0);
+  EXPECT_DOUBLE_EQ(top.below_top_m, 0.0);
+  const TargetInfo low = FeatureBuilder::target(s.items.data(), 5, 4);
+  EXPECT_EQ(low.above, 4);
+  EXPECT_EQ(low.above_near, 1);  // only item 0; items 1 and 2 are 7.5 and 6 cm away
+  EXPECT_THROW(FeatureBuilder::target(s.items.data(), 5, 5), std::invalid_argument);
+  EXPECT_EQ(parseFeatureKind("stack"), FeatureKind::Stack);
+  EXPECT_STREQ(toString(FeatureKind::Stack), "stack");
+  EXPECT_THROW(parseFeatureKind("support"), std::invalid_argument);
+}
+
 // Slot order on many ties (equal z, repeated ids) equals std::stable_sort by (z desc, id asc),
 // for the counting path (<= 32 items) and the insertion path (more).
 TEST(Features, SlotOrderEqualsStableSortWithTies) {
@@ -160,7 +192,7 @@ FeatureBatch randomBatch(FeatureBuilder& builder, std::mt19937_64& rng, int stat
     const PileState s = randomState(rng, builder.spec().catalog_size, 1 + i % builder.spec().max_items);
     const int index = builder.addState(batch, s);
     for (const ActionFeatures& a : candidatesFor(rng, s)) {
-      builder.addSample(batch, index, a, FeatureBuilder::targetZ(s.items.data(), static_cast<int>(s.items.size()), a.item_id));
+      builder.addSample(batch, index, a, FeatureBuilder::target(s.items.data(), static_cast<int>(s.items.size()), a.item_id));
     }
   }
   return batch;
