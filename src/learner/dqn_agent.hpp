@@ -49,9 +49,10 @@ struct DqnConfig {
   double epsilon_start = 1.0;
   double epsilon_end = 0.1;
   std::int64_t epsilon_decay_steps = 20000;
-  /// Huber (delta 1) on the TD error by default: rewards are a few units per item, and the
-  /// Huber loss keeps rare large errors (items falling out) from dominating a batch.
-  LossKind loss = LossKind::Huber;
+  /// Squared TD error by default (as the seed's TensorFlow homework code): its minimiser is the
+  /// mean target. Huber with delta 1 behaves like an absolute error for the rare -10 of an
+  /// item falling out (1-3% of grasps) and so learns nearly the median, which ignores them.
+  LossKind loss = LossKind::Mse;
   double huber_delta = 1.0;
   bool double_dqn = false;          // argmax by the online net, value by the target net
   OptimizerConfig optimizer;        // Adam by default

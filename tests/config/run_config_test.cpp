@@ -99,7 +99,7 @@ RunConfig everyFieldChanged() {
   DqnConfig& d = c.learner.dqn;
   d.batch_size = 32; d.replay_capacity = 5000; d.target_update_every = 500; d.learn_every = 2; d.learning_starts = 300;
   d.learning_rate_start = 0.003; d.learning_rate_end = 0.0001; d.lr_decay_steps = 30000; d.epsilon_start = 0.9;
-  d.epsilon_end = 0.05; d.epsilon_decay_steps = 15000; d.loss = LossKind::Mse; d.optimizer.kind = OptimizerKind::Sgd;
+  d.epsilon_end = 0.05; d.epsilon_decay_steps = 15000; d.loss = LossKind::Huber; d.optimizer.kind = OptimizerKind::Sgd;
   d.huber_delta = 2.0; d.double_dqn = true; d.hidden1 = 64; d.hidden2 = 8;
   c.learner.running_average_episodes = 100;
   return c;
