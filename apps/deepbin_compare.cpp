@@ -12,6 +12,7 @@
 #include <nlohmann/json.hpp>
 
 #include <algorithm>
+#include <charconv>
 #include <cmath>
 #include <cstdint>
 #include <cstdio>
@@ -22,6 +23,8 @@
 #include <sstream>
 #include <stdexcept>
 #include <string>
+#include <system_error>
+#include <type_traits>
 #include <vector>
 
 namespace {
@@ -109,8 +112,21 @@ std::string configWithoutLearner(const std::string& text) {
   return out;
 }
 
-/// episode_workers.csv: row,worker_id,episode_id,steps,return -> (worker, episode) -> return.
-std::map<std::pair<int, std::int64_t>, double> readWorkerEpisodes(const fs::path& csv_path) {
+/// One field of a CSV line as an integer or a finite double, the whole field consumed.
+template <typename T>
+bool parseField(const std::string& field, T& value) {
+  const char* end = field.data() + field.size();
+  const auto [ptr, ec] = std::from_chars(field.data(), end, value);
+  if (ec != std::errc() || ptr != end) return false;
+  if constexpr (std::is_floating_point_v<T>) return std::isfinite(value);
+  return true;
+}
+
+/// episode_workers.csv (row,worker_id,episode_id,steps,return) -> (worker, episode) -> return.
+/// Its rows are the same episodes in the same order as episodes.csv (`returns`): checked, so
+/// the paired test never uses other numbers than the table.
+std::map<std::pair<int, std::int64_t>, double> readWorkerEpisodes(const fs::path& csv_path,
+                                                                  const std::vector<double>& returns) {
   std::istringstream csv(readText(csv_path));
   std::string line;
   if (!std::getline(csv, line) || line != "row,worker_id,episode_id,steps,return") {
@@ -118,20 +134,33 @@ std::map<std::pair<int, std::int64_t>, double> readWorkerEpisodes(const fs::path
                                          csv_path.string(), line));
   }
   std::map<std::pair<int, std::int64_t>, double> out;
+  std::size_t rows = 0;
   for (int line_number = 2; std::getline(csv, line); ++line_number) {
     if (line.empty()) continue;
-    long long row = 0, episode = 0;
-    int worker = 0, steps = 0, used = 0;
+    std::vector<std::string> cells;
+    std::stringstream ls(line);
+    for (std::string cell; std::getline(ls, cell, ',');) cells.push_back(cell);
+    std::int64_t row = 0, episode = 0;
+    int worker = 0, steps = 0;
     double value = 0.0;
-    if (std::sscanf(line.c_str(), "%lld,%d,%lld,%d,%lf%n", &row, &worker, &episode, &steps, &value, &used) != 5 ||
-        used != static_cast<int>(line.size()) || !std::isfinite(value)) {
+    if (cells.size() != 5 || line.back() == ',' || !parseField(cells[0], row) || !parseField(cells[1], worker) ||
+        !parseField(cells[2], episode) || !parseField(cells[3], steps) || !parseField(cells[4], value)) {
       throw std::runtime_error(fmt::format("'{}' line {}: '{}' is not row,worker_id,episode_id,steps,return",
                                            csv_path.string(), line_number, line));
     }
-    if (!out.emplace(std::make_pair(worker, static_cast<std::int64_t>(episode)), value).second) {
+    if (rows >= returns.size() || std::abs(value - returns[rows]) > 1e-9 * std::max(1.0, std::abs(value))) {
+      throw std::runtime_error(fmt::format("'{}' line {}: return {} differs from episodes.csv's episode {} ({})",
+                                           csv_path.string(), line_number, value, rows + 1,
+                                           rows < returns.size() ? fmt::format("{}", returns[rows]) : "none"));
+    }
+    ++rows;
+    if (!out.emplace(std::make_pair(worker, episode), value).second) {
       throw std::runtime_error(fmt::format("'{}' line {}: worker {} episode {} appears twice", csv_path.string(),
                                            line_number, worker, episode));
     }
+  }
+  if (rows != returns.size()) {
+    throw std::runtime_error(fmt::format("'{}': {} episodes, episodes.csv has {}", csv_path.string(), rows, returns.size()));
   }
   return out;
 }
@@ -156,7 +185,7 @@ Evaluation loadEvaluation(const fs::path& dir) {
   if (summary.contains("seed") && summary["seed"].is_number_integer() && summary.contains("catalog_hash") &&
       summary["catalog_hash"].is_string() && fs::is_regular_file(dir / "config.toml") &&
       fs::is_regular_file(dir / "episode_workers.csv")) {
-    e.by_episode = readWorkerEpisodes(dir / "episode_workers.csv");
+    e.by_episode = readWorkerEpisodes(dir / "episode_workers.csv", e.returns);
     e.pile_identity = fmt::format("seed {} catalog {}\n{}", summary["seed"].get<std::int64_t>(),
                                   summary["catalog_hash"].get<std::string>(),
                                   configWithoutLearner(readText(dir / "config.toml")));

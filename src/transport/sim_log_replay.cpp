@@ -5,6 +5,7 @@
 
 #include "catalog/catalog.hpp"
 #include "config/run_catalog.hpp"
+#include "config/run_config.hpp"
 #include "sim/pile_sim.hpp"
 #include "transport/messages.hpp"
 

@@ -3,8 +3,6 @@
 // step result with the logged one bit for bit; reports the first mismatch.
 #pragma once
 
-#include "config/run_config.hpp"
-
 #include <deepbin/grasp_action_t.hpp>
 #include <deepbin/pile_state_t.hpp>
 #include <deepbin/sim_info_t.hpp>
@@ -17,6 +15,10 @@
 #include <string>
 #include <utility>
 #include <vector>
+
+namespace deepbin {
+struct RunConfig;  // config/run_config.hpp
+}
 
 namespace deepbin::replay {
 
@@ -60,6 +62,6 @@ void compareResults(const deepbin::step_result_t& logged, const deepbin::step_re
 /// `run_config` is the run's effective config (deepbin_sim --config; the log holds only items per
 /// episode, seeds and catalog): it must be the recorded run's for the piles to be the same.
 int replayLog(const std::string& path, const std::optional<std::string>& catalog_override,
-              const deepbin::RunConfig& run_config = {});
+              const deepbin::RunConfig& run_config);
 
 }  // namespace deepbin::replay

@@ -166,6 +166,15 @@ TEST(CompareProcess, PairedTestOverTheSamePilesOnly) {
   }
   EXPECT_EQ(checked, 1);
   EXPECT_NE(readFile(out / "compare.md").find("paired p one-tailed"), std::string::npos);
+  // A worker file that does not hold episodes.csv's returns is refused, naming it.
+  writeFile(dir.path / "b" / "episode_workers.csv",
+            "row,worker_id,episode_id,steps,return\n0,0,0,1,0.5\n1,0,1,1,3\n2,1,0,1,7\n3,1,1,1,100\n");
+  const pid_t q = spawn({kApps + "deepbin_compare", (dir.path / "a").string(), (dir.path / "b").string(), "--out",
+                         out.string()},
+                        (dir.path / "compare2.log").string());
+  EXPECT_NE(waitExitCode(q), 0);
+  const std::string log = readFile(dir.path / "compare2.log");
+  EXPECT_NE(log.find("episode_workers.csv' line 2: return 0.5 differs from episodes.csv"), std::string::npos) << log;
 }
 
 TEST(CompareProcess, SummaryThatDisagreesWithItsCsvIsRejected) {

@@ -222,6 +222,14 @@ TEST(Dqn, LearnsChainMdpQValuesCompleteFeatures) {
   }
 }
 
+TEST(Dqn, LearnsChainMdpQValuesStackFeatures) {
+  const ChainResult r = learnChain(FeatureKind::Stack, 23);
+  for (int k = 0; k < 4; ++k) {
+    EXPECT_NEAR(r.q_advance[k], std::pow(0.9, 3 - k), 0.05) << "state " << k;
+    EXPECT_NEAR(r.q_stop[k], 0.2, 0.05) << "state " << k;
+  }
+}
+
 // A few steps of a random 3-item environment, so the agent has replay, updates and moments.
 void drive(DqnAgent& agent, int steps, std::uint64_t seed) {
   std::mt19937_64 rng(seed);
@@ -251,11 +259,11 @@ void drive(DqnAgent& agent, int steps, std::uint64_t seed) {
   }
 }
 
-TEST(Checkpoint, RoundTripContinuesBitIdentically) {
+void checkRoundTripContinuesBitIdentically(FeatureKind features) {
   DqnConfig c = smallConfig();
   c.learning_starts = 60;
   c.target_update_every = 40;
-  DqnAgent agent(c, FeatureKind::Simple, ModelKind::Mlp, 9, 5);
+  DqnAgent agent(c, features, ModelKind::Mlp, 9, 5);
   drive(agent, 300, 1);
   ASSERT_GT(agent.updates(), 10);
   const std::string path = tempPath("rt.ckpt"), replay_path = tempPath("rt.replay");
@@ -265,7 +273,7 @@ TEST(Checkpoint, RoundTripContinuesBitIdentically) {
   loaded.loadReplay(replay_path);
   EXPECT_EQ(loaded.steps(), agent.steps());
   EXPECT_EQ(loaded.updates(), agent.updates());
-  EXPECT_EQ(loaded.featureKind(), FeatureKind::Simple);
+  EXPECT_EQ(loaded.featureKind(), features);
   EXPECT_EQ(loaded.modelKind(), ModelKind::Mlp);
   EXPECT_EQ(loaded.config().hidden1, 32);
   EXPECT_DOUBLE_EQ(loaded.epsilon(), agent.epsilon());
@@ -281,6 +289,9 @@ TEST(Checkpoint, RoundTripContinuesBitIdentically) {
   std::filesystem::remove(path);
   std::filesystem::remove(replay_path);
 }
+
+TEST(Checkpoint, RoundTripContinuesBitIdentically) { checkRoundTripContinuesBitIdentically(FeatureKind::Simple); }
+TEST(Checkpoint, RoundTripOfStackFeatures) { checkRoundTripContinuesBitIdentically(FeatureKind::Stack); }
 
 std::string expectCheckpointError(const std::string& path, int catalog = -1) {
   try {
