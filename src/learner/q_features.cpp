@@ -183,28 +183,29 @@ void FeatureBuilder::addSample(FeatureBatch& batch, int state, const ActionFeatu
   }
 }
 
-double FeatureBuilder::targetZ(const ItemPose* items, int item_count, int item_id) {
+const ItemPose& FeatureBuilder::findItem(const ItemPose* items, int item_count, int item_id) {
   for (int i = 0; i < item_count; ++i) {
-    if (items[i].item_id == item_id) return items[i].position_m.z();
+    if (items[i].item_id == item_id) return items[i];
   }
   throw std::invalid_argument(fmt::format("features: action targets item {}, which is not in the state", item_id));
 }
 
+double FeatureBuilder::targetZ(const ItemPose* items, int item_count, int item_id) {
+  return findItem(items, item_count, item_id).position_m.z();
+}
+
 TargetInfo FeatureBuilder::target(const ItemPose* items, int item_count, int item_id) {
+  const ItemPose& self = findItem(items, item_count, item_id);
   TargetInfo info;
-  info.z_m = targetZ(items, item_count, item_id);
-  const ItemPose* self = nullptr;
-  for (int i = 0; i < item_count && self == nullptr; ++i) {
-    if (items[i].item_id == item_id) self = &items[i];
-  }
+  info.z_m = self.position_m.z();
   double top = info.z_m;
   for (int i = 0; i < item_count; ++i) {
     const ItemPose& p = items[i];
-    if (&p == self) continue;
+    if (&p == &self) continue;
     top = std::max(top, p.position_m.z());
     if (p.position_m.z() <= info.z_m) continue;
     ++info.above;
-    if ((p.position_m.head<2>() - self->position_m.head<2>()).norm() <= kStackRadiusM) ++info.above_near;
+    if ((p.position_m.head<2>() - self.position_m.head<2>()).norm() <= kStackRadiusM) ++info.above_near;
   }
   info.below_top_m = top - info.z_m;
   return info;

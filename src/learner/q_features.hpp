@@ -120,6 +120,9 @@ class FeatureBuilder {
   Eigen::VectorXf dense(const PileState& state, const ActionFeatures& action);
 
  private:
+  /// The first item with `item_id`; throws std::invalid_argument naming the id when absent.
+  static const ItemPose& findItem(const ItemPose* items, int item_count, int item_id);
+
   FeatureSpec spec_;
   std::vector<int> order_;  // scratch: slot order
 };
