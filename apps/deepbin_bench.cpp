@@ -468,13 +468,20 @@ struct EpisodesBenchOptions {
   int threads = 0;
   std::string graspdb_cache;   // empty: build the database in memory
   std::string config_path;
+  std::string checkpoint;      // the dqn policy's
   deepbin::RunConfig run;
 };
 
 // In-process episodes (no LCM) of each policy on the same seeds: returns, why episodes end,
-// candidates per step, and Welch's test between neighbours in the seed paper's order.
+// candidates per step, and Welch's and the paired t-test between neighbours in the seed
+// paper's order and between dqn and every other policy. Episode i of every policy starts
+// from the same pile, so the paired test is exact here.
 nlohmann::json benchEpisodes(const EpisodesBenchOptions& opt) {
   deepbin::Catalog catalog = deepbin::loadRunCatalog(opt.catalog_dir, opt.run);
+  if (!opt.checkpoint.empty()) {
+    // Fail before any episode runs: missing, damaged, or trained for another catalog.
+    deepbin::DqnAgent::loadCheckpoint(opt.checkpoint, static_cast<int>(catalog.items.size()));
+  }
   deepbin::GraspDatabaseOrigin origin{true, "no cache file given"};
   const deepbin::GraspDatabase database =
       opt.graspdb_cache.empty()
@@ -494,7 +501,7 @@ nlohmann::json benchEpisodes(const EpisodesBenchOptions& opt) {
   out["items_per_episode"] = opt.run.sim.items_per_episode;
   std::map<std::string, std::vector<double>> returns;
   for (const std::string& name : opt.policies) {
-    const deepbin::RolloutPolicy policy = deepbin::parseRolloutPolicy(name);
+    const deepbin::RolloutPolicy policy = deepbin::parseRolloutPolicy(name, name == "dqn" ? opt.checkpoint : "");
     const auto t0 = Clock::now();
     const std::vector<deepbin::RolloutEpisode> eps =
         deepbin::runEpisodes(setup, policy, opt.seed, 1, opt.episodes, opt.threads);
@@ -525,16 +532,28 @@ nlohmann::json benchEpisodes(const EpisodesBenchOptions& opt) {
                              {"attempts_per_s", s.grasp_attempts / std::max(wall, 1e-9)},
                              {"wall_s", wall}};
   }
-  // Welch p-values (one-sided, H1: the later policy of the pair is better) in the paper's order.
-  const std::vector<std::string> order = {"lowest", "random", "greedy", "greedy_highest", "highest"};
-  for (std::size_t i = 0; i + 1 < order.size(); ++i) {
-    const auto a = returns.find(order[i]), b = returns.find(order[i + 1]);
-    if (a == returns.end() || b == returns.end() || a->second.size() < 2) continue;
+  // One-sided p-values, H1: the first policy of "a>b" has the larger mean return; null where
+  // the test is undefined (both samples constant, or every paired difference the same).
+  auto compare = [&](const std::string& better, const std::string& worse) {
+    const auto a = returns.find(better), b = returns.find(worse);
+    if (a == returns.end() || b == returns.end() || a->second.size() < 2) return;
+    const std::string key = better + ">" + worse;
     try {
-      out["p_better"][order[i + 1] + ">" + order[i]] = deepbin::welchTTest(b->second, a->second).p_greater;
+      out["p_better"][key] = deepbin::welchTTest(a->second, b->second).p_greater;
     } catch (const std::exception&) {
-      out["p_better"][order[i + 1] + ">" + order[i]] = nullptr;  // both samples constant
+      out["p_better"][key] = nullptr;
     }
+    try {
+      out["p_better_paired"][key] = deepbin::pairedTTest(a->second, b->second).p_greater;
+    } catch (const std::exception&) {
+      out["p_better_paired"][key] = nullptr;
+    }
+  };
+  const std::vector<std::string> order = {"lowest", "random", "greedy", "greedy_highest", "highest"};
+  for (std::size_t i = 0; i + 1 < order.size(); ++i) compare(order[i + 1], order[i]);
+  if (returns.count("dqn")) {
+    for (const std::string& other : order) compare("dqn", other);
+    out["checkpoint"] = opt.checkpoint;
   }
   return out;
 }
@@ -600,6 +619,8 @@ int main(int argc, char** argv) {
   episodes_cmd->add_option("--threads", episodes.threads, "threads (0: all cores)")->check(CLI::NonNegativeNumber);
   episodes_cmd->add_option("--graspdb-cache", episodes.graspdb_cache, "reuse/write this grasp database cache");
   episodes_cmd->add_option("--config", episodes.config_path, "run config file (TOML; default: every default)");
+  episodes_cmd->add_option("--checkpoint", episodes.checkpoint,
+                           "DQN checkpoint: adds the dqn policy (greedy over its q, as eval --policy dqn)");
   CLI11_PARSE(app, argc, argv);
   spdlog::set_level(verbose ? spdlog::level::debug : spdlog::level::warn);
   // Config file, then the options given on the command line; a bad file: its error and exit code 2.
@@ -616,7 +637,12 @@ int main(int argc, char** argv) {
     }
     if (episodes_cmd->parsed()) {
       episodes.run = deepbin::loadRunConfigOrDefaults(episodes.config_path);
-      for (const auto& name : episodes.policies) deepbin::parseRolloutPolicy(name);
+      const bool has_dqn =
+          std::find(episodes.policies.begin(), episodes.policies.end(), "dqn") != episodes.policies.end();
+      if (!episodes.checkpoint.empty() && !has_dqn) episodes.policies.push_back("dqn");
+      for (const auto& name : episodes.policies) {
+        deepbin::parseRolloutPolicy(name, name == "dqn" ? episodes.checkpoint : "");
+      }
     }
     if (planner_cmd->parsed()) {
       planner.run = deepbin::loadRunConfigOrDefaults(planner.config_path);

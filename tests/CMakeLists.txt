@@ -41,6 +41,9 @@ deepbin_test_suite(fuzz_regressions deepbin_transport deepbin_catalog deepbin_co
 if(TARGET test_fuzz_regressions)
   target_include_directories(test_fuzz_regressions PRIVATE ${PROJECT_SOURCE_DIR})
 endif()
+# The deepbin script's grasp database cache names (shell functions only, nothing is built or run).
+add_test(NAME script.GraspdbCacheNames
+         COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/apps/graspdb_cache_name_test.sh ${PROJECT_SOURCE_DIR}/deepbin)
 # Multi-host scale-out test (network namespaces; needs root, else skipped with exit code 77).
 if(TARGET test_apps)
   add_test(NAME apps.MultiHost.TrainingAcrossThreeNamespaces

@@ -43,6 +43,7 @@ void readLearner(TableReader& t, LearnerSettings& l) {
   t.read("double_dqn", d.double_dqn);
   t.read("hidden1", d.hidden1);
   t.read("hidden2", d.hidden2);
+  t.read("feature_length_unit_m", d.feature_length_unit_m);
   t.read("running_average_episodes", l.running_average_episodes);
   t.finish();
   t.validate([&] {
@@ -83,6 +84,7 @@ void writeLearner(TableWriter& t, const LearnerSettings& l) {
   t.write("double_dqn", d.double_dqn);
   t.write("hidden1", d.hidden1);
   t.write("hidden2", d.hidden2);
+  t.write("feature_length_unit_m", d.feature_length_unit_m);
   t.write("running_average_episodes", l.running_average_episodes);
 }
 

@@ -75,6 +75,12 @@ void writeContainerFile(const std::filesystem::path& path, const char magic[8], 
 }
 
 std::string readContainerFile(const std::filesystem::path& path, const char magic[8], std::uint32_t version) {
+  std::uint32_t file_version = 0;
+  return readContainerFile(path, magic, version, version, &file_version);
+}
+
+std::string readContainerFile(const std::filesystem::path& path, const char magic[8], std::uint32_t oldest_version,
+                              std::uint32_t version, std::uint32_t* file_version_out) {
   std::ifstream in(path, std::ios::binary);
   if (!in) throw std::runtime_error(fmt::format("'{}': cannot open ({})", path.string(), std::strerror(errno)));
   const std::string data((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
@@ -89,8 +95,13 @@ std::string readContainerFile(const std::filesystem::path& path, const char magi
   std::uint64_t payload_size;
   std::memcpy(&file_version, data.data() + 8, sizeof(file_version));
   std::memcpy(&payload_size, data.data() + 12, sizeof(payload_size));
-  if (file_version != version) {
-    throw std::runtime_error(fmt::format("'{}': version {}, this program reads version {}", path.string(), file_version, version));
+  if (file_version < oldest_version || file_version > version) {
+    if (oldest_version == version) {
+      throw std::runtime_error(
+          fmt::format("'{}': version {}, this program reads version {}", path.string(), file_version, version));
+    }
+    throw std::runtime_error(fmt::format("'{}': version {}, this program reads versions {} to {}", path.string(),
+                                         file_version, oldest_version, version));
   }
   if (data.size() != header + payload_size + sizeof(std::uint64_t)) {
     throw std::runtime_error(fmt::format("'{}': truncated or padded ({} bytes, header says {})", path.string(), data.size(),
@@ -102,6 +113,7 @@ std::string readContainerFile(const std::filesystem::path& path, const char magi
   if (stored != fnv1a64(payload.data(), payload.size())) {
     throw std::runtime_error(fmt::format("'{}': checksum mismatch (file corrupted)", path.string()));
   }
+  *file_version_out = file_version;
   return payload;
 }
 

@@ -25,6 +25,10 @@ void writeContainerFile(const std::filesystem::path& path, const char magic[8], 
 /// message names the file and the problem (missing, truncated, bad magic, other version,
 /// checksum mismatch).
 std::string readContainerFile(const std::filesystem::path& path, const char magic[8], std::uint32_t version);
+/// The same for a reader of versions [oldest_version, version]; the file's version goes to
+/// `*file_version`.
+std::string readContainerFile(const std::filesystem::path& path, const char magic[8], std::uint32_t oldest_version,
+                              std::uint32_t version, std::uint32_t* file_version);
 
 /// Writes `contents` to a temporary file beside `path`, fsyncs it, renames it over `path`
 /// and fsyncs the folder: after a crash at any moment `path` is the old or the new file.

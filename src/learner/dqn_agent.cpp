@@ -16,7 +16,9 @@ namespace deepbin {
 
 namespace {
 constexpr char kCheckpointMagic[8] = {'D', 'B', 'D', 'Q', 'N', 'C', 'K', '\0'};
-constexpr std::uint32_t kCheckpointVersion = 1;
+// Version 2 added the features' length unit (the config's last field); version 1 had metres.
+constexpr std::uint32_t kCheckpointVersion = 2;
+constexpr std::uint32_t kOldestCheckpointVersion = 1;
 
 ModelShape shapeFor(const DqnConfig& config, const FeatureSpec& spec, ModelKind model) {
   ModelShape shape;
@@ -33,6 +35,7 @@ FeatureSpec specFor(const DqnConfig& config, FeatureKind features, int catalog_s
   spec.kind = features;
   spec.catalog_size = catalog_size;
   spec.max_items = config.max_items;
+  spec.length_unit_m = config.feature_length_unit_m;
   spec.validate();
   return spec;
 }
@@ -89,9 +92,10 @@ void putConfig(BlobWriter& w, const DqnConfig& c) {
   w.put<std::int32_t>(c.hidden2);
   w.put<std::int32_t>(c.max_items);
   w.put<std::int32_t>(c.max_candidates);
+  w.put<double>(c.feature_length_unit_m);  // since version 2
 }
 
-DqnConfig getConfig(BlobReader& r) {
+DqnConfig getConfig(BlobReader& r, std::uint32_t version) {
   DqnConfig c;
   c.batch_size = r.get<std::int32_t>("batch_size");
   c.replay_capacity = r.get<std::int32_t>("replay_capacity");
@@ -121,6 +125,7 @@ DqnConfig getConfig(BlobReader& r) {
   c.hidden2 = r.get<std::int32_t>("hidden2");
   c.max_items = r.get<std::int32_t>("max_items");
   c.max_candidates = r.get<std::int32_t>("max_candidates");
+  c.feature_length_unit_m = version >= 2 ? r.get<double>("feature_length_unit_m") : 1.0;  // version 1: metres
   return c;
 }
 
@@ -155,6 +160,7 @@ void DqnConfig::validate() const {
   positive("hidden2", hidden2);
   positive("max_items", max_items);
   positive("max_candidates", max_candidates);
+  positive("feature_length_unit_m", feature_length_unit_m);
   if (learning_starts < 0) throw std::invalid_argument(fmt::format("DqnConfig.learning_starts = {} must be >= 0", learning_starts));
   if (!(gamma >= 0.0 && gamma <= 1.0)) throw std::invalid_argument(fmt::format("DqnConfig.gamma = {} must be in [0, 1]", gamma));
   if (!(epsilon_start >= 0.0 && epsilon_start <= 1.0)) {
@@ -361,9 +367,11 @@ void DqnAgent::saveCheckpoint(const std::string& path) const {
 DqnAgent DqnAgent::loadCheckpoint(const std::string& path, int expected_catalog_size) {
   const std::string file = fmt::format("checkpoint '{}'", path);
   try {
-    const std::string payload = readContainerFile(path, kCheckpointMagic, kCheckpointVersion);
+    std::uint32_t version = 0;
+    const std::string payload =
+        readContainerFile(path, kCheckpointMagic, kOldestCheckpointVersion, kCheckpointVersion, &version);
     BlobReader r(payload, file);
-    const DqnConfig config = getConfig(r);
+    const DqnConfig config = getConfig(r, version);
     const auto feature_kind = r.get<std::int32_t>("feature_kind");
     const auto model_kind = r.get<std::int32_t>("model_kind");
     if (feature_kind < 0 || feature_kind > 2) throw CheckpointError(fmt::format("{}: feature kind {} unknown", file, feature_kind));

@@ -60,6 +60,11 @@ struct DqnConfig {
   int hidden2 = 10;
   int max_items = 10;               // item slots of the features and of replay states
   int max_candidates = 16;          // candidates kept per next state in replay
+  /// The unit lengths enter the features in (FeatureSpec::length_unit_m; 1 = metres). Not
+  /// in Table 1. 2 cm puts z, depth and the centimetre differences between items at order 1;
+  /// measured against metres (phi_simple, 60 000 steps): 1.94-1.96 vs 1.89 mean return on
+  /// 1000 in-process episodes, 1.92-2.03 vs 1.91 on the 500 of `eval --seed 1`.
+  double feature_length_unit_m = 0.02;
 
   LinearSchedule epsilonSchedule() const { return {epsilon_start, epsilon_end, epsilon_decay_steps}; }
   LinearSchedule learningRateSchedule() const { return {learning_rate_start, learning_rate_end, lr_decay_steps}; }
@@ -124,7 +129,8 @@ class DqnAgent {
   /// is not included (see saveReplay). Throws std::runtime_error naming the path.
   void saveCheckpoint(const std::string& path) const;
   /// Throws CheckpointError (file and problem named). `expected_catalog_size` >= 0 also
-  /// rejects a checkpoint for another catalog size.
+  /// rejects a checkpoint for another catalog size. Reads versions 1 (before the features'
+  /// length unit: metres) and 2.
   static DqnAgent loadCheckpoint(const std::string& path, int expected_catalog_size = -1);
   /// The replay buffer in its own file (ReplayBuffer::save/load), for exact resumes.
   void saveReplay(const std::string& path) const { replay_.save(path); }

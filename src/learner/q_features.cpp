@@ -51,6 +51,9 @@ int FeatureSpec::actionDim() const { return kind == FeatureKind::Simple ? 3 : 6;
 void FeatureSpec::validate() const {
   if (catalog_size < 1) throw std::invalid_argument(fmt::format("FeatureSpec.catalog_size = {} must be >= 1", catalog_size));
   if (max_items < 1) throw std::invalid_argument(fmt::format("FeatureSpec.max_items = {} must be >= 1", max_items));
+  if (!(length_unit_m > 0.0) || !std::isfinite(length_unit_m)) {
+    throw std::invalid_argument(fmt::format("FeatureSpec.length_unit_m = {} must be a positive length", length_unit_m));
+  }
 }
 
 void FeatureBatch::clear(int new_state_dim, int new_action_dim) {
@@ -127,17 +130,19 @@ int FeatureBuilder::addState(FeatureBatch& batch, const ItemPose* items, int ite
     }
   }
   const int slot_dim = spec_.slotDim();
+  const double per_unit = 1.0 / spec_.length_unit_m;
   for (int k = 0; k < item_count; ++k) {
     const ItemPose& p = items[order_[k]];
     const int base = k * slot_dim;
     if (spec_.kind != FeatureKind::Complete) {
       batch.state_index.push_back(base + p.item_id);
-      batch.state_value.push_back(static_cast<float>(p.position_m.z()));
+      batch.state_value.push_back(static_cast<float>(p.position_m.z() * per_unit));
     } else {
       batch.state_index.push_back(base + p.item_id);
       batch.state_value.push_back(1.0f);
       const double sign = p.orientation.w() < 0.0 ? -1.0 : 1.0;
-      const double values[7] = {p.position_m.x(), p.position_m.y(), p.position_m.z(), sign * p.orientation.w(),
+      const double values[7] = {p.position_m.x() * per_unit, p.position_m.y() * per_unit, p.position_m.z() * per_unit,
+                                sign * p.orientation.w(),
                                 sign * p.orientation.x(), sign * p.orientation.y(), sign * p.orientation.z()};
       for (int c = 0; c < 7; ++c) {
         batch.state_index.push_back(base + spec_.catalog_size + c);
@@ -164,21 +169,22 @@ void FeatureBuilder::addSample(FeatureBatch& batch, int state, const ActionFeatu
   if (batch.actions.cols() <= j) {
     batch.actions.conservativeResize(batch.action_dim, std::max<Eigen::Index>(8, 2 * batch.actions.cols()));
   }
+  const double per_unit = 1.0 / spec_.length_unit_m;
   if (spec_.kind != FeatureKind::Complete) {
-    batch.actions(0, j) = static_cast<float>(a.depth_m);
+    batch.actions(0, j) = static_cast<float>(a.depth_m * per_unit);
     batch.actions(1, j) = static_cast<float>(a.p_grasp);
-    batch.actions(2, j) = static_cast<float>(target_z_m);
+    batch.actions(2, j) = static_cast<float>(target_z_m * per_unit);
     if (spec_.kind == FeatureKind::Stack) {
-      batch.actions(3, j) = static_cast<float>(target.below_top_m);
+      batch.actions(3, j) = static_cast<float>(target.below_top_m * per_unit);
       batch.actions(4, j) = static_cast<float>(0.1 * target.above_near);
       batch.actions(5, j) = static_cast<float>(0.1 * target.above);
     }
   } else {
-    batch.actions(0, j) = static_cast<float>(a.x_m);
-    batch.actions(1, j) = static_cast<float>(a.y_m);
+    batch.actions(0, j) = static_cast<float>(a.x_m * per_unit);
+    batch.actions(1, j) = static_cast<float>(a.y_m * per_unit);
     batch.actions(2, j) = static_cast<float>(std::cos(2.0 * a.theta_rad));
     batch.actions(3, j) = static_cast<float>(std::sin(2.0 * a.theta_rad));
-    batch.actions(4, j) = static_cast<float>(a.depth_m);
+    batch.actions(4, j) = static_cast<float>(a.depth_m * per_unit);
     batch.actions(5, j) = static_cast<float>(a.p_grasp);
   }
 }

@@ -34,32 +34,39 @@ const char* toString(FeatureKind kind);
 /// item count are zero. A state with more than max_items items is rejected (throws).
 ///
 /// Simple (seed §3.6.1, first list):
-///   state block  slot k (k < max_items): catalog_size entries, z_i * e_i  (z in metres)
-///   action block [depth_m, p_grasp, z_m of the target item]                 (3)
+///   state block  slot k (k < max_items): catalog_size entries, z_i * e_i
+///   action block [depth, p_grasp, z of the target item]                     (3)
 ///   state_dim = max_items * catalog_size; ≤ max_items non-zeros.
 /// Complete (seed §3.6.1, second list):
-///   state block  slot k: [one-hot item id (catalog_size), x_m, y_m, z_m, qw, qx, qy, qz]
+///   state block  slot k: [one-hot item id (catalog_size), x, y, z, qw, qx, qy, qz]
 ///                (quaternion sign chosen with qw >= 0, since q and -q are one rotation)
-///   action block [x_m, y_m, cos 2θ, sin 2θ, depth_m, p_grasp]                (6)
+///   action block [x, y, cos 2θ, sin 2θ, depth, p_grasp]                      (6)
 ///                (θ enters as the angle doubled: a parallel-jaw grasp at θ and θ + π is the
 ///                same grasp, and the encoding is continuous across ±π/2)
 ///   state_dim = max_items * (catalog_size + 7); ≤ 8 * max_items non-zeros.
 /// Stack (ours, not the seed's): phi_simple plus how the target item lies in the pile, from the
 /// poses alone (what decides whether lifting it drags others out):
 ///   state block  as Simple
-///   action block [depth_m, p_grasp, z_m of the target, z_top - z_target (m),
+///   action block [depth, p_grasp, z of the target, z_top - z_target,
 ///                 items above the target whose centre is within kStackRadiusM horizontally / 10,
 ///                 items whose centre is higher than the target's / 10]                  (6)
+///
+/// Every length (x, y, z, depth, z_top - z_target) enters in units of length_unit_m: the
+/// same information whatever the unit, but a network's first layer learns from inputs of
+/// order 1 far faster than from centimetre differences written in metres (with Adam a
+/// weight moves about one learning rate per update, whatever the gradient's size).
 struct FeatureSpec {
   FeatureKind kind = FeatureKind::Simple;
   int catalog_size = 96;
   int max_items = 10;
+  double length_unit_m = 1.0;
 
   int slotDim() const;     // catalog_size (simple) or catalog_size + 7 (complete)
   int stateDim() const;    // max_items * slotDim()
   int actionDim() const;   // 3 (simple) or 6 (complete, stack)
   int inputDim() const { return stateDim() + actionDim(); }
-  /// Throws std::invalid_argument naming the field when catalog_size or max_items < 1.
+  /// Throws std::invalid_argument naming the field when catalog_size or max_items < 1 or
+  /// length_unit_m is not a positive finite number.
   void validate() const;
 };
 

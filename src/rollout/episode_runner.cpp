@@ -15,9 +15,17 @@
 
 namespace deepbin {
 
-RolloutPolicy parseRolloutPolicy(const std::string& name) {
+RolloutPolicy parseRolloutPolicy(const std::string& name, const std::string& checkpoint) {
   RolloutPolicy policy;
   policy.name = name;
+  if (name == "dqn") {
+    if (checkpoint.empty()) throw std::invalid_argument("policy 'dqn' needs a checkpoint");
+    policy.checkpoint = checkpoint;
+    return policy;
+  }
+  if (!checkpoint.empty()) {
+    throw std::invalid_argument("a checkpoint ('" + checkpoint + "') is for the dqn policy, not '" + name + "'");
+  }
   if (isBaselinePolicyName(name)) {
     policy.baseline = parseBaselinePolicy(name);
     return policy;
@@ -28,7 +36,7 @@ RolloutPolicy parseRolloutPolicy(const std::string& name) {
     return policy;
   }
   throw std::invalid_argument("unknown policy '" + name +
-                              "' (in-process rollouts take random, greedy, greedy_highest, lowest, highest)");
+                              "' (in-process rollouts take random, greedy, greedy_highest, lowest, highest, dqn)");
 }
 
 namespace {
@@ -42,6 +50,15 @@ const RolloutSetup& checked(const RolloutSetup& setup) {
 EpisodeRunner::EpisodeRunner(const RolloutSetup& setup)
     : sim_(*checked(setup).catalog, setup.sim),
       planner_(*setup.catalog, *setup.database, setup.gripper, setup.sim.crate, setup.planner) {}
+
+DqnAgent& EpisodeRunner::agentFor(const std::string& checkpoint) {
+  if (!agent_ || agent_checkpoint_ != checkpoint) {
+    agent_ = std::make_unique<DqnAgent>(
+        DqnAgent::loadCheckpoint(checkpoint, static_cast<int>(sim_.catalog().items.size())));
+    agent_checkpoint_ = checkpoint;
+  }
+  return *agent_;
+}
 
 RolloutEpisode EpisodeRunner::run(const RolloutPolicy& policy, std::uint64_t seed, std::int64_t episode_id) {
   const auto start = std::chrono::steady_clock::now();
@@ -61,7 +78,14 @@ RolloutEpisode EpisodeRunner::run(const RolloutPolicy& policy, std::uint64_t see
       out.candidates_per_step.push_back(static_cast<int>(candidates.size()));
       actions.clear();
       for (const Candidate& c : candidates) actions.push_back(c.action);
-      action = chooseBaselineAction(policy.baseline, state, actions, policy_rng);
+      if (!policy.isDqn()) {
+        action = chooseBaselineAction(policy.baseline, state, actions, policy_rng);
+      } else if (actions.empty()) {
+        action.kind = GraspAction::Kind::NoCandidate;
+      } else {
+        action = actions[static_cast<std::size_t>(
+            agentFor(policy.checkpoint).selectAction(state, toActionFeatures(actions), /*explore=*/false))];
+      }
     }
     accumulator.addStep(sim_.step(action));
   }

@@ -5,6 +5,7 @@
 #pragma once
 
 #include "learner/baseline_policies.hpp"
+#include "learner/dqn_agent.hpp"
 #include "learner/episode_stats.hpp"
 #include "learner/oracle_policies.hpp"
 #include "planner/candidate_planner.hpp"
@@ -12,20 +13,26 @@
 
 #include <cstdint>
 #include <functional>
+#include <memory>
 #include <string>
 #include <vector>
 
 namespace deepbin {
 
-/// A named baseline or oracle policy (seed §3.5): random, greedy, greedy_highest, lowest, highest.
+/// A named baseline or oracle policy (seed §3.5): random, greedy, greedy_highest, lowest,
+/// highest; or dqn: a checkpoint's online network, greedy over its q (as `eval --policy dqn`).
 struct RolloutPolicy {
   std::string name;
   bool is_oracle = false;
   OraclePolicy oracle = OraclePolicy::Lowest;
   BaselinePolicy baseline = BaselinePolicy::Random;
+  std::string checkpoint;  // dqn only
+  bool isDqn() const { return !checkpoint.empty(); }
 };
-/// Throws std::invalid_argument naming the value and the accepted names.
-RolloutPolicy parseRolloutPolicy(const std::string& name);
+/// Throws std::invalid_argument naming the value and the accepted names, and for dqn
+/// without a checkpoint (or a checkpoint given to another policy). The checkpoint is
+/// read when an episode runs (CheckpointError names the file and the problem).
+RolloutPolicy parseRolloutPolicy(const std::string& name, const std::string& checkpoint = "");
 
 /// What one episode looked like besides its return.
 struct RolloutEpisode {
@@ -49,14 +56,20 @@ class EpisodeRunner {
   /// Throws std::invalid_argument for a missing catalog/database or a bad config.
   explicit EpisodeRunner(const RolloutSetup& setup);
   /// Runs episode `episode_id` of `seed` to its end. The random policy draws from a
-  /// generator seeded from (seed, episode_id) only.
+  /// generator seeded from (seed, episode_id) only. A dqn policy's checkpoint is loaded on
+  /// first use (and again when the path changes); throws CheckpointError for a bad file or
+  /// one trained on a catalog of another size.
   RolloutEpisode run(const RolloutPolicy& policy, std::uint64_t seed, std::int64_t episode_id);
   PileSim& sim() { return sim_; }
   CandidatePlanner& planner() { return planner_; }
 
  private:
+  DqnAgent& agentFor(const std::string& checkpoint);
+
   PileSim sim_;
   CandidatePlanner planner_;
+  std::unique_ptr<DqnAgent> agent_;
+  std::string agent_checkpoint_;
 };
 
 /// Episodes first_episode .. first_episode + count - 1 on `workers` forked processes (0 = one

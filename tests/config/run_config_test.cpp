@@ -63,10 +63,11 @@ void expectSame(const RunConfig& a, const RunConfig& b) {
   SAME(learner.dqn.learning_rate_end); SAME(learner.dqn.lr_decay_steps); SAME(learner.dqn.epsilon_start);
   SAME(learner.dqn.epsilon_end); SAME(learner.dqn.epsilon_decay_steps); SAME(learner.dqn.loss);
   SAME(learner.dqn.optimizer.kind); SAME(learner.dqn.huber_delta); SAME(learner.dqn.double_dqn);
-  SAME(learner.dqn.hidden1); SAME(learner.dqn.hidden2); SAME(learner.running_average_episodes);
+  SAME(learner.dqn.hidden1); SAME(learner.dqn.hidden2); SAME(learner.dqn.feature_length_unit_m);
+  SAME(learner.running_average_episodes);
 #undef SAME
 }
-constexpr int kFieldCount = 2 + 31 + 7 + 3 + 7 + 6 + 6 + 4 + 18;
+constexpr int kFieldCount = 2 + 31 + 7 + 3 + 7 + 6 + 6 + 4 + 19;
 
 /// Every field moved off its default to another valid value (awkward decimals on purpose).
 RunConfig everyFieldChanged() {
@@ -100,7 +101,7 @@ RunConfig everyFieldChanged() {
   d.batch_size = 32; d.replay_capacity = 5000; d.target_update_every = 500; d.learn_every = 2; d.learning_starts = 300;
   d.learning_rate_start = 0.003; d.learning_rate_end = 0.0001; d.lr_decay_steps = 30000; d.epsilon_start = 0.9;
   d.epsilon_end = 0.05; d.epsilon_decay_steps = 15000; d.loss = LossKind::Huber; d.optimizer.kind = OptimizerKind::Sgd;
-  d.huber_delta = 2.0; d.double_dqn = true; d.hidden1 = 64; d.hidden2 = 8;
+  d.huber_delta = 2.0; d.double_dqn = true; d.hidden1 = 64; d.hidden2 = 8; d.feature_length_unit_m = 0.0123;
   c.learner.running_average_episodes = 100;
   return c;
 }

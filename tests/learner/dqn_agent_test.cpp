@@ -3,6 +3,8 @@
 // trip, rejection of damaged files, kill -9 during a save), the learning-curve helper.
 #include "learner/dqn_agent.hpp"
 
+#include "learner/binary_io.hpp"
+
 #include <gtest/gtest.h>
 
 #include <chrono>
@@ -292,6 +294,50 @@ void checkRoundTripContinuesBitIdentically(FeatureKind features) {
 
 TEST(Checkpoint, RoundTripContinuesBitIdentically) { checkRoundTripContinuesBitIdentically(FeatureKind::Simple); }
 TEST(Checkpoint, RoundTripOfStackFeatures) { checkRoundTripContinuesBitIdentically(FeatureKind::Stack); }
+
+// The features' length unit travels with the checkpoint; a version-1 file (written before the
+// unit existed, lengths in metres) still loads, as metres, with the same networks.
+TEST(Checkpoint, LengthUnitIsKeptAndVersionOneFilesLoadAsMetres) {
+  DqnConfig c = smallConfig();
+  c.feature_length_unit_m = 0.0123;
+  DqnAgent agent(c, FeatureKind::Simple, ModelKind::Mlp, 9, 4);
+  drive(agent, 120, 1);
+  const std::string path = tempPath("unit.ckpt"), old_path = tempPath("unit_v1.ckpt");
+  agent.saveCheckpoint(path);
+  DqnAgent loaded = DqnAgent::loadCheckpoint(path, 9);
+  EXPECT_EQ(loaded.config().feature_length_unit_m, 0.0123);
+  PileState s;
+  for (int id : {2, 5, 7}) s.items.push_back(oneItemState(id, 0.03 * id).items[0]);
+  const std::vector<ActionFeatures> c3 = {act(2, 0.01, 0.5), act(5, 0.02, 0.9), act(7, 0.03, 0.2)};
+  EXPECT_EQ(loaded.qValues(s, c3), agent.qValues(s, c3));
+
+  // Version 1 = version 2 without the unit (the config's last field).
+  static const char magic[8] = {'D', 'B', 'D', 'Q', 'N', 'C', 'K', '\0'};
+  std::uint32_t version = 0;
+  std::string payload = readContainerFile(path, magic, 1, 2, &version);
+  EXPECT_EQ(version, 2u);
+  const double unit = 0.0123;
+  const std::string unit_bytes(reinterpret_cast<const char*>(&unit), sizeof unit);
+  const std::size_t at = payload.find(unit_bytes);
+  ASSERT_NE(at, std::string::npos);
+  EXPECT_EQ(payload.find(unit_bytes, at + 1), std::string::npos);
+  payload.erase(at, sizeof unit);
+  writeContainerFile(old_path, magic, 1, payload);
+  DqnAgent old = DqnAgent::loadCheckpoint(old_path, 9);
+  EXPECT_EQ(old.config().feature_length_unit_m, 1.0);
+  EXPECT_EQ(old.online().parameters(), agent.online().parameters());
+  EXPECT_EQ(old.steps(), agent.steps());
+  // A version this program does not know is refused, naming the versions it reads.
+  writeContainerFile(old_path, magic, 3, payload);
+  try {
+    DqnAgent::loadCheckpoint(old_path, 9);
+    ADD_FAILURE() << "version 3 accepted";
+  } catch (const CheckpointError& e) {
+    EXPECT_NE(std::string(e.what()).find("versions 1 to 2"), std::string::npos) << e.what();
+  }
+  std::filesystem::remove(path);
+  std::filesystem::remove(old_path);
+}
 
 std::string expectCheckpointError(const std::string& path, int catalog = -1) {
   try {

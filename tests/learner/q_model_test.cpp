@@ -171,6 +171,45 @@ TEST(Features, CompleteEncodesPoseAndDoubledAngle) {
   EXPECT_TRUE(builder.dense(s, flipped).isApprox(x, 1e-6f));
 }
 
+// The length unit divides every length and nothing else (p_g, counts, one-hot, quaternion, angle).
+TEST(Features, LengthUnitScalesLengthsOnly) {
+  std::mt19937_64 rng(8);
+  for (const FeatureKind kind : {FeatureKind::Simple, FeatureKind::Stack, FeatureKind::Complete}) {
+    FeatureSpec metres{kind, 6, 4};
+    FeatureSpec centimetres = metres;
+    centimetres.length_unit_m = 0.01;
+    FeatureBuilder in_m(metres), in_cm(centimetres);
+    const PileState s = randomState(rng, 6, 4);
+    const ActionFeatures a = candidatesFor(rng, s)[1];
+    const Eigen::VectorXf xm = in_m.dense(s, a), xc = in_cm.dense(s, a);
+    ASSERT_EQ(xm.size(), xc.size());
+    std::vector<bool> length(xm.size(), false);
+    if (kind == FeatureKind::Complete) {
+      for (int k = 0; k < 4; ++k) {
+        for (int c = 0; c < 3; ++c) length[k * 13 + 6 + c] = true;  // x, y, z of slot k
+      }
+      length[52 + 0] = length[52 + 1] = length[52 + 4] = true;    // x, y, depth
+    } else {
+      for (int i = 0; i < 24; ++i) length[i] = true;                // z_i e_i
+      length[24 + 0] = length[24 + 2] = true;                       // depth, target z
+      if (kind == FeatureKind::Stack) length[24 + 3] = true;        // below the top
+    }
+    for (int i = 0; i < xm.size(); ++i) {
+      if (length[i]) {
+        EXPECT_NEAR(xc[i], 100.0f * xm[i], 1e-4f * std::max(1.0f, std::abs(xc[i]))) << toString(kind) << " entry " << i;
+      } else {
+        EXPECT_EQ(xc[i], xm[i]) << toString(kind) << " entry " << i;
+      }
+    }
+    EXPECT_GT((xc - xm).cwiseAbs().maxCoeff(), 0.1f) << toString(kind);  // some length was non-zero
+  }
+  for (const double bad : {0.0, -0.01, static_cast<double>(NAN), static_cast<double>(INFINITY)}) {
+    FeatureSpec spec{FeatureKind::Simple, 5, 2};
+    spec.length_unit_m = bad;
+    EXPECT_THROW(spec.validate(), std::invalid_argument) << bad;
+  }
+}
+
 TEST(Features, BadInputThrows) {
   FeatureBuilder builder(FeatureSpec{FeatureKind::Simple, 5, 2});
   PileState s;

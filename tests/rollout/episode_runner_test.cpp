@@ -1,10 +1,14 @@
 // Tests of in-process rollouts: episodes are a function of (seed, episode id, policy) only,
-// the same in one process or spread over forked workers, and bad policy names are refused.
+// the same in one process or spread over forked workers, a DQN checkpoint chooses by its q,
+// and bad policy names and checkpoints are refused.
 #include "rollout/episode_runner.hpp"
 
 #include "graspdb/grasp_database.hpp"
 
 #include <gtest/gtest.h>
+
+#include <filesystem>
+#include <unistd.h>
 
 namespace deepbin {
 namespace {
@@ -76,13 +80,75 @@ TEST(RunEpisodes, ForkedWorkersGiveTheSameEpisodesInOrder) {
   EXPECT_TRUE(runEpisodes(fixture().setup, greedy, 11, 0, 0, 2).empty());
 }
 
+std::string tempPath(const std::string& name) {
+  return (std::filesystem::temp_directory_path() / ("deepbin_rollout_test_" + std::to_string(::getpid()) + "_" + name))
+      .string();
+}
+
+// A linear phi_simple checkpoint whose q is the target item's z (every other weight 0): its
+// greedy choice is greedy_highest's (ties in z, where greedy_highest looks at p_g, do not
+// occur in a settled pile), so every episode must be greedy_highest's, bit for bit.
+std::string targetHeightCheckpoint(const std::string& name, int catalog_size) {
+  DqnAgent agent(DqnConfig{}, FeatureKind::Simple, ModelKind::Linear, catalog_size, 1);
+  agent.online().parameters().setZero();
+  agent.online().layer1Weights()(0, agent.online().shape().state_dim + 2) = 1.0f;  // action block: [depth, p_g, z]
+  agent.syncTarget();
+  const std::string path = tempPath(name);
+  agent.saveCheckpoint(path);
+  return path;
+}
+
+TEST(EpisodeRunner, DqnCheckpointChoosesByItsQ) {
+  const int catalog_size = static_cast<int>(fixture().catalog.items.size());
+  const std::string path = targetHeightCheckpoint("height.ckpt", catalog_size);
+  const RolloutPolicy dqn = parseRolloutPolicy("dqn", path);
+  EXPECT_TRUE(dqn.isDqn());
+  const RolloutPolicy highest = parseRolloutPolicy("greedy_highest");
+  EpisodeRunner runner(fixture().setup);
+  int steps = 0;
+  for (std::int64_t e = 0; e < 4; ++e) {
+    const RolloutEpisode a = runner.run(dqn, 3, e), b = runner.run(highest, 3, e);
+    expectSameEpisode(a, b);
+    steps += a.record.steps;
+  }
+  EXPECT_GT(steps, 4);
+  // Forked workers load the checkpoint themselves and give the same episodes.
+  const std::vector<RolloutEpisode> forked = runEpisodes(fixture().setup, dqn, 3, 0, 4, 2);
+  for (std::int64_t e = 0; e < 4; ++e) expectSameEpisode(forked[static_cast<std::size_t>(e)], runner.run(highest, 3, e));
+  std::filesystem::remove(path);
+}
+
+TEST(EpisodeRunner, BadCheckpointsAreRefusedNamingTheFile) {
+  EpisodeRunner runner(fixture().setup);
+  const std::string missing = tempPath("missing.ckpt");
+  try {
+    runner.run(parseRolloutPolicy("dqn", missing), 1, 0);
+    FAIL() << "missing checkpoint accepted";
+  } catch (const CheckpointError& e) {
+    EXPECT_NE(std::string(e.what()).find(missing), std::string::npos) << e.what();
+  }
+  const int catalog_size = static_cast<int>(fixture().catalog.items.size());
+  const std::string other = targetHeightCheckpoint("other.ckpt", catalog_size + 1);
+  try {
+    runner.run(parseRolloutPolicy("dqn", other), 1, 0);
+    FAIL() << "checkpoint for another catalog accepted";
+  } catch (const CheckpointError& e) {
+    EXPECT_NE(std::string(e.what()).find("catalog"), std::string::npos) << e.what();
+  }
+  // In forked workers the failure comes back as an error, not as missing episodes.
+  EXPECT_THROW(runEpisodes(fixture().setup, parseRolloutPolicy("dqn", other), 1, 0, 2, 2), std::runtime_error);
+  std::filesystem::remove(other);
+}
+
 TEST(RolloutPolicy, UnknownNamesAndMissingSetupAreRefused) {
   try {
     parseRolloutPolicy("dqn");
-    FAIL() << "dqn accepted";
+    FAIL() << "dqn accepted without a checkpoint";
   } catch (const std::invalid_argument& e) {
     EXPECT_NE(std::string(e.what()).find("'dqn'"), std::string::npos) << e.what();
   }
+  EXPECT_THROW(parseRolloutPolicy("greedy", "some.ckpt"), std::invalid_argument);
+  EXPECT_THROW(parseRolloutPolicy("dqn_typo"), std::invalid_argument);
   EXPECT_TRUE(parseRolloutPolicy("lowest").is_oracle);
   EXPECT_FALSE(parseRolloutPolicy("greedy").is_oracle);
   RolloutSetup empty;
