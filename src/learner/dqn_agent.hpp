@@ -61,9 +61,9 @@ struct DqnConfig {
   int max_items = 10;               // item slots of the features and of replay states
   int max_candidates = 16;          // candidates kept per next state in replay
   /// The unit lengths enter the features in (FeatureSpec::length_unit_m; 1 = metres). Not
-  /// in Table 1. 2 cm puts z, depth and the centimetre differences between items at order 1;
-  /// measured against metres (phi_simple, 60 000 steps): 1.94-1.96 vs 1.89 mean return on
-  /// 1000 in-process episodes, 1.92-2.03 vs 1.91 on the 500 of `eval --seed 1`.
+  /// in Table 1. 2 cm puts z, depth and the centimetre differences between items at order 1
+  /// (measured against metres on phi_simple, 60 000 steps, two training seeds: +0.02 to
+  /// +0.04 mean return, within the noise).
   double feature_length_unit_m = 0.02;
 
   LinearSchedule epsilonSchedule() const { return {epsilon_start, epsilon_end, epsilon_decay_steps}; }
