@@ -54,7 +54,7 @@ Choice CandidateBaselinePolicy::choose(const PileState& state, const std::vector
 
 DqnPolicy::DqnPolicy(DqnAgent& agent, bool explore, std::uint64_t seed)
     : agent_(agent), explore_(explore),
-      spec_{agent.featureKind(), agent.catalogSize(), agent.config().max_items}, builder_(spec_),
+      spec_(agent.featureSpec()), builder_(spec_),
       rng_(splitmix64(seed ^ 0x6261746368656421ULL)) {}
 
 Choice DqnPolicy::choose(const PileState& state, const std::vector<PlannedCandidate>& candidates) {

@@ -113,6 +113,9 @@ class DqnAgent {
 
   const DqnConfig& config() const { return config_; }
   FeatureKind featureKind() const { return spec_.kind; }
+  /// The features the networks read (kind, catalog size, item slots, length unit): build
+  /// batches for online()/target() with exactly this spec.
+  const FeatureSpec& featureSpec() const { return spec_; }
   ModelKind modelKind() const { return online_.shape().kind; }
   int catalogSize() const { return spec_.catalog_size; }
   QModel& online() { return online_; }
