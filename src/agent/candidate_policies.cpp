@@ -54,7 +54,7 @@ Choice CandidateBaselinePolicy::choose(const PileState& state, const std::vector
 
 DqnPolicy::DqnPolicy(DqnAgent& agent, bool explore, std::uint64_t seed)
     : agent_(agent), explore_(explore),
-      spec_(agent.featureSpec()), builder_(spec_),
+      builder_(agent.featureSpec()),
       rng_(splitmix64(seed ^ 0x6261746368656421ULL)) {}
 
 Choice DqnPolicy::choose(const PileState& state, const std::vector<PlannedCandidate>& candidates) {
@@ -80,7 +80,8 @@ void DqnPolicy::chooseMany(const std::vector<Decision>& decisions, std::vector<C
   const std::size_t n = decisions.size();
   choices.assign(n, Choice{});
   errors.assign(n, std::string());
-  batch_.clear(spec_.stateDim(), spec_.actionDim());
+  const FeatureSpec& spec = builder_.spec();  // the agent's own
+  batch_.clear(spec.stateDim(), spec.actionDim());
   std::vector<int> first_sample(n, -1);
   std::uniform_real_distribution<double> unit(0.0, 1.0);
   const double epsilon = agent_.epsilon();
@@ -98,8 +99,8 @@ void DqnPolicy::chooseMany(const std::vector<Decision>& decisions, std::vector<C
       continue;
     }
     // Validate before appending, so a bad decision cannot leave a half-built block.
-    if (static_cast<int>(state.items.size()) > spec_.max_items) {
-      errors[i] = fmt::format("{} items, the network has {} item slots", state.items.size(), spec_.max_items);
+    if (static_cast<int>(state.items.size()) > spec.max_items) {
+      errors[i] = fmt::format("{} items, the network has {} item slots", state.items.size(), spec.max_items);
       continue;
     }
     std::vector<TargetInfo> targets(candidates.size());

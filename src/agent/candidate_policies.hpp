@@ -101,7 +101,6 @@ class DqnPolicy : public Policy {
  private:
   DqnAgent& agent_;
   bool explore_;
-  FeatureSpec spec_;
   FeatureBuilder builder_;
   FeatureBatch batch_;
   Eigen::VectorXf q_;

@@ -78,13 +78,11 @@ RolloutEpisode EpisodeRunner::run(const RolloutPolicy& policy, std::uint64_t see
       out.candidates_per_step.push_back(static_cast<int>(candidates.size()));
       actions.clear();
       for (const Candidate& c : candidates) actions.push_back(c.action);
-      if (!policy.isDqn()) {
-        action = chooseBaselineAction(policy.baseline, state, actions, policy_rng);
-      } else if (actions.empty()) {
-        action.kind = GraspAction::Kind::NoCandidate;
-      } else {
+      if (policy.isDqn() && !actions.empty()) {
         action = actions[static_cast<std::size_t>(
             agentFor(policy.checkpoint).selectAction(state, toActionFeatures(actions), /*explore=*/false))];
+      } else {
+        action = chooseBaselineAction(policy.baseline, state, actions, policy_rng);  // none: NoCandidate
       }
     }
     accumulator.addStep(sim_.step(action));
