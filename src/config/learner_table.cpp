@@ -44,6 +44,13 @@ void readLearner(TableReader& t, LearnerSettings& l) {
   t.read("hidden1", d.hidden1);
   t.read("hidden2", d.hidden2);
   t.read("feature_length_unit_m", d.feature_length_unit_m);
+  t.read("prioritized_replay", d.prioritized_replay);
+  t.read("priority_alpha", d.priority_alpha);
+  t.read("priority_beta_start", d.priority_beta_start);
+  t.read("priority_beta_end", d.priority_beta_end);
+  readSteps(t, "priority_beta_steps", d.priority_beta_steps);
+  t.read("priority_epsilon", d.priority_epsilon);
+  t.read("tied_slot_init", d.tied_slot_init);
   t.read("running_average_episodes", l.running_average_episodes);
   t.finish();
   t.validate([&] {
@@ -85,6 +92,13 @@ void writeLearner(TableWriter& t, const LearnerSettings& l) {
   t.write("hidden1", d.hidden1);
   t.write("hidden2", d.hidden2);
   t.write("feature_length_unit_m", d.feature_length_unit_m);
+  t.write("prioritized_replay", d.prioritized_replay);
+  t.write("priority_alpha", d.priority_alpha);
+  t.write("priority_beta_start", d.priority_beta_start);
+  t.write("priority_beta_end", d.priority_beta_end);
+  t.write("priority_beta_steps", static_cast<std::uint64_t>(d.priority_beta_steps));
+  t.write("priority_epsilon", d.priority_epsilon);
+  t.write("tied_slot_init", d.tied_slot_init);
   t.write("running_average_episodes", l.running_average_episodes);
 }
 

@@ -11,13 +11,14 @@
 #include <cmath>
 #include <limits>
 #include <sstream>
+#include <utility>
 
 namespace deepbin {
 
 namespace {
 constexpr char kCheckpointMagic[8] = {'D', 'B', 'D', 'Q', 'N', 'C', 'K', '\0'};
 // Version 2 added the features' length unit (the config's last field); version 1 had metres.
-constexpr std::uint32_t kCheckpointVersion = 2;
+constexpr std::uint32_t kCheckpointVersion = 3;  // 2: feature length unit, 3: prioritized replay, tied slot init
 constexpr std::uint32_t kOldestCheckpointVersion = 1;
 
 ModelShape shapeFor(const DqnConfig& config, const FeatureSpec& spec, ModelKind model) {
@@ -45,6 +46,7 @@ ReplayConfig replayFor(const DqnConfig& config) {
   r.capacity = config.replay_capacity;
   r.max_items = config.max_items;
   r.max_candidates = config.max_candidates;
+  r.prioritized = config.prioritized_replay;
   return r;
 }
 
@@ -93,6 +95,13 @@ void putConfig(BlobWriter& w, const DqnConfig& c) {
   w.put<std::int32_t>(c.max_items);
   w.put<std::int32_t>(c.max_candidates);
   w.put<double>(c.feature_length_unit_m);  // since version 2
+  w.put<std::uint8_t>(c.prioritized_replay ? 1 : 0);  // since version 3
+  w.put<double>(c.priority_alpha);
+  w.put<double>(c.priority_beta_start);
+  w.put<double>(c.priority_beta_end);
+  w.put<std::int64_t>(c.priority_beta_steps);
+  w.put<double>(c.priority_epsilon);
+  w.put<std::uint8_t>(c.tied_slot_init ? 1 : 0);
 }
 
 DqnConfig getConfig(BlobReader& r, std::uint32_t version) {
@@ -126,6 +135,15 @@ DqnConfig getConfig(BlobReader& r, std::uint32_t version) {
   c.max_items = r.get<std::int32_t>("max_items");
   c.max_candidates = r.get<std::int32_t>("max_candidates");
   c.feature_length_unit_m = version >= 2 ? r.get<double>("feature_length_unit_m") : 1.0;  // version 1: metres
+  if (version >= 3) {  // before: uniform replay (the defaults of the other fields)
+    c.prioritized_replay = r.get<std::uint8_t>("prioritized_replay") != 0;
+    c.priority_alpha = r.get<double>("priority_alpha");
+    c.priority_beta_start = r.get<double>("priority_beta_start");
+    c.priority_beta_end = r.get<double>("priority_beta_end");
+    c.priority_beta_steps = r.get<std::int64_t>("priority_beta_steps");
+    c.priority_epsilon = r.get<double>("priority_epsilon");
+    c.tied_slot_init = r.get<std::uint8_t>("tied_slot_init") != 0;
+  }
   return c;
 }
 
@@ -135,6 +153,16 @@ double LinearSchedule::value(std::int64_t t) const {
   if (steps <= 0 || t >= steps) return end;
   const double fraction = std::clamp(static_cast<double>(t) / static_cast<double>(steps), 0.0, 1.0);
   return start + (end - start) * fraction;
+}
+
+void toImportanceWeights(std::vector<double>& probabilities, int held, double beta) {
+  double largest = 0.0;
+  for (double& p : probabilities) {
+    if (!(p > 0.0 && p <= 1.0)) throw std::invalid_argument(fmt::format("toImportanceWeights: probability {} outside (0, 1]", p));
+    p = std::pow(static_cast<double>(held) * p, -beta);
+    largest = std::max(largest, p);
+  }
+  for (double& p : probabilities) p /= largest;
 }
 
 LossKind parseLossKind(const std::string& name) {
@@ -161,6 +189,16 @@ void DqnConfig::validate() const {
   positive("max_items", max_items);
   positive("max_candidates", max_candidates);
   positive("feature_length_unit_m", feature_length_unit_m);
+  positive("priority_epsilon", priority_epsilon);
+  if (!(priority_alpha >= 0.0) || !std::isfinite(priority_alpha)) {
+    throw std::invalid_argument(fmt::format("DqnConfig.priority_alpha = {} must be >= 0", priority_alpha));
+  }
+  for (const auto& [field, beta] : {std::pair{"priority_beta_start", priority_beta_start}, std::pair{"priority_beta_end", priority_beta_end}}) {
+    if (!(beta >= 0.0 && beta <= 1.0)) throw std::invalid_argument(fmt::format("DqnConfig.{} = {} must be in [0, 1]", field, beta));
+  }
+  if (priority_beta_steps < 0) {
+    throw std::invalid_argument(fmt::format("DqnConfig.priority_beta_steps = {} must be >= 0", priority_beta_steps));
+  }
   if (learning_starts < 0) throw std::invalid_argument(fmt::format("DqnConfig.learning_starts = {} must be >= 0", learning_starts));
   if (!(gamma >= 0.0 && gamma <= 1.0)) throw std::invalid_argument(fmt::format("DqnConfig.gamma = {} must be in [0, 1]", gamma));
   if (!(epsilon_start >= 0.0 && epsilon_start <= 1.0)) {
@@ -191,6 +229,12 @@ DqnAgent::DqnAgent(const DqnConfig& config, FeatureKind features, ModelKind mode
       replay_rng_(mixSeed(seed, 2)),
       last_loss_(std::numeric_limits<double>::quiet_NaN()) {
   online_.initialize(init_rng_);
+  if (config_.tied_slot_init) {
+    for (int slot = 0; slot < spec_.max_items; ++slot) {
+      const int begin = slot * spec_.slotDim();
+      online_.tieInputColumns(begin, begin + spec_.catalog_size);
+    }
+  }
   syncTarget();
   items_scratch_.resize(config_.max_items);
 }
@@ -296,7 +340,13 @@ std::vector<double> DqnAgent::tdTargets(const std::vector<int>& slots) {
 
 double DqnAgent::learnOnce() {
   if (replay_.size() == 0) throw std::logic_error("DqnAgent::learnOnce: the replay buffer is empty");
-  const std::vector<int> slots = replay_.sampleIndices(replay_rng_, config_.batch_size);
+  const bool prioritized = config_.prioritized_replay;
+  if (prioritized) {
+    replay_.samplePrioritized(replay_rng_, config_.batch_size, slots_, probabilities_);
+  } else {
+    slots_ = replay_.sampleIndices(replay_rng_, config_.batch_size);
+  }
+  const std::vector<int>& slots = slots_;
   for (int slot : slots) replay_.prefetch(slot);
   computeTargets(slots);
   const int n = static_cast<int>(slots.size());
@@ -308,19 +358,24 @@ double DqnAgent::learnOnce() {
     features_.addSample(batch_, s, a, FeatureBuilder::target(items_scratch_.data(), items, a.item_id));
   }
   online_.forward(batch_, q_);
+  // Importance weights of prioritized draws; 1 else.
+  std::vector<double>& weight = probabilities_;
+  if (prioritized) toImportanceWeights(weight, replay_.size(), config_.priorityBetaSchedule().value(steps_));
   dq_.resize(n);
   double loss = 0.0;
   const double delta = config_.huber_delta;
   for (int i = 0; i < n; ++i) {
     const double e = static_cast<double>(q_[i]) - td_target_[i];
+    const double w = prioritized ? weight[i] : 1.0;
     if (config_.loss == LossKind::Mse) {
-      loss += 0.5 * e * e;
-      dq_[i] = static_cast<float>(e / n);
+      loss += w * 0.5 * e * e;
+      dq_[i] = static_cast<float>(w * e / n);
     } else {
       const double a = std::abs(e);
-      loss += a <= delta ? 0.5 * e * e : delta * (a - 0.5 * delta);
-      dq_[i] = static_cast<float>(std::clamp(e, -delta, delta) / n);
+      loss += w * (a <= delta ? 0.5 * e * e : delta * (a - 0.5 * delta));
+      dq_[i] = static_cast<float>(w * std::clamp(e, -delta, delta) / n);
     }
+    if (prioritized) replay_.setPriority(slots[i], std::pow(std::abs(e) + config_.priority_epsilon, config_.priority_alpha));
   }
   if (optimizer_->kind() == OptimizerKind::Sgd && config_.optimizer.momentum == 0.0) {
     // Plain SGD: the same step without a dense gradient (only touched first-layer columns).
@@ -426,6 +481,9 @@ void DqnAgent::loadReplay(const std::string& path) {
                                          path, c.capacity, c.max_items, c.max_candidates, config_.replay_capacity,
                                          config_.max_items, config_.max_candidates));
   }
+  // A buffer saved without priorities starts them at 1 (and one saved with them drops them)
+  // when the run resumes with the other setting.
+  loaded.setPrioritized(config_.prioritized_replay);
   replay_ = std::move(loaded);
 }
 

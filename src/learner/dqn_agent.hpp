@@ -2,7 +2,8 @@
 // replay, epsilon-greedy selection, linear epsilon/learning-rate schedules, atomic checkpoints.
 // Pipeline of observe(): add to replay -> every learn_every steps: sample batch -> target
 // r + gamma (1 - done) max_a' q_target(s', a') over the masked next candidates -> Huber/MSE
-// gradient -> optimizer step -> every target_update_every steps: target <- online.
+// gradient (prioritized replay: weighted by importance, priorities <- |TD error|^alpha) ->
+// optimizer step -> every target_update_every steps: target <- online.
 #pragma once
 
 #include "learner/q_features.hpp"
@@ -65,12 +66,34 @@ struct DqnConfig {
   /// (measured against metres on phi_simple, 60 000 steps, two training seeds: +0.02 to
   /// +0.04 mean return, within the noise).
   double feature_length_unit_m = 0.02;
+  /// Prioritized replay (Schaul et al. 2016, proportional; not in the seed): slot i is drawn
+  /// with probability p_i / sum p, p_i = (|TD error| + priority_epsilon)^priority_alpha from
+  /// its last update (new slots: the largest p so far), and its gradient weighted by
+  /// (N P(i))^-beta / the batch's largest such weight; beta linear from start to end over
+  /// priority_beta_steps steps (1 removes the bias of the skewed draws).
+  bool prioritized_replay = false;
+  double priority_alpha = 0.6;
+  double priority_beta_start = 0.4;
+  double priority_beta_end = 1.0;
+  std::int64_t priority_beta_steps = 40000;
+  double priority_epsilon = 0.01;
+  /// Initialise the first layer so that within each item slot the catalog_size item columns
+  /// (z_i e_i in phi_simple/phi_stack, the one-hot id in phi_complete) start with the same
+  /// weights: the initial network depends on the slots' heights, not on which item sits in
+  /// them, and learns item differences from there (not in the seed).
+  bool tied_slot_init = false;
 
   LinearSchedule epsilonSchedule() const { return {epsilon_start, epsilon_end, epsilon_decay_steps}; }
   LinearSchedule learningRateSchedule() const { return {learning_rate_start, learning_rate_end, lr_decay_steps}; }
+  LinearSchedule priorityBetaSchedule() const { return {priority_beta_start, priority_beta_end, priority_beta_steps}; }
   /// Throws std::invalid_argument naming the field and value when out of range.
   void validate() const;
 };
+
+/// Prioritized replay's importance weights, in place: draw probabilities p_i from a buffer
+/// of `held` transitions become (held p_i)^-beta over the largest of them, so all lie in
+/// (0, 1] (beta 0: all 1; beta 1: the skew of the draws is undone exactly).
+void toImportanceWeights(std::vector<double>& probabilities, int held, double beta);
 
 /// Thrown by DqnAgent::loadCheckpoint for a file that is missing, truncated, corrupted, of
 /// another version, or for another catalog; the message names the file and the problem.
@@ -133,7 +156,7 @@ class DqnAgent {
   void saveCheckpoint(const std::string& path) const;
   /// Throws CheckpointError (file and problem named). `expected_catalog_size` >= 0 also
   /// rejects a checkpoint for another catalog size. Reads versions 1 (before the features'
-  /// length unit: metres) and 2.
+  /// length unit: metres), 2 (before prioritized replay: off) and 3.
   static DqnAgent loadCheckpoint(const std::string& path, int expected_catalog_size = -1);
   /// The replay buffer in its own file (ReplayBuffer::save/load), for exact resumes.
   void saveReplay(const std::string& path) const { replay_.save(path); }
@@ -162,6 +185,8 @@ class DqnAgent {
   Eigen::VectorXf q_, next_q_, next_online_q_, dq_, gradient_, td_target_;
   std::vector<ItemPose> items_scratch_;
   std::vector<int> next_sample_owner_;
+  std::vector<int> slots_;
+  std::vector<double> probabilities_;
 };
 
 /// Running average over the last `window` episode returns (Table 1: 250) and the curve of

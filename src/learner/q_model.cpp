@@ -84,6 +84,18 @@ void QModel::initialize(std::mt19937_64& rng) {
   fill(offset_w3_, h2, std::sqrt(2.0 / (h2 + 1)));  // Xavier for the linear output
 }
 
+void QModel::tieInputColumns(int begin, int end) {
+  const int d = shape_.inputDim();
+  if (begin < 0 || end > d || begin >= end) {
+    throw std::out_of_range(fmt::format("QModel::tieInputColumns: columns [{}, {}) not a range of [0, {})", begin, end, d));
+  }
+  // Column c of the first layer: w[c] (linear) or W1's column c, hidden1 values from c * hidden1.
+  const int rows = shape_.kind == ModelKind::Linear ? 1 : shape_.hidden1;
+  for (int c = begin + 1; c < end; ++c) {
+    parameters_.segment(static_cast<Eigen::Index>(c) * rows, rows) = parameters_.segment(static_cast<Eigen::Index>(begin) * rows, rows);
+  }
+}
+
 namespace {
 void checkBatch(const ModelShape& shape, const FeatureBatch& batch) {
   if (batch.state_dim != shape.state_dim || batch.action_dim != shape.action_dim) {

@@ -52,6 +52,10 @@ class QModel {
   /// (sd sqrt(2 / (fan_in + fan_out))) for the output layer and the linear model; biases
   /// zero. Draws from `rng` only.
   void initialize(std::mt19937_64& rng);
+  /// Gives input columns [begin, end) the first-layer weights of column `begin` (each hidden
+  /// unit, or the linear model, then sees them alike). Throws std::out_of_range for a range
+  /// outside the input.
+  void tieInputColumns(int begin, int end);
 
   /// q for every sample of `batch` into `q` (samples). Caches what backward() needs.
   /// Throws std::invalid_argument when the batch's dimensions differ from the shape.

@@ -14,7 +14,7 @@ namespace deepbin {
 
 namespace {
 constexpr char kReplayMagic[8] = {'D', 'B', 'R', 'E', 'P', 'L', 'Y', '\0'};
-constexpr std::uint32_t kReplayVersion = 1;
+constexpr std::uint32_t kReplayVersion = 2;  // 2: priorities
 }  // namespace
 
 void ReplayConfig::validate() const {
@@ -40,6 +40,7 @@ ReplayBuffer::ReplayBuffer(const ReplayConfig& config) : config_(config) {
   done_.assign(cap, 0);
   candidate_count_.assign(cap, 0);
   candidates_.assign(cap * config_.max_candidates, CompactAction{-1, {0, 0, 0, 0, 0}});
+  if (config_.prioritized) priorities_ = SumTree(config_.capacity);
 }
 
 ReplayBuffer::CompactAction ReplayBuffer::compact(const ActionFeatures& a, const char* field) {
@@ -121,9 +122,52 @@ void ReplayBuffer::add(const Transition& t) {
   done_[slot] = t.done ? 1 : 0;
   candidate_count_[slot] = static_cast<std::uint8_t>(next.size());
   for (std::size_t i = 0; i < next.size(); ++i) candidates_[static_cast<std::size_t>(slot) * config_.max_candidates + i] = next[i];
+  if (config_.prioritized) priorities_.set(slot, max_priority_);
   next_slot_ = (next_slot_ + 1) % config_.capacity;
   if (size_ < config_.capacity) ++size_;
   ++total_added_;
+}
+
+void ReplayBuffer::samplePrioritized(std::mt19937_64& rng, int n, std::vector<int>& slots,
+                                     std::vector<double>& probabilities) const {
+  if (!config_.prioritized) throw std::logic_error("ReplayBuffer::samplePrioritized: the buffer keeps no priorities");
+  if (size_ == 0) throw std::logic_error("ReplayBuffer::samplePrioritized: the buffer is empty");
+  if (n < 0) throw std::invalid_argument(fmt::format("ReplayBuffer::samplePrioritized: n = {} < 0", n));
+  const double total = priorities_.total();
+  const double slice = total / std::max(n, 1);
+  std::uniform_real_distribution<double> unit(0.0, 1.0);
+  slots.resize(n);
+  probabilities.resize(n);
+  for (int i = 0; i < n; ++i) {
+    slots[i] = priorities_.find((i + unit(rng)) * slice);
+    probabilities[i] = priorities_.get(slots[i]) / total;
+  }
+}
+
+void ReplayBuffer::setPriority(int slot, double priority) {
+  if (!config_.prioritized) throw std::logic_error("ReplayBuffer::setPriority: the buffer keeps no priorities");
+  if (slot < 0 || slot >= size_) throw std::out_of_range(fmt::format("replay: slot {} outside [0, {})", slot, size_));
+  if (!(priority > 0.0) || !std::isfinite(priority)) {
+    throw std::invalid_argument(fmt::format("replay: priority {} of slot {} is not finite and > 0", priority, slot));
+  }
+  priorities_.set(slot, priority);
+  max_priority_ = std::max(max_priority_, priority);
+}
+
+double ReplayBuffer::priority(int slot) const {
+  if (!config_.prioritized) throw std::logic_error("ReplayBuffer::priority: the buffer keeps no priorities");
+  if (slot < 0 || slot >= size_) throw std::out_of_range(fmt::format("replay: slot {} outside [0, {})", slot, size_));
+  return priorities_.get(slot);
+}
+
+void ReplayBuffer::setPrioritized(bool prioritized) {
+  if (prioritized == config_.prioritized) return;
+  config_.prioritized = prioritized;
+  max_priority_ = 1.0;
+  priorities_ = SumTree(prioritized ? config_.capacity : 0);
+  if (prioritized) {
+    for (int slot = 0; slot < size_; ++slot) priorities_.set(slot, 1.0);
+  }
 }
 
 std::vector<int> ReplayBuffer::sampleIndices(std::mt19937_64& rng, int n) const {
@@ -199,8 +243,15 @@ Transition ReplayBuffer::get(int index) const {
 
 std::size_t ReplayBuffer::bytesPerTransition() const {
   const std::size_t per_state = sizeof(std::uint8_t) + config_.max_items * (sizeof(std::int16_t) + 7 * sizeof(float));
+  // Priorities: a sum tree of 2 x (capacity rounded up to a power of two) doubles.
+  std::size_t tree = 0;
+  if (config_.prioritized) {
+    std::size_t leaves = 1;
+    while (leaves < static_cast<std::size_t>(config_.capacity)) leaves *= 2;
+    tree = (2 * leaves * sizeof(double) + config_.capacity - 1) / config_.capacity;
+  }
   return 2 * per_state + sizeof(CompactAction) + sizeof(float) + sizeof(std::uint8_t) + sizeof(std::uint8_t) +
-         config_.max_candidates * sizeof(CompactAction);
+         config_.max_candidates * sizeof(CompactAction) + tree;
 }
 
 void ReplayBuffer::save(const std::filesystem::path& path) const {
@@ -225,11 +276,19 @@ void ReplayBuffer::save(const std::filesystem::path& path) const {
   w.putArrayPrefix(done_, n);
   w.putArrayPrefix(candidate_count_, n);
   w.putArrayPrefix(candidates_, n * static_cast<std::size_t>(config_.max_candidates));
+  w.put<std::uint8_t>(config_.prioritized ? 1 : 0);  // since version 2
+  if (config_.prioritized) {
+    w.put<double>(max_priority_);
+    std::vector<double> priorities(n);
+    for (std::size_t i = 0; i < n; ++i) priorities[i] = priorities_.get(static_cast<int>(i));
+    w.putArrayPrefix(priorities, n);
+  }
   writeContainerFile(path, kReplayMagic, kReplayVersion, w.blob());
 }
 
 ReplayBuffer ReplayBuffer::load(const std::filesystem::path& path) {
-  const std::string payload = readContainerFile(path, kReplayMagic, kReplayVersion);
+  std::uint32_t version = 0;
+  const std::string payload = readContainerFile(path, kReplayMagic, 1, kReplayVersion, &version);
   BlobReader r(payload, "'" + path.string() + "'");
   ReplayConfig config;
   config.capacity = r.get<std::int32_t>("capacity");
@@ -262,6 +321,22 @@ ReplayBuffer ReplayBuffer::load(const std::filesystem::path& path) {
   r.getArrayPrefix("done", buffer.done_, n, cap);
   r.getArrayPrefix("candidate_count", buffer.candidate_count_, n, cap);
   r.getArrayPrefix("candidates", buffer.candidates_, n * cands, cap * cands);
+  if (version >= 2 && r.get<std::uint8_t>("prioritized") != 0) {
+    buffer.setPrioritized(true);
+    const double max_priority = r.get<double>("max_priority");
+    std::vector<double> priorities;
+    r.getArrayPrefix("priorities", priorities, n, n);
+    try {
+      for (std::size_t i = 0; i < n; ++i) buffer.setPriority(static_cast<int>(i), priorities[i]);
+    } catch (const std::exception& e) {
+      throw std::runtime_error(fmt::format("'{}': {}", path.string(), e.what()));
+    }
+    if (!(max_priority >= buffer.max_priority_) || !std::isfinite(max_priority)) {
+      throw std::runtime_error(fmt::format("'{}': max_priority {} is below a held priority ({})", path.string(),
+                                           max_priority, buffer.max_priority_));
+    }
+    buffer.max_priority_ = max_priority;
+  }
   if (!r.atEnd()) throw std::runtime_error(fmt::format("'{}': unexpected bytes after the last field", path.string()));
   return buffer;
 }

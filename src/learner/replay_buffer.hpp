@@ -1,8 +1,10 @@
 // Circular experience-replay buffer storing states and variable-size candidate sets
-// compactly (int16 ids, float poses, fixed-size candidate arrays with a count as mask).
+// compactly (int16 ids, float poses, fixed-size candidate arrays with a count as mask), with
+// optional priorities for prioritized replay (Schaul et al. 2016, proportional variant).
 #pragma once
 
 #include "learner/q_features.hpp"
+#include "learner/sum_tree.hpp"
 #include "sim/pile_sim.hpp"
 
 #include <cstdint>
@@ -28,6 +30,7 @@ struct ReplayConfig {
   int capacity = 100000;
   int max_items = 10;       // items per stored state (more: add() throws)
   int max_candidates = 16;  // candidates per stored next state (more: add() throws)
+  bool prioritized = false; // keep a priority per slot (a sum tree) for samplePrioritized()
   void validate() const;
 };
 
@@ -54,6 +57,21 @@ class ReplayBuffer {
   /// `n` slot indices drawn uniformly with replacement among the held transitions.
   /// Throws std::logic_error when the buffer is empty.
   std::vector<int> sampleIndices(std::mt19937_64& rng, int n) const;
+  /// Prioritized replay (config().prioritized): `n` slots drawn with probability
+  /// priority / priorityTotal(), stratified (one uniform draw in each of n equal slices of
+  /// the total), into `slots`; `probabilities` gets each one's draw probability. Throws
+  /// std::logic_error when the buffer is empty or not prioritized.
+  void samplePrioritized(std::mt19937_64& rng, int n, std::vector<int>& slots, std::vector<double>& probabilities) const;
+  /// A new transition's priority is the largest ever set (1 at first), so it is drawn soon.
+  /// Throws std::logic_error when not prioritized, std::out_of_range for a slot not held,
+  /// std::invalid_argument for a priority that is not finite and > 0.
+  void setPriority(int slot, double priority);
+  double priority(int slot) const;
+  double priorityTotal() const { return priorities_.total(); }
+  double maxPriority() const { return max_priority_; }
+  /// Turns priorities on (every held slot at 1, the maximum reset to 1) or off (dropped):
+  /// for resuming with a config that differs from the saved buffer's.
+  void setPrioritized(bool prioritized);
   /// `n` transitions drawn as sampleIndices() does, decoded.
   std::vector<Transition> sample(std::mt19937_64& rng, int n) const;
   /// The transition in slot `index` (0 <= index < size()), decoded.
@@ -77,8 +95,9 @@ class ReplayBuffer {
   std::size_t bytesAllocated() const { return bytesPerTransition() * static_cast<std::size_t>(config_.capacity); }
 
   /// Whole buffer to one file, atomically (temporary file, fsync, rename, fsync folder),
-  /// with magic, version, config and a checksum; load() validates and throws
-  /// std::runtime_error naming the file and what is wrong.
+  /// with magic, version, config, the priorities when prioritized, and a checksum; load()
+  /// validates and throws std::runtime_error naming the file and what is wrong. Version-1
+  /// files (before priorities) load as not prioritized.
   void save(const std::filesystem::path& path) const;
   static ReplayBuffer load(const std::filesystem::path& path);
 
@@ -103,6 +122,8 @@ class ReplayBuffer {
   std::vector<std::uint8_t> done_;            // (capacity)
   std::vector<std::uint8_t> candidate_count_; // (capacity)
   std::vector<CompactAction> candidates_;     // (capacity x max_candidates)
+  SumTree priorities_;                        // (capacity) when prioritized, else empty
+  double max_priority_ = 1.0;
 };
 
 }  // namespace deepbin

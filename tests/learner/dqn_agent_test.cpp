@@ -165,9 +165,11 @@ struct ChainResult {
   std::vector<double> q_advance, q_stop;
 };
 
-ChainResult learnChain(FeatureKind features, std::uint64_t seed) {
+ChainResult learnChain(FeatureKind features, std::uint64_t seed, bool prioritized = false) {
   const int n = 4;
   DqnConfig c = smallConfig();
+  c.prioritized_replay = prioritized;
+  c.priority_beta_steps = 10000;
   c.learn_every = 1;
   c.learning_starts = 200;
   c.target_update_every = 200;
@@ -232,6 +234,117 @@ TEST(Dqn, LearnsChainMdpQValuesStackFeatures) {
   }
 }
 
+// Prioritized replay must not bias the values: with beta annealed to 1 it learns the same Q.
+TEST(Dqn, LearnsChainMdpQValuesWithPrioritizedReplay) {
+  const ChainResult r = learnChain(FeatureKind::Simple, 24, true);
+  for (int k = 0; k < 4; ++k) {
+    EXPECT_NEAR(r.q_advance[k], std::pow(0.9, 3 - k), 0.05) << "state " << k;
+    EXPECT_NEAR(r.q_stop[k], 0.2, 0.05) << "state " << k;
+  }
+}
+
+// Tied init: q at the start depends on which slots hold which heights, not on the items' ids;
+// the untied network does depend on them, and the two differ only in the tied columns.
+TEST(Dqn, TiedSlotInitMakesTheStartingNetworkBlindToItemIds) {
+  for (FeatureKind kind : {FeatureKind::Simple, FeatureKind::Complete, FeatureKind::Stack}) {
+    for (ModelKind model : {ModelKind::Mlp, ModelKind::Linear}) {
+      DqnConfig c = smallConfig();
+      c.tied_slot_init = true;
+      DqnAgent tied(c, kind, model, 12, 3);
+      c.tied_slot_init = false;
+      DqnAgent untied(c, kind, model, 12, 3);
+      auto pile = [](int a, int b, int top) {
+        PileState s;
+        s.items = {oneItemState(a, 0.05).items[0], oneItemState(b, 0.09).items[0], oneItemState(top, 0.14).items[0]};
+        return s;
+      };
+      const PileState one = pile(1, 4, 7), other = pile(9, 2, 11);  // other ids, same heights
+      const std::vector<double> q1 = tied.qValues(one, {act(4, 0.02, 0.6), act(7, 0.01, 0.9)});
+      const std::vector<double> q2 = tied.qValues(other, {act(2, 0.02, 0.6), act(11, 0.01, 0.9)});
+      const std::string what = std::string(toString(kind)) + (model == ModelKind::Mlp ? " mlp" : " linear");
+      for (int k = 0; k < 2; ++k) EXPECT_NEAR(q1[k], q2[k], 1e-5 * (1.0 + std::abs(q1[k]))) << what;
+      const std::vector<double> u1 = untied.qValues(one, {act(4, 0.02, 0.6), act(7, 0.01, 0.9)});
+      const std::vector<double> u2 = untied.qValues(other, {act(2, 0.02, 0.6), act(11, 0.01, 0.9)});
+      EXPECT_GT(std::abs(u1[0] - u2[0]) + std::abs(u1[1] - u2[1]), 1e-4) << what;
+      // Same draws otherwise: the parameters differ only in tied first-layer columns.
+      const int rows = model == ModelKind::Mlp ? c.hidden1 : 1;
+      const int slot_dim = tied.featureSpec().slotDim();
+      const Eigen::VectorXf& pt = tied.online().parameters();
+      const Eigen::VectorXf& pu = untied.online().parameters();
+      for (Eigen::Index i = 0; i < pt.size(); ++i) {
+        const Eigen::Index column = i / rows;
+        const bool tied_column = i < static_cast<Eigen::Index>(rows) * tied.featureSpec().stateDim() && column % slot_dim != 0 &&
+                                 column % slot_dim < 12;
+        if (tied_column) continue;
+        ASSERT_EQ(pt[i], pu[i]) << what << " parameter " << i;
+      }
+      EXPECT_EQ(tied.target().parameters(), pt) << what;
+    }
+  }
+}
+
+TEST(PrioritizedReplay, ImportanceWeightsMatchHandComputedValues) {
+  // 4 held, draw probabilities 0.5, 0.25, 0.125: N p = 2, 1, 0.5.
+  std::vector<double> w = {0.5, 0.25, 0.125};
+  toImportanceWeights(w, 4, 1.0);  // 1/2, 1, 2 over 2
+  EXPECT_DOUBLE_EQ(w[0], 0.25);
+  EXPECT_DOUBLE_EQ(w[1], 0.5);
+  EXPECT_DOUBLE_EQ(w[2], 1.0);
+  w = {0.5, 0.25, 0.125};
+  toImportanceWeights(w, 4, 0.5);  // 2^-0.5, 1, 2^0.5 over 2^0.5
+  EXPECT_DOUBLE_EQ(w[0], 0.5);
+  EXPECT_DOUBLE_EQ(w[1], std::sqrt(0.5));
+  EXPECT_DOUBLE_EQ(w[2], 1.0);
+  w = {0.5, 0.25};
+  toImportanceWeights(w, 4, 0.0);
+  EXPECT_EQ(w, (std::vector<double>{1.0, 1.0}));
+  w = {0.0};
+  EXPECT_THROW(toImportanceWeights(w, 4, 1.0), std::invalid_argument);
+}
+
+// After an update every drawn slot's priority is (|q - TD target| + epsilon)^alpha with q and
+// the target from before the update; undrawn slots keep theirs. Of six identical grasps, one
+// fell (-10): no network can fit it apart from the others, so it keeps the largest priority.
+TEST(PrioritizedReplay, UpdatesSetPrioritiesFromTheTdErrors) {
+  DqnConfig c = smallConfig();
+  c.prioritized_replay = true;
+  c.learning_starts = 1000000;  // updates only when called
+  c.batch_size = 4;
+  c.priority_alpha = 0.6;
+  c.priority_epsilon = 0.01;
+  DqnAgent agent(c, FeatureKind::Simple, ModelKind::Mlp, 6, 9);
+  std::vector<Transition> added;
+  for (int i = 0; i < 6; ++i) {
+    Transition t;
+    t.state = oneItemState(2, 0.08);
+    t.action = act(2, 0.01, 0.5);
+    t.reward = i == 3 ? -10.0 : 1.0;
+    t.done = true;
+    agent.observe(t);
+    added.push_back(t);
+  }
+  std::vector<double> error(6);
+  const std::vector<double> targets = agent.tdTargets({0, 1, 2, 3, 4, 5});
+  for (int slot = 0; slot < 6; ++slot) {
+    EXPECT_EQ(agent.replay().priority(slot), 1.0);
+    error[slot] = agent.qValues(added[slot].state, {added[slot].action})[0] - targets[slot];
+  }
+  agent.learnOnce();
+  int changed = 0;
+  for (int slot = 0; slot < 6; ++slot) {
+    const double p = agent.replay().priority(slot);
+    if (p == 1.0) continue;  // not drawn
+    ++changed;
+    EXPECT_NEAR(p, std::pow(std::abs(error[slot]) + 0.01, 0.6), 1e-4) << "slot " << slot;
+  }
+  EXPECT_GE(changed, 1);
+  for (int k = 0; k < 200; ++k) agent.learnOnce();
+  for (int slot = 0; slot < 6; ++slot) {
+    if (slot == 3) continue;
+    EXPECT_GT(agent.replay().priority(3), agent.replay().priority(slot)) << "slot " << slot;
+  }
+}
+
 // A few steps of a random 3-item environment, so the agent has replay, updates and moments.
 void drive(DqnAgent& agent, int steps, std::uint64_t seed) {
   std::mt19937_64 rng(seed);
@@ -261,8 +374,9 @@ void drive(DqnAgent& agent, int steps, std::uint64_t seed) {
   }
 }
 
-void checkRoundTripContinuesBitIdentically(FeatureKind features) {
+void checkRoundTripContinuesBitIdentically(FeatureKind features, bool prioritized = false) {
   DqnConfig c = smallConfig();
+  c.prioritized_replay = prioritized;
   c.learning_starts = 60;
   c.target_update_every = 40;
   DqnAgent agent(c, features, ModelKind::Mlp, 9, 5);
@@ -288,12 +402,17 @@ void checkRoundTripContinuesBitIdentically(FeatureKind features) {
   drive(loaded, 100, 2);
   EXPECT_EQ(loaded.online().parameters(), agent.online().parameters());
   EXPECT_EQ(loaded.lastLoss(), agent.lastLoss());
+  EXPECT_EQ(loaded.config().prioritized_replay, prioritized);
+  if (prioritized) {
+    for (int slot = 0; slot < agent.replay().size(); ++slot) EXPECT_EQ(loaded.replay().priority(slot), agent.replay().priority(slot));
+  }
   std::filesystem::remove(path);
   std::filesystem::remove(replay_path);
 }
 
 TEST(Checkpoint, RoundTripContinuesBitIdentically) { checkRoundTripContinuesBitIdentically(FeatureKind::Simple); }
 TEST(Checkpoint, RoundTripOfStackFeatures) { checkRoundTripContinuesBitIdentically(FeatureKind::Stack); }
+TEST(Checkpoint, RoundTripWithPrioritizedReplay) { checkRoundTripContinuesBitIdentically(FeatureKind::Simple, true); }
 
 // The features' length unit travels with the checkpoint; a version-1 file (written before the
 // unit existed, lengths in metres) still loads, as metres, with the same networks.
@@ -311,16 +430,27 @@ TEST(Checkpoint, LengthUnitIsKeptAndVersionOneFilesLoadAsMetres) {
   const std::vector<ActionFeatures> c3 = {act(2, 0.01, 0.5), act(5, 0.02, 0.9), act(7, 0.03, 0.2)};
   EXPECT_EQ(loaded.qValues(s, c3), agent.qValues(s, c3));
 
-  // Version 1 = version 2 without the unit (the config's last field).
+  // Version 2 = version 3 without the prioritized-replay and tied-init fields (the config's
+  // last: a flag byte, alpha, beta start and end, beta steps, epsilon, a flag byte = 42 bytes);
+  // version 1 = version 2 without the unit (the field before them).
   static const char magic[8] = {'D', 'B', 'D', 'Q', 'N', 'C', 'K', '\0'};
   std::uint32_t version = 0;
-  std::string payload = readContainerFile(path, magic, 1, 2, &version);
-  EXPECT_EQ(version, 2u);
+  std::string payload = readContainerFile(path, magic, 1, 3, &version);
+  EXPECT_EQ(version, 3u);
   const double unit = 0.0123;
   const std::string unit_bytes(reinterpret_cast<const char*>(&unit), sizeof unit);
   const std::size_t at = payload.find(unit_bytes);
   ASSERT_NE(at, std::string::npos);
   EXPECT_EQ(payload.find(unit_bytes, at + 1), std::string::npos);
+  const double alpha = c.priority_alpha;
+  ASSERT_EQ(payload.substr(at + sizeof unit + 1, sizeof alpha), std::string(reinterpret_cast<const char*>(&alpha), sizeof alpha));
+  payload.erase(at + sizeof unit, 42);
+  writeContainerFile(old_path, magic, 2, payload);
+  DqnAgent v2 = DqnAgent::loadCheckpoint(old_path, 9);
+  EXPECT_EQ(v2.config().feature_length_unit_m, 0.0123);
+  EXPECT_FALSE(v2.config().prioritized_replay);
+  EXPECT_FALSE(v2.config().tied_slot_init);
+  EXPECT_EQ(v2.online().parameters(), agent.online().parameters());
   payload.erase(at, sizeof unit);
   writeContainerFile(old_path, magic, 1, payload);
   DqnAgent old = DqnAgent::loadCheckpoint(old_path, 9);
@@ -328,12 +458,12 @@ TEST(Checkpoint, LengthUnitIsKeptAndVersionOneFilesLoadAsMetres) {
   EXPECT_EQ(old.online().parameters(), agent.online().parameters());
   EXPECT_EQ(old.steps(), agent.steps());
   // A version this program does not know is refused, naming the versions it reads.
-  writeContainerFile(old_path, magic, 3, payload);
+  writeContainerFile(old_path, magic, 4, payload);
   try {
     DqnAgent::loadCheckpoint(old_path, 9);
-    ADD_FAILURE() << "version 3 accepted";
+    ADD_FAILURE() << "version 4 accepted";
   } catch (const CheckpointError& e) {
-    EXPECT_NE(std::string(e.what()).find("versions 1 to 2"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("versions 1 to 3"), std::string::npos) << e.what();
   }
   std::filesystem::remove(path);
   std::filesystem::remove(old_path);

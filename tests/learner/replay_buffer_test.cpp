@@ -1,5 +1,7 @@
 // Tests of the replay buffer: round trip of stored transitions, wrap-around, sampling
-// uniformity, the candidate mask after overwriting, bad input, save/load, Welch's and the paired t-test.
+// uniformity, the candidate mask after overwriting, bad input, save/load, priorities, Welch's
+// and the paired t-test.
+#include "learner/binary_io.hpp"
 #include "learner/episode_stats.hpp"
 #include "learner/replay_buffer.hpp"
 
@@ -181,6 +183,129 @@ TEST(Replay, APartlyFilledBufferSavesOnlyItsTransitions) {
   for (int slot = 0; slot < 8; ++slot) EXPECT_EQ(loaded.reward(slot), young.reward(slot));
   std::filesystem::remove(young_path);
   std::filesystem::remove(full_path);
+}
+
+ReplayConfig prioritizedConfig(int capacity) {
+  ReplayConfig c{capacity, 10, 16};
+  c.prioritized = true;
+  return c;
+}
+
+TEST(PrioritizedReplay, DrawsInProportionToPriorityAndReportsTheProbability) {
+  ReplayBuffer buffer(prioritizedConfig(8));
+  for (int i = 0; i < 4; ++i) buffer.add(makeTransition(i, 2, 1));
+  for (int slot = 0; slot < 4; ++slot) EXPECT_EQ(buffer.priority(slot), 1.0);  // new: the maximum, 1 at first
+  buffer.setPriority(0, 0.5);
+  buffer.setPriority(1, 1.5);
+  buffer.setPriority(2, 3.0);
+  buffer.setPriority(3, 0.01);
+  EXPECT_EQ(buffer.maxPriority(), 3.0);
+  EXPECT_DOUBLE_EQ(buffer.priorityTotal(), 5.01);
+  buffer.add(makeTransition(4, 2, 1));
+  EXPECT_EQ(buffer.priority(4), 3.0);  // the largest so far
+  std::mt19937_64 rng(5);
+  std::vector<int> slots;
+  std::vector<double> probabilities;
+  std::vector<int> counts(5, 0);
+  const int batches = 4000, n = 20;
+  for (int b = 0; b < batches; ++b) {
+    buffer.samplePrioritized(rng, n, slots, probabilities);
+    ASSERT_EQ(slots.size(), static_cast<std::size_t>(n));
+    for (int i = 0; i < n; ++i) {
+      ASSERT_GE(slots[i], 0);
+      ASSERT_LT(slots[i], 5);
+      EXPECT_DOUBLE_EQ(probabilities[i], buffer.priority(slots[i]) / buffer.priorityTotal());
+      ++counts[slots[i]];
+    }
+  }
+  // Stratified draws: each frequency close to priority / total (chi-square, 4 dof, 99.9%: 18.47;
+  // stratification only lowers the spread).
+  double chi2 = 0.0;
+  for (int slot = 0; slot < 5; ++slot) {
+    const double expected = batches * n * buffer.priority(slot) / buffer.priorityTotal();
+    chi2 += (counts[slot] - expected) * (counts[slot] - expected) / expected;
+  }
+  EXPECT_LT(chi2, 18.47);
+  EXPECT_THROW(buffer.setPriority(0, 0.0), std::invalid_argument);
+  EXPECT_THROW(buffer.setPriority(0, NAN), std::invalid_argument);
+  EXPECT_THROW(buffer.setPriority(5, 1.0), std::out_of_range);  // not held
+  ReplayBuffer uniform(ReplayConfig{8, 10, 16});
+  uniform.add(makeTransition(0, 2, 1));
+  EXPECT_THROW(uniform.samplePrioritized(rng, 1, slots, probabilities), std::logic_error);
+  EXPECT_THROW(uniform.setPriority(0, 1.0), std::logic_error);
+  ReplayBuffer empty(prioritizedConfig(8));
+  EXPECT_THROW(empty.samplePrioritized(rng, 1, slots, probabilities), std::logic_error);
+}
+
+TEST(PrioritizedReplay, OverwrittenSlotsStartAtTheMaximumAgain) {
+  ReplayBuffer buffer(prioritizedConfig(3));
+  for (int i = 0; i < 3; ++i) buffer.add(makeTransition(i, 2, 1));
+  buffer.setPriority(0, 0.2);
+  buffer.setPriority(1, 7.0);
+  buffer.setPriority(2, 0.3);
+  buffer.add(makeTransition(3, 2, 1));  // overwrites slot 0
+  EXPECT_EQ(buffer.priority(0), 7.0);
+  EXPECT_DOUBLE_EQ(buffer.priorityTotal(), 14.3);
+}
+
+TEST(PrioritizedReplay, PrioritiesSurviveSaveAndLoadAndOldFilesLoadUnprioritized) {
+  ReplayBuffer buffer(prioritizedConfig(6));
+  for (int i = 0; i < 4; ++i) buffer.add(makeTransition(i, 3, 2));
+  buffer.setPriority(1, 2.5);
+  buffer.setPriority(2, 0.125);
+  const auto path = tempPath("prio.bin"), old_path = tempPath("prio_v1.bin");
+  buffer.save(path);
+  ReplayBuffer loaded = ReplayBuffer::load(path);
+  ASSERT_TRUE(loaded.config().prioritized);
+  for (int slot = 0; slot < 4; ++slot) EXPECT_EQ(loaded.priority(slot), buffer.priority(slot));
+  EXPECT_EQ(loaded.maxPriority(), 2.5);
+  std::mt19937_64 a(8), b(8);
+  std::vector<int> sa, sb;
+  std::vector<double> pa, pb;
+  buffer.samplePrioritized(a, 10, sa, pa);
+  loaded.samplePrioritized(b, 10, sb, pb);
+  EXPECT_EQ(sa, sb);
+  EXPECT_EQ(pa, pb);
+  loaded.add(makeTransition(4, 3, 2));
+  EXPECT_EQ(loaded.priority(4), 2.5);
+  // Turning priorities off and on (a resume with the other setting): all 1 again.
+  loaded.setPrioritized(false);
+  EXPECT_THROW(loaded.priority(0), std::logic_error);
+  loaded.setPrioritized(true);
+  for (int slot = 0; slot < 5; ++slot) EXPECT_EQ(loaded.priority(slot), 1.0);
+
+  // Version 1 = version 2 of an unprioritized buffer without the trailing flag byte.
+  ReplayBuffer plain(ReplayConfig{6, 10, 16});
+  for (int i = 0; i < 4; ++i) plain.add(makeTransition(i, 3, 2));
+  plain.save(path);
+  static const char magic[8] = {'D', 'B', 'R', 'E', 'P', 'L', 'Y', '\0'};
+  std::string payload = readContainerFile(path, magic, 2);
+  ASSERT_EQ(payload.back(), '\0');
+  payload.pop_back();
+  writeContainerFile(old_path, magic, 1, payload);
+  const ReplayBuffer old = ReplayBuffer::load(old_path);
+  EXPECT_FALSE(old.config().prioritized);
+  EXPECT_EQ(old.size(), 4);
+  for (int slot = 0; slot < 4; ++slot) EXPECT_EQ(old.reward(slot), plain.reward(slot));
+
+  // A priority that is not > 0 in the file: refused with the file named.
+  buffer.save(path);
+  payload = readContainerFile(path, magic, 2);
+  const double held = 0.125, bad = -1.0;
+  const std::string held_bytes(reinterpret_cast<const char*>(&held), sizeof held);
+  const std::size_t at = payload.rfind(held_bytes);
+  ASSERT_NE(at, std::string::npos);
+  payload.replace(at, sizeof bad, std::string(reinterpret_cast<const char*>(&bad), sizeof bad));
+  writeContainerFile(old_path, magic, 2, payload);
+  try {
+    ReplayBuffer::load(old_path);
+    ADD_FAILURE() << "negative priority accepted";
+  } catch (const std::runtime_error& e) {
+    EXPECT_NE(std::string(e.what()).find(old_path.string()), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("priority"), std::string::npos) << e.what();
+  }
+  std::filesystem::remove(path);
+  std::filesystem::remove(old_path);
 }
 
 // Welch's t-test on the first example of the Wikipedia article "Welch's t-test"
