@@ -180,6 +180,10 @@ int main(int argc, char** argv) {
       ->check(CLI::NonNegativeNumber);
   app.add_option("--lr-decay-steps", options.lr_decay_steps, "training: steps over which the learning rate decays")
       ->check(CLI::NonNegativeNumber);
+  app.add_option("--ensemble", options.ensemble_size,
+                 "training: independent networks learning from the one replay, acting on their mean q "
+                 "(default: [learner] ensemble_size, 1; a resume keeps the checkpoint's)")
+      ->check(CLI::Range(1, 64));
   app.add_flag("--resume", options.resume, "training: continue from DIR/checkpoint.bin (and DIR/replay.bin)");
   std::string config_path;
   app.add_option("--config", config_path, "the run's config file (TOML; default: every default): its catalog "
@@ -202,6 +206,7 @@ int main(int argc, char** argv) {
   if (!app.count("--epsilon-decay-steps")) options.epsilon_decay_steps = run_config.learner.dqn.epsilon_decay_steps;
   if (!app.count("--lr-decay-steps")) options.lr_decay_steps = run_config.learner.dqn.lr_decay_steps;
   if (!app.count("--replay-capacity")) options.replay_capacity = run_config.learner.dqn.replay_capacity;
+  if (!app.count("--ensemble")) options.ensemble_size = run_config.learner.dqn.ensemble_size;
   options.running_average_episodes = run_config.learner.running_average_episodes;
 
   tx::installStopSignalHandlers();
@@ -240,6 +245,10 @@ int main(int argc, char** argv) {
         if (app.count("--replay-capacity")) {
           spdlog::warn("--replay-capacity is ignored with --resume: the checkpoint's replay capacity is kept");
         }
+        if (app.count("--ensemble") && options.ensemble_size != dqn->ensembleSize()) {
+          throw std::invalid_argument(fmt::format("--resume: {} holds an ensemble of {} networks, not the requested {}",
+                                                  (out / "checkpoint.bin").string(), dqn->ensembleSize(), options.ensemble_size));
+        }
         if (std::filesystem::exists(out / "replay.bin")) dqn->loadReplay((out / "replay.bin").string());
         spdlog::info("resumed from {} at {} steps, {} updates, {} transitions in replay", (out / "checkpoint.bin").string(),
                      dqn->steps(), dqn->updates(), dqn->replay().size());
@@ -249,6 +258,7 @@ int main(int argc, char** argv) {
         config.epsilon_decay_steps = options.epsilon_decay_steps;
         config.lr_decay_steps = options.lr_decay_steps;
         config.replay_capacity = options.replay_capacity;
+        config.ensemble_size = options.ensemble_size;
         dqn = std::make_unique<deepbin::DqnAgent>(config, deepbin::parseFeatureKind(options.features),
                                                   deepbin::parseModelKind(options.model), catalog_size, options.seed);
       }

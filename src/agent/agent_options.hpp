@@ -39,6 +39,7 @@ struct AgentOptions {
   std::int64_t epsilon_decay_steps = DqnConfig{}.epsilon_decay_steps;  // Table 1: 20 000
   std::int64_t lr_decay_steps = DqnConfig{}.lr_decay_steps;
   int replay_capacity = DqnConfig{}.replay_capacity;  // transitions held (new runs)
+  int ensemble_size = DqnConfig{}.ensemble_size;      // networks acting on their mean q (new runs)
   int running_average_episodes = 250;  // the learning curve's window (Table 1)
 };
 

@@ -120,7 +120,7 @@ void DqnPolicy::chooseMany(const std::vector<Decision>& decisions, std::vector<C
     }
   }
   if (batch_.samples() == 0) return;
-  agent_.online().forward(batch_, q_);
+  agent_.onlineQ(batch_, q_);
   ++forward_passes_;
   std::size_t states = 0;
   for (std::size_t i = 0; i < n; ++i) {

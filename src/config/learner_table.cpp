@@ -51,6 +51,7 @@ void readLearner(TableReader& t, LearnerSettings& l) {
   readSteps(t, "priority_beta_steps", d.priority_beta_steps);
   t.read("priority_epsilon", d.priority_epsilon);
   t.read("tied_slot_init", d.tied_slot_init);
+  t.read("ensemble_size", d.ensemble_size);
   t.read("running_average_episodes", l.running_average_episodes);
   t.finish();
   t.validate([&] {
@@ -99,6 +100,7 @@ void writeLearner(TableWriter& t, const LearnerSettings& l) {
   t.write("priority_beta_steps", static_cast<std::uint64_t>(d.priority_beta_steps));
   t.write("priority_epsilon", d.priority_epsilon);
   t.write("tied_slot_init", d.tied_slot_init);
+  t.write("ensemble_size", d.ensemble_size);
   t.write("running_average_episodes", l.running_average_episodes);
 }
 

@@ -18,7 +18,7 @@ namespace deepbin {
 namespace {
 constexpr char kCheckpointMagic[8] = {'D', 'B', 'D', 'Q', 'N', 'C', 'K', '\0'};
 // Version 2 added the features' length unit (the config's last field); version 1 had metres.
-constexpr std::uint32_t kCheckpointVersion = 3;  // 2: feature length unit, 3: prioritized replay, tied slot init
+constexpr std::uint32_t kCheckpointVersion = 3;  // 2: feature length unit, 3: prioritized replay, tied slot init, ensemble
 constexpr std::uint32_t kOldestCheckpointVersion = 1;
 
 ModelShape shapeFor(const DqnConfig& config, const FeatureSpec& spec, ModelKind model) {
@@ -102,6 +102,7 @@ void putConfig(BlobWriter& w, const DqnConfig& c) {
   w.put<std::int64_t>(c.priority_beta_steps);
   w.put<double>(c.priority_epsilon);
   w.put<std::uint8_t>(c.tied_slot_init ? 1 : 0);
+  w.put<std::int32_t>(c.ensemble_size);
 }
 
 DqnConfig getConfig(BlobReader& r, std::uint32_t version) {
@@ -143,6 +144,7 @@ DqnConfig getConfig(BlobReader& r, std::uint32_t version) {
     c.priority_beta_steps = r.get<std::int64_t>("priority_beta_steps");
     c.priority_epsilon = r.get<double>("priority_epsilon");
     c.tied_slot_init = r.get<std::uint8_t>("tied_slot_init") != 0;
+    c.ensemble_size = r.get<std::int32_t>("ensemble_size");
   }
   return c;
 }
@@ -196,6 +198,9 @@ void DqnConfig::validate() const {
   for (const auto& [field, beta] : {std::pair{"priority_beta_start", priority_beta_start}, std::pair{"priority_beta_end", priority_beta_end}}) {
     if (!(beta >= 0.0 && beta <= 1.0)) throw std::invalid_argument(fmt::format("DqnConfig.{} = {} must be in [0, 1]", field, beta));
   }
+  if (ensemble_size < 1 || ensemble_size > 64) {
+    throw std::invalid_argument(fmt::format("DqnConfig.ensemble_size = {} must be in [1, 64]", ensemble_size));
+  }
   if (priority_beta_steps < 0) {
     throw std::invalid_argument(fmt::format("DqnConfig.priority_beta_steps = {} must be >= 0", priority_beta_steps));
   }
@@ -219,21 +224,27 @@ DqnAgent::DqnAgent(const DqnConfig& config, FeatureKind features, ModelKind mode
     : config_((config.validate(), config)),
       spec_(specFor(config, features, catalog_size)),
       features_(spec_),
-      online_(shapeFor(config, spec_, model)),
-      target_(shapeFor(config, spec_, model)),
-      optimizer_(makeOptimizer(config.optimizer, online_.parameterCount())),
       replay_(replayFor(config)),
       seed_(seed),
       init_rng_(mixSeed(seed, 0)),
       explore_rng_(mixSeed(seed, 1)),
       replay_rng_(mixSeed(seed, 2)),
       last_loss_(std::numeric_limits<double>::quiet_NaN()) {
-  online_.initialize(init_rng_);
-  if (config_.tied_slot_init) {
-    for (int slot = 0; slot < spec_.max_items; ++slot) {
-      const int begin = slot * spec_.slotDim();
-      online_.tieInputColumns(begin, begin + spec_.catalog_size);
+  // Members are initialised one after the other from init_rng_, so member 0 is the network a
+  // single-network agent of the same seed has.
+  members_.reserve(config_.ensemble_size);
+  for (int k = 0; k < config_.ensemble_size; ++k) {
+    const ModelShape shape = shapeFor(config_, spec_, model);
+    Member m{QModel(shape), QModel(shape), nullptr, {}};
+    m.optimizer = makeOptimizer(config_.optimizer, m.online.parameterCount());
+    m.online.initialize(init_rng_);
+    if (config_.tied_slot_init) {
+      for (int slot = 0; slot < spec_.max_items; ++slot) {
+        const int begin = slot * spec_.slotDim();
+        m.online.tieInputColumns(begin, begin + spec_.catalog_size);
+      }
     }
+    members_.push_back(std::move(m));
   }
   syncTarget();
   items_scratch_.resize(config_.max_items);
@@ -242,17 +253,41 @@ DqnAgent::DqnAgent(const DqnConfig& config, FeatureKind features, ModelKind mode
 double DqnAgent::epsilon() const { return config_.epsilonSchedule().value(steps_); }
 double DqnAgent::learningRate() const { return config_.learningRateSchedule().value(steps_); }
 
+DqnAgent::Member& DqnAgent::memberAt(int member) {
+  if (member < 0 || member >= ensembleSize()) {
+    throw std::out_of_range(fmt::format("DqnAgent: ensemble member {} outside [0, {})", member, ensembleSize()));
+  }
+  return members_[static_cast<std::size_t>(member)];
+}
+
+void DqnAgent::syncTarget() {
+  for (Member& m : members_) m.target.parameters() = m.online.parameters();
+}
+
+void DqnAgent::meanQ(bool target, const FeatureBatch& batch, Eigen::VectorXf& q) {
+  auto network = [&](Member& m) -> QModel& { return target ? m.target : m.online; };
+  network(members_.front()).evaluate(batch, q);
+  if (members_.size() == 1) return;  // one network: its q exactly
+  for (std::size_t k = 1; k < members_.size(); ++k) {
+    network(members_[k]).evaluate(batch, member_q_);
+    q += member_q_;
+  }
+  q /= static_cast<float>(members_.size());
+}
+
+void DqnAgent::onlineQ(const FeatureBatch& batch, Eigen::VectorXf& q) { meanQ(false, batch, q); }
+
 std::vector<double> DqnAgent::qValues(const PileState& state, const std::vector<ActionFeatures>& candidates) {
   if (candidates.empty()) return {};
   const FeatureBatch batch = features_.build(state, candidates);
-  online_.evaluate(batch, q_);
+  onlineQ(batch, q_);
   return std::vector<double>(q_.data(), q_.data() + q_.size());
 }
 
 double DqnAgent::targetMaxQ(const PileState& state, const std::vector<ActionFeatures>& candidates) {
   if (candidates.empty()) return 0.0;
   const FeatureBatch batch = features_.build(state, candidates);
-  target_.evaluate(batch, next_q_);
+  meanQ(true, batch, next_q_);
   return next_q_.maxCoeff();
 }
 
@@ -285,7 +320,7 @@ void DqnAgent::observe(const Transition& t) {
   if (steps_ % config_.target_update_every == 0) syncTarget();
 }
 
-void DqnAgent::computeTargets(const std::vector<int>& slots) {
+void DqnAgent::computeTargets(const std::vector<int>& slots, Member& member) {
   const int n = static_cast<int>(slots.size());
   next_batch_.clear(spec_.stateDim(), spec_.actionDim());
   next_sample_owner_.clear();
@@ -303,7 +338,7 @@ void DqnAgent::computeTargets(const std::vector<int>& slots) {
   td_target_.resize(n);
   for (int i = 0; i < n; ++i) td_target_[i] = replay_.reward(slots[i]);
   if (next_batch_.samples() == 0) return;
-  target_.evaluate(next_batch_, next_q_);
+  member.target.evaluate(next_batch_, next_q_);
   const float gamma = static_cast<float>(config_.gamma);
   const int m = next_batch_.samples();
   if (!config_.double_dqn) {
@@ -317,7 +352,7 @@ void DqnAgent::computeTargets(const std::vector<int>& slots) {
     return;
   }
   Eigen::VectorXf& online_q = next_online_q_;
-  online_.evaluate(next_batch_, online_q);
+  member.online.evaluate(next_batch_, online_q);
   for (int j = 0; j < m;) {
     const int owner = next_sample_owner_[j];
     int best = j;
@@ -328,18 +363,27 @@ void DqnAgent::computeTargets(const std::vector<int>& slots) {
   }
 }
 
-std::vector<double> DqnAgent::tdTargets(const std::vector<int>& slots) {
+std::vector<double> DqnAgent::tdTargets(const std::vector<int>& slots, int member) {
+  Member& m = memberAt(member);
   for (int slot : slots) {
     if (slot < 0 || slot >= replay_.size()) {
       throw std::out_of_range(fmt::format("DqnAgent::tdTargets: slot {} outside [0, {})", slot, replay_.size()));
     }
   }
-  computeTargets(slots);
+  computeTargets(slots, m);
   return std::vector<double>(td_target_.data(), td_target_.data() + td_target_.size());
 }
 
 double DqnAgent::learnOnce() {
   if (replay_.size() == 0) throw std::logic_error("DqnAgent::learnOnce: the replay buffer is empty");
+  double loss = 0.0;
+  for (Member& m : members_) loss += learnMember(m);
+  ++updates_;
+  last_loss_ = loss / static_cast<double>(members_.size());
+  return last_loss_;
+}
+
+double DqnAgent::learnMember(Member& member) {
   const bool prioritized = config_.prioritized_replay;
   if (prioritized) {
     replay_.samplePrioritized(replay_rng_, config_.batch_size, slots_, probabilities_);
@@ -348,7 +392,7 @@ double DqnAgent::learnOnce() {
   }
   const std::vector<int>& slots = slots_;
   for (int slot : slots) replay_.prefetch(slot);
-  computeTargets(slots);
+  computeTargets(slots, member);
   const int n = static_cast<int>(slots.size());
   batch_.clear(spec_.stateDim(), spec_.actionDim());
   for (int i = 0; i < n; ++i) {
@@ -357,7 +401,8 @@ double DqnAgent::learnOnce() {
     const ActionFeatures a = replay_.action(slots[i]);
     features_.addSample(batch_, s, a, FeatureBuilder::target(items_scratch_.data(), items, a.item_id));
   }
-  online_.forward(batch_, q_);
+  QModel& online = member.online;
+  online.forward(batch_, q_);
   // Importance weights of prioritized draws; 1 else.
   std::vector<double>& weight = probabilities_;
   if (prioritized) toImportanceWeights(weight, replay_.size(), config_.priorityBetaSchedule().value(steps_));
@@ -377,28 +422,28 @@ double DqnAgent::learnOnce() {
     }
     if (prioritized) replay_.setPriority(slots[i], std::pow(std::abs(e) + config_.priority_epsilon, config_.priority_alpha));
   }
-  if (optimizer_->kind() == OptimizerKind::Sgd && config_.optimizer.momentum == 0.0) {
+  Optimizer& optimizer = *member.optimizer;
+  if (optimizer.kind() == OptimizerKind::Sgd && config_.optimizer.momentum == 0.0) {
     // Plain SGD: the same step without a dense gradient (only touched first-layer columns).
-    online_.applySgdStep(batch_, dq_, learningRate());
-    optimizer_->setStepCount(optimizer_->stepCount() + 1);
+    online.applySgdStep(batch_, dq_, learningRate());
+    optimizer.setStepCount(optimizer.stepCount() + 1);
   } else {
-    // gradient_ stays zero in the first-layer state columns between updates, so only the
+    // The gradient stays zero in the first-layer state columns between updates, so only the
     // columns this batch touches are written and cleared again (no dense clearing).
-    if (gradient_.size() != online_.parameterCount()) gradient_.setZero(online_.parameterCount());
-    online_.backwardSparse(batch_, dq_, gradient_);
-    optimizer_->step(online_.parameters(), gradient_, learningRate());
-    online_.clearStateGradient(batch_, gradient_);
+    Eigen::VectorXf& gradient = member.gradient;
+    if (gradient.size() != online.parameterCount()) gradient.setZero(online.parameterCount());
+    online.backwardSparse(batch_, dq_, gradient);
+    optimizer.step(online.parameters(), gradient, learningRate());
+    online.clearStateGradient(batch_, gradient);
   }
-  ++updates_;
-  last_loss_ = loss / n;
-  return last_loss_;
+  return loss / n;
 }
 
 void DqnAgent::saveCheckpoint(const std::string& path) const {
   BlobWriter w;
   putConfig(w, config_);
   w.put<std::int32_t>(static_cast<std::int32_t>(spec_.kind));
-  w.put<std::int32_t>(static_cast<std::int32_t>(online_.shape().kind));
+  w.put<std::int32_t>(static_cast<std::int32_t>(modelKind()));
   w.put<std::int32_t>(spec_.catalog_size);
   w.put<std::uint64_t>(seed_);
   w.put<std::int64_t>(steps_);
@@ -409,13 +454,16 @@ void DqnAgent::saveCheckpoint(const std::string& path) const {
   w.putString(rngState(init_rng_));
   w.putString(rngState(explore_rng_));
   w.putString(rngState(replay_rng_));
-  w.putVector(online_.parameters());
-  w.putVector(target_.parameters());
-  w.put<std::int32_t>(static_cast<std::int32_t>(optimizer_->kind()));
-  w.put<std::int64_t>(optimizer_->stepCount());
-  const std::vector<Eigen::VectorXf*> state = const_cast<Optimizer&>(*optimizer_).stateVectors();
-  w.put<std::int32_t>(static_cast<std::int32_t>(state.size()));
-  for (const Eigen::VectorXf* v : state) w.putVector(*v);
+  // One block per ensemble member (config.ensemble_size of them; one before version 3).
+  for (const Member& m : members_) {
+    w.putVector(m.online.parameters());
+    w.putVector(m.target.parameters());
+    w.put<std::int32_t>(static_cast<std::int32_t>(m.optimizer->kind()));
+    w.put<std::int64_t>(m.optimizer->stepCount());
+    const std::vector<Eigen::VectorXf*> state = m.optimizer->stateVectors();
+    w.put<std::int32_t>(static_cast<std::int32_t>(state.size()));
+    for (const Eigen::VectorXf* v : state) w.putVector(*v);
+  }
   writeContainerFile(path, kCheckpointMagic, kCheckpointVersion, w.blob());
 }
 
@@ -446,23 +494,25 @@ DqnAgent DqnAgent::loadCheckpoint(const std::string& path, int expected_catalog_
     setRngState(agent.init_rng_, r.getString("init_rng"), file);
     setRngState(agent.explore_rng_, r.getString("explore_rng"), file);
     setRngState(agent.replay_rng_, r.getString("replay_rng"), file);
-    agent.online_.setParameters(r.getVector("online_parameters", agent.online_.parameterCount()));
-    agent.target_.setParameters(r.getVector("target_parameters", agent.target_.parameterCount()));
-    const auto optimizer_kind = r.get<std::int32_t>("optimizer_kind");
-    if (optimizer_kind != static_cast<std::int32_t>(agent.optimizer_->kind())) {
-      throw CheckpointError(fmt::format("{}: optimizer kind {} differs from its config", file, optimizer_kind));
+    for (Member& m : agent.members_) {
+      m.online.setParameters(r.getVector("online_parameters", m.online.parameterCount()));
+      m.target.setParameters(r.getVector("target_parameters", m.target.parameterCount()));
+      const auto optimizer_kind = r.get<std::int32_t>("optimizer_kind");
+      if (optimizer_kind != static_cast<std::int32_t>(m.optimizer->kind())) {
+        throw CheckpointError(fmt::format("{}: optimizer kind {} differs from its config", file, optimizer_kind));
+      }
+      m.optimizer->setStepCount(r.get<std::int64_t>("optimizer_steps"));
+      const std::vector<Eigen::VectorXf*> state = m.optimizer->stateVectors();
+      const auto count = r.get<std::int32_t>("optimizer_state_count");
+      if (count != static_cast<std::int32_t>(state.size())) {
+        throw CheckpointError(fmt::format("{}: {} optimizer state vectors, expected {}", file, count, state.size()));
+      }
+      for (Eigen::VectorXf* v : state) *v = r.getVector("optimizer_state", v->size());
+      if (!m.online.parameters().allFinite() || !m.target.parameters().allFinite()) {
+        throw CheckpointError(fmt::format("{}: non-finite network parameters", file));
+      }
     }
-    agent.optimizer_->setStepCount(r.get<std::int64_t>("optimizer_steps"));
-    const std::vector<Eigen::VectorXf*> state = agent.optimizer_->stateVectors();
-    const auto count = r.get<std::int32_t>("optimizer_state_count");
-    if (count != static_cast<std::int32_t>(state.size())) {
-      throw CheckpointError(fmt::format("{}: {} optimizer state vectors, expected {}", file, count, state.size()));
-    }
-    for (Eigen::VectorXf* v : state) *v = r.getVector("optimizer_state", v->size());
     if (!r.atEnd()) throw CheckpointError(fmt::format("{}: unexpected bytes after the last field", file));
-    if (!agent.online_.parameters().allFinite() || !agent.target_.parameters().allFinite()) {
-      throw CheckpointError(fmt::format("{}: non-finite network parameters", file));
-    }
     return agent;
   } catch (const CheckpointError&) {
     throw;

@@ -1,5 +1,6 @@
-// DQN over candidate grasps (seed §3.6, Table 1): online and target Q networks, experience
-// replay, epsilon-greedy selection, linear epsilon/learning-rate schedules, atomic checkpoints.
+// DQN over candidate grasps (seed §3.6, Table 1): online and target Q networks (optionally an
+// ensemble of them, acting on their mean q), experience replay, epsilon-greedy selection,
+// linear epsilon/learning-rate schedules, atomic checkpoints.
 // Pipeline of observe(): add to replay -> every learn_every steps: sample batch -> target
 // r + gamma (1 - done) max_a' q_target(s', a') over the masked next candidates -> Huber/MSE
 // gradient (prioritized replay: weighted by importance, priorities <- |TD error|^alpha) ->
@@ -82,6 +83,11 @@ struct DqnConfig {
   /// weights: the initial network depends on the slots' heights, not on which item sits in
   /// them, and learns item differences from there (not in the seed).
   bool tied_slot_init = false;
+  /// Independent networks (each its own initialisation, target network, optimizer and batch
+  /// draws from the one replay); actions and targetMaxQ use their mean q. 1 = the seed's
+  /// single network. Averaging removes much of what one network's q owes to its own
+  /// initialisation and batches (not in the seed).
+  int ensemble_size = 1;
 
   LinearSchedule epsilonSchedule() const { return {epsilon_start, epsilon_end, epsilon_decay_steps}; }
   LinearSchedule learningRateSchedule() const { return {learning_rate_start, learning_rate_end, lr_decay_steps}; }
@@ -113,20 +119,25 @@ class DqnAgent {
   /// uniformly random candidate, else the one with the largest online q (first on ties).
   /// ε = epsilonSchedule().value(steps()). Throws std::invalid_argument when empty.
   int selectAction(const PileState& state, const std::vector<ActionFeatures>& candidates, bool explore);
-  /// Online-network q of every candidate.
+  /// Online-network q of every candidate (the ensemble's mean).
   std::vector<double> qValues(const PileState& state, const std::vector<ActionFeatures>& candidates);
-  /// Target-network max over candidates (what a transition into `state` bootstraps with);
-  /// 0 for an empty list.
+  /// The same for every sample of a batch built with featureSpec() (what batched action
+  /// choice uses); `q` is resized to batch.samples().
+  void onlineQ(const FeatureBatch& batch, Eigen::VectorXf& q);
+  /// Target-network max over candidates (the ensemble's mean target q; what a transition into
+  /// `state` bootstraps with); 0 for an empty list.
   double targetMaxQ(const PileState& state, const std::vector<ActionFeatures>& candidates);
 
   /// Adds to replay, counts a step, learns every learn_every steps (once learning_starts
   /// transitions are held), copies online -> target every target_update_every steps.
   void observe(const Transition& transition);
-  /// One gradient update on a sampled batch now (what observe() calls); returns the loss.
+  /// One gradient update of every ensemble member, each on its own sampled batch, now (what
+  /// observe() calls); returns the members' mean loss.
   double learnOnce();
-  /// TD targets of replay slots: r + gamma * max over the slot's stored next candidates of the
-  /// target network (double DQN: argmax by the online network), r alone when done.
-  std::vector<double> tdTargets(const std::vector<int>& slots);
+  /// TD targets of replay slots for ensemble member `member`: r + gamma * max over the slot's
+  /// stored next candidates of its target network (double DQN: argmax by its online
+  /// network), r alone when done.
+  std::vector<double> tdTargets(const std::vector<int>& slots, int member = 0);
 
   double lastLoss() const { return last_loss_; }         // mean loss of the last update (NaN before)
   std::int64_t steps() const { return steps_; }          // observe() calls
@@ -139,14 +150,17 @@ class DqnAgent {
   /// The features the networks read (kind, catalog size, item slots, length unit): build
   /// batches for online()/target() with exactly this spec.
   const FeatureSpec& featureSpec() const { return spec_; }
-  ModelKind modelKind() const { return online_.shape().kind; }
+  ModelKind modelKind() const { return members_.front().online.shape().kind; }
   int catalogSize() const { return spec_.catalog_size; }
-  QModel& online() { return online_; }
-  QModel& target() { return target_; }
+  int ensembleSize() const { return static_cast<int>(members_.size()); }
+  /// Ensemble member `member`'s networks (member 0: the only one by default). Throws
+  /// std::out_of_range for another index.
+  QModel& online(int member = 0) { return memberAt(member).online; }
+  QModel& target(int member = 0) { return memberAt(member).target; }
   ReplayBuffer& replay() { return replay_; }
   const ReplayBuffer& replay() const { return replay_; }
-  /// target <- online (one assignment of the flat parameter vector).
-  void syncTarget() { target_.parameters() = online_.parameters(); }
+  /// target <- online for every member (one assignment of the flat parameter vector each).
+  void syncTarget();
 
   /// One file: magic, version, config, kinds, catalog size, counters (steps, updates; the
   /// ε/lr schedule positions follow from steps), generators, online and target parameters,
@@ -163,15 +177,23 @@ class DqnAgent {
   void loadReplay(const std::string& path);
 
  private:
-  /// Fills td_target_ for the sampled slots with the target network.
-  void computeTargets(const std::vector<int>& slots);
+  struct Member {
+    QModel online, target;
+    std::unique_ptr<Optimizer> optimizer;
+    Eigen::VectorXf gradient;  // scratch, zero in the first-layer state columns between updates
+  };
+  Member& memberAt(int member);
+  /// Mean over the members of the online (or target) networks' q for every sample.
+  void meanQ(bool target, const FeatureBatch& batch, Eigen::VectorXf& q);
+  /// Fills td_target_ for the sampled slots with member `m`'s target network.
+  void computeTargets(const std::vector<int>& slots, Member& m);
+  /// One update of one member; returns its loss.
+  double learnMember(Member& m);
 
   DqnConfig config_;
   FeatureSpec spec_;
   FeatureBuilder features_;
-  QModel online_;
-  QModel target_;
-  std::unique_ptr<Optimizer> optimizer_;
+  std::vector<Member> members_;
   ReplayBuffer replay_;
   std::uint64_t seed_ = 0;
   std::mt19937_64 init_rng_;
@@ -182,7 +204,7 @@ class DqnAgent {
   double last_loss_;
   // scratch
   FeatureBatch batch_, next_batch_;
-  Eigen::VectorXf q_, next_q_, next_online_q_, dq_, gradient_, td_target_;
+  Eigen::VectorXf q_, member_q_, next_q_, next_online_q_, dq_, td_target_;
   std::vector<ItemPose> items_scratch_;
   std::vector<int> next_sample_owner_;
   std::vector<int> slots_;

@@ -37,48 +37,52 @@ std::vector<PlannedCandidate> candidatesFor(const PileState& s) {
 }
 
 // One forward pass over several workers' states (chooseMany) must build the same features as
-// DqnAgent::selectAction, the length unit included, and so choose the same candidates.
+// DqnAgent::selectAction, the length unit included, and so choose the same candidates; an
+// ensemble's batched choice, like its single one, follows the members' mean q.
 TEST(DqnPolicy, BatchedChoicesEqualSingleChoices) {
   for (const FeatureKind kind : {FeatureKind::Simple, FeatureKind::Stack}) {
     for (const double unit : {1.0, 0.02}) {
-      DqnConfig config;
-      config.hidden1 = 24;
-      config.hidden2 = 6;
-      config.feature_length_unit_m = unit;
-      DqnAgent agent(config, kind, ModelKind::Mlp, 12, 17);
-      DqnPolicy policy(agent, /*explore=*/false, 1);
-      std::mt19937_64 rng(5);
-      std::uniform_real_distribution<double> u(0.0, 1.0);
-      std::vector<PileState> states(30);
-      std::vector<std::vector<PlannedCandidate>> candidates(30);
-      std::vector<Decision> decisions;
-      for (std::size_t i = 0; i < states.size(); ++i) {
-        for (int id = 0; id < 6; ++id) {
-          ItemPose p;
-          p.item_id = (id * 5 + static_cast<int>(i)) % 12;
-          p.position_m = Eigen::Vector3d(0.1 * u(rng) - 0.05, 0.1 * u(rng) - 0.05, 0.12 * u(rng));
-          states[i].items.push_back(p);
-          PlannedCandidate c;
-          c.grasp.item_id = p.item_id;
-          c.grasp.depth_m = 0.03 * u(rng);
-          c.grasp.p_grasp = u(rng);
-          candidates[i].push_back(c);
+      for (const int ensemble : {1, 3}) {
+        DqnConfig config;
+        config.ensemble_size = ensemble;
+        config.hidden1 = 24;
+        config.hidden2 = 6;
+        config.feature_length_unit_m = unit;
+        DqnAgent agent(config, kind, ModelKind::Mlp, 12, 17);
+        DqnPolicy policy(agent, /*explore=*/false, 1);
+        std::mt19937_64 rng(5);
+        std::uniform_real_distribution<double> u(0.0, 1.0);
+        std::vector<PileState> states(30);
+        std::vector<std::vector<PlannedCandidate>> candidates(30);
+        std::vector<Decision> decisions;
+        for (std::size_t i = 0; i < states.size(); ++i) {
+          for (int id = 0; id < 6; ++id) {
+            ItemPose p;
+            p.item_id = (id * 5 + static_cast<int>(i)) % 12;
+            p.position_m = Eigen::Vector3d(0.1 * u(rng) - 0.05, 0.1 * u(rng) - 0.05, 0.12 * u(rng));
+            states[i].items.push_back(p);
+            PlannedCandidate c;
+            c.grasp.item_id = p.item_id;
+            c.grasp.depth_m = 0.03 * u(rng);
+            c.grasp.p_grasp = u(rng);
+            candidates[i].push_back(c);
+          }
+          decisions.push_back({&states[i], &candidates[i]});
         }
-        decisions.push_back({&states[i], &candidates[i]});
+        std::vector<Choice> batched;
+        std::vector<std::string> errors;
+        policy.chooseMany(decisions, batched, errors);
+        ASSERT_EQ(batched.size(), states.size());
+        std::set<int> chosen_items;
+        for (std::size_t i = 0; i < states.size(); ++i) {
+          EXPECT_TRUE(errors[i].empty()) << errors[i];
+          const Choice single = policy.choose(states[i], candidates[i]);
+          EXPECT_EQ(batched[i].action.item_id, single.action.item_id)
+              << toString(kind) << " unit " << unit << " ensemble " << ensemble << " decision " << i;
+          chosen_items.insert(single.action.item_id);
+        }
+        EXPECT_GT(chosen_items.size(), 1u);  // the network's choice depends on the state
       }
-      std::vector<Choice> batched;
-      std::vector<std::string> errors;
-      policy.chooseMany(decisions, batched, errors);
-      ASSERT_EQ(batched.size(), states.size());
-      std::set<int> chosen_items;
-      for (std::size_t i = 0; i < states.size(); ++i) {
-        EXPECT_TRUE(errors[i].empty()) << errors[i];
-        const Choice single = policy.choose(states[i], candidates[i]);
-        EXPECT_EQ(batched[i].action.item_id, single.action.item_id)
-            << toString(kind) << " unit " << unit << " decision " << i;
-        chosen_items.insert(single.action.item_id);
-      }
-      EXPECT_GT(chosen_items.size(), 1u);  // the network's choice depends on the state
     }
   }
 }

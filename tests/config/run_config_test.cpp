@@ -66,11 +66,11 @@ void expectSame(const RunConfig& a, const RunConfig& b) {
   SAME(learner.dqn.hidden1); SAME(learner.dqn.hidden2); SAME(learner.dqn.feature_length_unit_m);
   SAME(learner.dqn.prioritized_replay); SAME(learner.dqn.priority_alpha); SAME(learner.dqn.priority_beta_start);
   SAME(learner.dqn.priority_beta_end); SAME(learner.dqn.priority_beta_steps); SAME(learner.dqn.priority_epsilon);
-  SAME(learner.dqn.tied_slot_init);
+  SAME(learner.dqn.tied_slot_init); SAME(learner.dqn.ensemble_size);
   SAME(learner.running_average_episodes);
 #undef SAME
 }
-constexpr int kFieldCount = 2 + 31 + 7 + 3 + 7 + 6 + 6 + 4 + 26;
+constexpr int kFieldCount = 2 + 31 + 7 + 3 + 7 + 6 + 6 + 4 + 27;
 
 /// Every field moved off its default to another valid value (awkward decimals on purpose).
 RunConfig everyFieldChanged() {
@@ -106,7 +106,7 @@ RunConfig everyFieldChanged() {
   d.epsilon_end = 0.05; d.epsilon_decay_steps = 15000; d.loss = LossKind::Huber; d.optimizer.kind = OptimizerKind::Sgd;
   d.huber_delta = 2.0; d.double_dqn = true; d.hidden1 = 64; d.hidden2 = 8; d.feature_length_unit_m = 0.0123;
   d.prioritized_replay = true; d.priority_alpha = 0.7; d.priority_beta_start = 0.5; d.priority_beta_end = 0.9;
-  d.priority_beta_steps = 12345; d.priority_epsilon = 0.02; d.tied_slot_init = true;
+  d.priority_beta_steps = 12345; d.priority_epsilon = 0.02; d.tied_slot_init = true; d.ensemble_size = 3;
   c.learner.running_average_episodes = 100;
   return c;
 }

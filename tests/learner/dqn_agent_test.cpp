@@ -374,9 +374,59 @@ void drive(DqnAgent& agent, int steps, std::uint64_t seed) {
   }
 }
 
-void checkRoundTripContinuesBitIdentically(FeatureKind features, bool prioritized = false) {
+// An ensemble acts on the mean q of its members; each member starts from its own draw (member
+// 0 being the single network of the same seed), learns from its own batches, and has its own
+// target network.
+TEST(Dqn, EnsembleActsOnTheMeanQOfIndependentMembers) {
+  DqnConfig c = smallConfig();
+  c.learning_starts = 20;
+  c.target_update_every = 30;
+  c.ensemble_size = 3;
+  DqnAgent ensemble(c, FeatureKind::Simple, ModelKind::Mlp, 9, 6);
+  c.ensemble_size = 1;
+  DqnAgent single(c, FeatureKind::Simple, ModelKind::Mlp, 9, 6);
+  EXPECT_EQ(ensemble.online(0).parameters(), single.online().parameters());
+  EXPECT_NE(ensemble.online(1).parameters(), ensemble.online(0).parameters());
+  EXPECT_NE(ensemble.online(2).parameters(), ensemble.online(1).parameters());
+  EXPECT_THROW(ensemble.online(3), std::out_of_range);
+  drive(ensemble, 100, 3);
+  ASSERT_GT(ensemble.updates(), 10);
+  PileState s;
+  for (int id : {1, 4, 8}) s.items.push_back(oneItemState(id, 0.02 * id).items[0]);
+  const std::vector<ActionFeatures> cands = {act(1, 0.01, 0.4), act(4, 0.02, 0.8), act(8, 0.0, 0.6)};
+  const FeatureBatch batch = FeatureBuilder(ensemble.featureSpec()).build(s, cands);
+  std::vector<Eigen::VectorXf> member_q(3), member_target(3);
+  for (int k = 0; k < 3; ++k) {
+    ensemble.online(k).evaluate(batch, member_q[k]);
+    ensemble.target(k).evaluate(batch, member_target[k]);
+  }
+  const std::vector<double> q = ensemble.qValues(s, cands);
+  double best_target = -1e30;
+  for (int j = 0; j < 3; ++j) {
+    const double mean = (member_q[0][j] + member_q[1][j] + member_q[2][j]) / 3.0;
+    EXPECT_NEAR(q[j], mean, 1e-5) << "candidate " << j;
+    best_target = std::max(best_target, (member_target[0][j] + member_target[1][j] + member_target[2][j]) / 3.0);
+  }
+  EXPECT_NEAR(ensemble.targetMaxQ(s, cands), best_target, 1e-5);
+  Eigen::VectorXf batched;
+  ensemble.onlineQ(batch, batched);
+  for (int j = 0; j < 3; ++j) EXPECT_FLOAT_EQ(batched[j], static_cast<float>(q[j]));
+  EXPECT_EQ(ensemble.selectAction(s, cands, false), static_cast<int>(std::max_element(q.begin(), q.end()) - q.begin()));
+  // Every member learned (moved from its start), and they still differ.
+  c.ensemble_size = 3;
+  DqnAgent start(c, FeatureKind::Simple, ModelKind::Mlp, 9, 6);
+  for (int k = 0; k < 3; ++k) EXPECT_NE(ensemble.online(k).parameters(), start.online(k).parameters()) << "member " << k;
+  EXPECT_NE(ensemble.online(1).parameters(), ensemble.online(0).parameters());
+  // Each member's TD targets come from its own target network.
+  const std::vector<double> t0 = ensemble.tdTargets({0, 1, 2}, 0), t1 = ensemble.tdTargets({0, 1, 2}, 1);
+  EXPECT_NE(t0, t1);
+  EXPECT_THROW(ensemble.tdTargets({0}, 3), std::out_of_range);
+}
+
+void checkRoundTripContinuesBitIdentically(FeatureKind features, bool prioritized = false, int ensemble = 1) {
   DqnConfig c = smallConfig();
   c.prioritized_replay = prioritized;
+  c.ensemble_size = ensemble;
   c.learning_starts = 60;
   c.target_update_every = 40;
   DqnAgent agent(c, features, ModelKind::Mlp, 9, 5);
@@ -403,6 +453,11 @@ void checkRoundTripContinuesBitIdentically(FeatureKind features, bool prioritize
   EXPECT_EQ(loaded.online().parameters(), agent.online().parameters());
   EXPECT_EQ(loaded.lastLoss(), agent.lastLoss());
   EXPECT_EQ(loaded.config().prioritized_replay, prioritized);
+  ASSERT_EQ(loaded.ensembleSize(), ensemble);
+  for (int k = 0; k < ensemble; ++k) {
+    EXPECT_EQ(loaded.online(k).parameters(), agent.online(k).parameters()) << "member " << k;
+    EXPECT_EQ(loaded.target(k).parameters(), agent.target(k).parameters()) << "member " << k;
+  }
   if (prioritized) {
     for (int slot = 0; slot < agent.replay().size(); ++slot) EXPECT_EQ(loaded.replay().priority(slot), agent.replay().priority(slot));
   }
@@ -413,6 +468,7 @@ void checkRoundTripContinuesBitIdentically(FeatureKind features, bool prioritize
 TEST(Checkpoint, RoundTripContinuesBitIdentically) { checkRoundTripContinuesBitIdentically(FeatureKind::Simple); }
 TEST(Checkpoint, RoundTripOfStackFeatures) { checkRoundTripContinuesBitIdentically(FeatureKind::Stack); }
 TEST(Checkpoint, RoundTripWithPrioritizedReplay) { checkRoundTripContinuesBitIdentically(FeatureKind::Simple, true); }
+TEST(Checkpoint, RoundTripOfAnEnsemble) { checkRoundTripContinuesBitIdentically(FeatureKind::Simple, false, 3); }
 
 // The features' length unit travels with the checkpoint; a version-1 file (written before the
 // unit existed, lengths in metres) still loads, as metres, with the same networks.
@@ -430,9 +486,9 @@ TEST(Checkpoint, LengthUnitIsKeptAndVersionOneFilesLoadAsMetres) {
   const std::vector<ActionFeatures> c3 = {act(2, 0.01, 0.5), act(5, 0.02, 0.9), act(7, 0.03, 0.2)};
   EXPECT_EQ(loaded.qValues(s, c3), agent.qValues(s, c3));
 
-  // Version 2 = version 3 without the prioritized-replay and tied-init fields (the config's
-  // last: a flag byte, alpha, beta start and end, beta steps, epsilon, a flag byte = 42 bytes);
-  // version 1 = version 2 without the unit (the field before them).
+  // Version 2 = version 3 without the prioritized-replay, tied-init and ensemble fields (the
+  // config's last: a flag byte, alpha, beta start and end, beta steps, epsilon, a flag byte,
+  // an int32 = 46 bytes); version 1 = version 2 without the unit (the field before them).
   static const char magic[8] = {'D', 'B', 'D', 'Q', 'N', 'C', 'K', '\0'};
   std::uint32_t version = 0;
   std::string payload = readContainerFile(path, magic, 1, 3, &version);
@@ -444,12 +500,13 @@ TEST(Checkpoint, LengthUnitIsKeptAndVersionOneFilesLoadAsMetres) {
   EXPECT_EQ(payload.find(unit_bytes, at + 1), std::string::npos);
   const double alpha = c.priority_alpha;
   ASSERT_EQ(payload.substr(at + sizeof unit + 1, sizeof alpha), std::string(reinterpret_cast<const char*>(&alpha), sizeof alpha));
-  payload.erase(at + sizeof unit, 42);
+  payload.erase(at + sizeof unit, 46);
   writeContainerFile(old_path, magic, 2, payload);
   DqnAgent v2 = DqnAgent::loadCheckpoint(old_path, 9);
   EXPECT_EQ(v2.config().feature_length_unit_m, 0.0123);
   EXPECT_FALSE(v2.config().prioritized_replay);
   EXPECT_FALSE(v2.config().tied_slot_init);
+  EXPECT_EQ(v2.config().ensemble_size, 1);
   EXPECT_EQ(v2.online().parameters(), agent.online().parameters());
   payload.erase(at, sizeof unit);
   writeContainerFile(old_path, magic, 1, payload);
