@@ -29,6 +29,7 @@
 #include <map>
 #include <random>
 #include <set>
+#include <utility>
 
 #include <unistd.h>
 
@@ -326,10 +327,13 @@ nlohmann::ordered_json benchLearner(const LearnerBenchOptions& opt) {
   const auto select_candidates = syntheticCandidates(rng, select_state);
   for (const auto features : {deepbin::FeatureKind::Simple, deepbin::FeatureKind::Complete}) {
     if (opt.features != "both" && deepbin::parseFeatureKind(opt.features) != features) continue;
-    for (const auto optimizer : {deepbin::OptimizerKind::Sgd, deepbin::OptimizerKind::Adam}) {
+    for (const auto& [optimizer, prioritized] : {std::pair{deepbin::OptimizerKind::Sgd, false},
+                                                  std::pair{deepbin::OptimizerKind::Adam, false},
+                                                  std::pair{deepbin::OptimizerKind::Adam, true}}) {
       if (optimizer == deepbin::OptimizerKind::Adam && !opt.adam) continue;
       deepbin::DqnConfig config;  // Table 1
       config.optimizer.kind = optimizer;
+      config.prioritized_replay = prioritized;  // what the sum-tree draws and priority updates cost
       config.learning_starts = 1 << 30;  // fill without learning; updates are called directly
       config.target_update_every = 1 << 30;
       deepbin::DqnAgent agent(config, features, deepbin::ModelKind::Mlp, opt.catalog_size, opt.seed);
@@ -340,7 +344,8 @@ nlohmann::ordered_json benchLearner(const LearnerBenchOptions& opt) {
       for (int i = 0; i < opt.updates; ++i) agent.learnOnce();
       const double update_cpu_s = threadCpuSeconds() - cpu0;
       const double update_s = seconds(t0, Clock::now());
-      const std::string key = std::string(deepbin::toString(features)) + (optimizer == deepbin::OptimizerKind::Sgd ? "" : "_adam");
+      const std::string key = std::string(deepbin::toString(features)) + (optimizer == deepbin::OptimizerKind::Sgd ? "" : "_adam") +
+                              (prioritized ? "_prioritized" : "");
       // Per CPU second of this thread (one core), and per wall second (lower when others share the core).
       out["updates_per_s_" + key] = opt.updates / update_cpu_s;
       out["updates_per_wall_s_" + key] = opt.updates / update_s;

@@ -611,6 +611,17 @@ void AgentCoordinator::writeOutputs(double wall_s, double process_wall_s) {
   j["terminations"] = terminations;
   j["physics_failure_transitions_dropped"] = physics_failure_transitions_dropped_;  // training: not learned from
   if (trainer_) {
+    // What was trained, as the agent ran it: command-line overrides of [learner] (schedules,
+    // ensemble, replay capacity) do not show in the run's config.toml.
+    const DqnConfig& c = trainer_->config();
+    j["learner"] = {{"features", toString(trainer_->featureKind())},
+                    {"model", toString(trainer_->modelKind())},
+                    {"ensemble_size", c.ensemble_size},
+                    {"epsilon_decay_steps", c.epsilon_decay_steps},
+                    {"lr_decay_steps", c.lr_decay_steps},
+                    {"replay_capacity", c.replay_capacity},
+                    {"prioritized_replay", c.prioritized_replay},
+                    {"tied_slot_init", c.tied_slot_init}};
     // Wall time of each save (replay, curve, checkpoint) [s]; the last is the final save.
     j["checkpoint_write_s"] = checkpoint_write_s_;
     j["checkpoint_write_s_max"] = checkpoint_write_s_.empty()

@@ -356,7 +356,12 @@ TEST(AgentCoordinatorTraining, CheckpointIsTheCommitPointOfCurveAndResume) {
   const std::vector<std::string> worker_rows = dataLines(dir / "curve_workers.csv");
   ASSERT_EQ(worker_rows.size(), 3u);
   EXPECT_EQ(worker_rows[2].rfind("2,0,10,2,", 0), 0u) << worker_rows[2];
-  EXPECT_TRUE(std::filesystem::exists(dir / "train_summary.json"));
+  ASSERT_TRUE(std::filesystem::exists(dir / "train_summary.json"));
+  // The summary names what was trained, as the agent ran it (not only as the config file said).
+  const nlohmann::json summary = nlohmann::json::parse(std::ifstream(dir / "train_summary.json"));
+  EXPECT_EQ(summary.at("learner").at("features"), toString(resumed.featureKind()));
+  EXPECT_EQ(summary.at("learner").at("ensemble_size"), resumed.ensembleSize());
+  EXPECT_EQ(summary.at("learner").at("lr_decay_steps"), resumed.config().lr_decay_steps);
   EXPECT_EQ(DqnAgent::loadCheckpoint((dir / "checkpoint.bin").string(), catalog_size).steps(), 8);
   std::filesystem::remove_all(dir);
 }
