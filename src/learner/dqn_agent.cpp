@@ -192,8 +192,8 @@ void DqnConfig::validate() const {
   positive("max_candidates", max_candidates);
   positive("feature_length_unit_m", feature_length_unit_m);
   positive("priority_epsilon", priority_epsilon);
-  if (!(priority_alpha >= 0.0) || !std::isfinite(priority_alpha)) {
-    throw std::invalid_argument(fmt::format("DqnConfig.priority_alpha = {} must be >= 0", priority_alpha));
+  if (!(priority_alpha >= 0.0 && priority_alpha <= 1.0)) {
+    throw std::invalid_argument(fmt::format("DqnConfig.priority_alpha = {} must be in [0, 1]", priority_alpha));
   }
   for (const auto& [field, beta] : {std::pair{"priority_beta_start", priority_beta_start}, std::pair{"priority_beta_end", priority_beta_end}}) {
     if (!(beta >= 0.0 && beta <= 1.0)) throw std::invalid_argument(fmt::format("DqnConfig.{} = {} must be in [0, 1]", field, beta));
@@ -420,7 +420,14 @@ double DqnAgent::learnMember(Member& member) {
       loss += w * (a <= delta ? 0.5 * e * e : delta * (a - 0.5 * delta));
       dq_[i] = static_cast<float>(w * std::clamp(e, -delta, delta) / n);
     }
-    if (prioritized) replay_.setPriority(slots[i], std::pow(std::abs(e) + config_.priority_epsilon, config_.priority_alpha));
+    if (prioritized) {
+      // Kept in [1e-6, 1e6] (a NaN error too), so one wild TD error cannot stop the run or
+      // take over every draw.
+      double priority = std::pow(std::abs(e) + config_.priority_epsilon, config_.priority_alpha);
+      if (!(priority > 1e-6)) priority = 1e-6;
+      if (!(priority < 1e6)) priority = 1e6;
+      replay_.setPriority(slots[i], priority);
+    }
   }
   Optimizer& optimizer = *member.optimizer;
   if (optimizer.kind() == OptimizerKind::Sgd && config_.optimizer.momentum == 0.0) {

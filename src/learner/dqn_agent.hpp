@@ -71,7 +71,7 @@ struct DqnConfig {
   /// with probability p_i / sum p, p_i = (|TD error| + priority_epsilon)^priority_alpha from
   /// its last update (new slots: the largest p so far), and its gradient weighted by
   /// (N P(i))^-beta / the batch's largest such weight; beta linear from start to end over
-  /// priority_beta_steps steps (1 removes the bias of the skewed draws).
+  /// priority_beta_steps steps (1 removes the bias of the skewed draws); alpha in [0, 1].
   bool prioritized_replay = false;
   double priority_alpha = 0.6;
   double priority_beta_start = 0.4;

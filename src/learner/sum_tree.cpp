@@ -10,7 +10,7 @@
 namespace deepbin {
 
 SumTree::SumTree(int size) : size_(size) {
-  if (size < 0) throw std::invalid_argument(fmt::format("SumTree: size {} < 0", size));
+  if (size < 0 || size > (1 << 30)) throw std::invalid_argument(fmt::format("SumTree: size {} outside [0, 2^30]", size));
   leaves_ = 1;
   while (leaves_ < size_) leaves_ *= 2;
   tree_.assign(2 * static_cast<std::size_t>(leaves_), 0.0);

@@ -8,7 +8,7 @@ namespace deepbin {
 
 class SumTree {
  public:
-  /// `size` weights, all 0. Throws std::invalid_argument for size < 0.
+  /// `size` weights, all 0. Throws std::invalid_argument for size < 0 or > 2^30.
   explicit SumTree(int size = 0);
   int size() const { return size_; }
 

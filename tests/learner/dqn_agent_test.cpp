@@ -234,7 +234,9 @@ TEST(Dqn, LearnsChainMdpQValuesStackFeatures) {
   }
 }
 
-// Prioritized replay must not bias the values: with beta annealed to 1 it learns the same Q.
+// With prioritized replay the chain's Q values are still learned (the bias of the draws
+// themselves is tested on a noisy grasp below: here every state has its own features and
+// deterministic rewards, so any sampling would do).
 TEST(Dqn, LearnsChainMdpQValuesWithPrioritizedReplay) {
   const ChainResult r = learnChain(FeatureKind::Simple, 24, true);
   for (int k = 0; k < 4; ++k) {
@@ -281,6 +283,42 @@ TEST(Dqn, TiedSlotInitMakesTheStartingNetworkBlindToItemIds) {
       EXPECT_EQ(tied.target().parameters(), pt) << what;
     }
   }
+}
+
+// One grasp, rewarded +1 ninety times and -10 ten times (terminal): its value is the mean,
+// -0.1. Prioritized draws (alpha 1: in proportion to |q - r|) favour the -10s; with beta 1 the
+// importance weights undo that and q settles at -0.1. With beta 0 (no correction) q settles
+// where the drawn errors balance, 90 (1 - q)^2 = 10 (q + 10)^2, i.e. q = -1.75: so the test
+// sees the weights at work.
+double learnedValueOfANoisyGrasp(double beta) {
+  DqnConfig c = smallConfig();
+  c.prioritized_replay = true;
+  c.priority_alpha = 1.0;
+  c.priority_beta_start = beta;
+  c.priority_beta_end = beta;
+  c.learning_starts = 1000000;  // updates only when called
+  c.learning_rate_start = 0.002;
+  c.learning_rate_end = 0.002;
+  DqnAgent agent(c, FeatureKind::Simple, ModelKind::Mlp, 3, 12);
+  Transition t;
+  t.state = oneItemState(1, 0.1);
+  t.action = act(1, 0.01, 0.5);
+  t.done = true;
+  for (int i = 0; i < 100; ++i) {
+    t.reward = i % 10 == 0 ? -10.0 : 1.0;
+    agent.observe(t);
+  }
+  double mean = 0.0;
+  for (int k = 0; k < 3000; ++k) {
+    agent.learnOnce();
+    if (k >= 2000) mean += agent.qValues(t.state, {t.action})[0] / 1000.0;
+  }
+  return mean;
+}
+
+TEST(PrioritizedReplay, ImportanceWeightsRemoveTheBiasOfTheDraws) {
+  EXPECT_NEAR(learnedValueOfANoisyGrasp(1.0), -0.1, 0.3);
+  EXPECT_NEAR(learnedValueOfANoisyGrasp(0.0), -1.75, 0.3);
 }
 
 TEST(PrioritizedReplay, ImportanceWeightsMatchHandComputedValues) {

@@ -74,6 +74,7 @@ TEST(SumTree, DrawsInProportionToTheWeights) {
 
 TEST(SumTree, RejectsBadInput) {
   EXPECT_THROW(SumTree(-1), std::invalid_argument);
+  EXPECT_THROW(SumTree((1 << 30) + 1), std::invalid_argument);
   SumTree tree(3);
   EXPECT_THROW(tree.find(0.5), std::logic_error);  // all zero
   EXPECT_THROW(tree.set(3, 1.0), std::out_of_range);
