@@ -243,13 +243,9 @@ Transition ReplayBuffer::get(int index) const {
 
 std::size_t ReplayBuffer::bytesPerTransition() const {
   const std::size_t per_state = sizeof(std::uint8_t) + config_.max_items * (sizeof(std::int16_t) + 7 * sizeof(float));
-  // Priorities: a sum tree of 2 x (capacity rounded up to a power of two) doubles.
-  std::size_t tree = 0;
-  if (config_.prioritized) {
-    std::size_t leaves = 1;
-    while (leaves < static_cast<std::size_t>(config_.capacity)) leaves *= 2;
-    tree = (2 * leaves * sizeof(double) + config_.capacity - 1) / config_.capacity;
-  }
+  // Priorities (when kept): the sum tree's bytes spread over the slots, rounded up.
+  const std::size_t capacity = static_cast<std::size_t>(config_.capacity);
+  const std::size_t tree = (priorities_.bytesAllocated() + capacity - 1) / capacity;
   return 2 * per_state + sizeof(CompactAction) + sizeof(float) + sizeof(std::uint8_t) + sizeof(std::uint8_t) +
          config_.max_candidates * sizeof(CompactAction) + tree;
 }

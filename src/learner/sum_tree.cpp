@@ -13,7 +13,7 @@ SumTree::SumTree(int size) : size_(size) {
   if (size < 0 || size > (1 << 30)) throw std::invalid_argument(fmt::format("SumTree: size {} outside [0, 2^30]", size));
   leaves_ = 1;
   while (leaves_ < size_) leaves_ *= 2;
-  tree_.assign(2 * static_cast<std::size_t>(leaves_), 0.0);
+  if (size_ > 0) tree_.assign(2 * static_cast<std::size_t>(leaves_), 0.0);
 }
 
 void SumTree::set(int index, double weight) {

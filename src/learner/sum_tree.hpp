@@ -2,6 +2,7 @@
 // replay (draw index i with probability w_i / sum w in O(log n), update a weight in O(log n)).
 #pragma once
 
+#include <cstddef>
 #include <vector>
 
 namespace deepbin {
@@ -11,6 +12,8 @@ class SumTree {
   /// `size` weights, all 0. Throws std::invalid_argument for size < 0 or > 2^30.
   explicit SumTree(int size = 0);
   int size() const { return size_; }
+  /// Bytes the tree holds (2 x size rounded up to a power of two, doubles; 0 for size 0).
+  std::size_t bytesAllocated() const { return tree_.size() * sizeof(double); }
 
   /// Sets weight `index`. Throws std::out_of_range outside [0, size) and
   /// std::invalid_argument for a negative or non-finite weight.

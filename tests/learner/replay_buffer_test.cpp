@@ -133,6 +133,10 @@ TEST(Replay, HundredThousandTransitionsFitIn200MB) {
   EXPECT_EQ(buffer.capacity(), 100000);
   EXPECT_LE(buffer.bytesAllocated(), 200u * 1000 * 1000);
   EXPECT_GT(buffer.bytesPerTransition(), 2u * 10 * 30);  // at least the two states' ids and poses
+  // Priorities add the sum tree: 2 x 131072 doubles over 100 000 slots = 20.97 -> 21 bytes each.
+  ReplayConfig prioritized;
+  prioritized.prioritized = true;
+  EXPECT_EQ(ReplayBuffer(prioritized).bytesPerTransition(), buffer.bytesPerTransition() + 21);
 }
 
 TEST(Replay, SaveAndLoadRoundTrip) {

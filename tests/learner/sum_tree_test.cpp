@@ -84,6 +84,8 @@ TEST(SumTree, RejectsBadInput) {
   EXPECT_THROW(tree.set(0, std::numeric_limits<double>::infinity()), std::invalid_argument);
   EXPECT_THROW(tree.get(5), std::out_of_range);
   EXPECT_EQ(tree.total(), 0.0);
+  EXPECT_EQ(SumTree(0).bytesAllocated(), 0u);
+  EXPECT_EQ(SumTree(5).bytesAllocated(), 16 * sizeof(double));  // 8 leaves
 }
 
 }  // namespace
