@@ -65,7 +65,7 @@ nlohmann::json benchPhysics(const PhysicsOptions& opt) {
   deepbin::Catalog catalog = deepbin::loadRunCatalog(opt.catalog_dir, opt.run);  // as deepbin_sim does
   const double load_s = seconds(t_load, Clock::now());
   const deepbin::SimConfig& config = opt.run.sim;
-  deepbin::PileSim sim(catalog, config);
+  deepbin::PileSim sim(catalog, config, opt.run.gripper);
   std::mt19937_64 choice_rng(opt.seed);
 
   std::vector<double> reset_s, removal_s, removal_sim_s;
@@ -162,7 +162,7 @@ nlohmann::json benchPlanner(const PlannerBenchOptions& opt) {
   deepbin::PlannerConfig planner_config = opt.run.planner;
   if (opt.approach_distance_m >= 0.0) planner_config.check.approach_distance_m = opt.approach_distance_m;
   deepbin::CandidatePlanner planner(catalog, database, gripper, config.crate, planner_config);
-  deepbin::PileSim sim(catalog, config);
+  deepbin::PileSim sim(catalog, config, opt.run.gripper);
 
   std::vector<double> heuristic_ms, exhaustive_ms;
   double heuristic_candidates = 0, exhaustive_candidates = 0, exhaustive_check_s = 0;
@@ -393,7 +393,7 @@ nlohmann::json benchRender(const RenderBenchOptions& opt) {
   deepbin::Catalog catalog = deepbin::loadRunCatalog(opt.catalog_dir, run);  // as deepbin_sim and deepbin_render do
   deepbin::SimConfig config = run.sim;
   config.items_per_episode = opt.items;
-  deepbin::PileSim sim(catalog, config);
+  deepbin::PileSim sim(catalog, config, run.gripper);
   const deepbin::PileState pile = sim.reset(opt.seed, 0);
   const auto view = deepbin::render::cameraViewFromString(opt.view);
   const std::filesystem::path dir =

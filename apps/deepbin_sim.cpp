@@ -332,7 +332,7 @@ int main(int argc, char** argv) {
     for (const auto& rejected : catalog.rejected) {
       spdlog::warn("catalog item '{}' left out: {}", rejected.name, rejected.reason);
     }
-    deepbin::PileSim sim(catalog, config);
+    deepbin::PileSim sim(catalog, config, run_config.gripper);
     lcm::LCM lcm(url.url);
     if (!lcm.good()) {
       spdlog::error("cannot open LCM at '{}' (from {})", url.url, url.source);

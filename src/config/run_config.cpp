@@ -54,11 +54,13 @@ void readSim(TableReader& t, SimConfig& s) {
   t.read("lift_speed_m_s", s.lift_speed_m_s);
   t.read("lift_height_m", s.lift_height_m);
   t.read("stuck_penetration_m", s.stuck_penetration_m);
+  t.read("push_speed_m_s", s.push_speed_m_s);
   t.read("gone_z_min_m", s.gone_z_min_m);
   t.read("gone_z_max_m", s.gone_z_max_m);
   t.read("reward_removed", s.reward_removed);
   t.read("reward_fell_out", s.reward_fell_out);
-  t.read("max_consecutive_failures", s.max_consecutive_failures);
+  t.read("max_consecutive_failures", s.max_actions_without_removal);  // the key of before pushes (alias)
+  t.read("max_actions_without_removal", s.max_actions_without_removal);
   t.read("max_steps", s.max_steps);
   t.read("gamma", s.gamma);
   t.read("explosion_speed_m_s", s.explosion_speed_m_s);
@@ -91,11 +93,12 @@ void writeSim(TableWriter& t, const SimConfig& s) {
   t.write("lift_speed_m_s", s.lift_speed_m_s);
   t.write("lift_height_m", s.lift_height_m);
   t.write("stuck_penetration_m", s.stuck_penetration_m);
+  t.write("push_speed_m_s", s.push_speed_m_s);
   t.write("gone_z_min_m", s.gone_z_min_m);
   t.write("gone_z_max_m", s.gone_z_max_m);
   t.write("reward_removed", s.reward_removed);
   t.write("reward_fell_out", s.reward_fell_out);
-  t.write("max_consecutive_failures", s.max_consecutive_failures);
+  t.write("max_actions_without_removal", s.max_actions_without_removal);
   t.write("max_steps", s.max_steps);
   t.write("gamma", s.gamma);
   t.write("explosion_speed_m_s", s.explosion_speed_m_s);
@@ -110,6 +113,8 @@ void readGripper(TableReader& t, ParallelJawGripper& g) {
   t.read("palm_width_m", g.palm_width_m);
   t.read("palm_depth_m", g.palm_depth_m);
   t.read("palm_height_m", g.palm_height_m);
+  t.read("wrist_diameter_m", g.wrist_diameter_m);
+  t.read("wrist_length_m", g.wrist_length_m);
   t.finish();
   t.validate([&] { g.validate(); });
 }
@@ -121,6 +126,8 @@ void writeGripper(TableWriter& t, const ParallelJawGripper& g) {
   t.write("palm_width_m", g.palm_width_m);
   t.write("palm_depth_m", g.palm_depth_m);
   t.write("palm_height_m", g.palm_height_m);
+  t.write("wrist_diameter_m", g.wrist_diameter_m);
+  t.write("wrist_length_m", g.wrist_length_m);
 }
 
 void readQuality(TableReader& t, FerrariCannyParams& q) {

@@ -2,6 +2,7 @@
 #include "gripper/gripper.hpp"
 
 #include <cmath>
+#include <utility>
 #include <sstream>
 #include <stdexcept>
 
@@ -26,6 +27,19 @@ void ParallelJawGripper::validate() const {
   requirePositive(palm_width_m, "palm_width_m");
   requirePositive(palm_depth_m, "palm_depth_m");
   requirePositive(palm_height_m, "palm_height_m");
+  for (const auto& [value, field] : {std::pair{wrist_diameter_m, "wrist_diameter_m"}, std::pair{wrist_length_m, "wrist_length_m"}}) {
+    if (!(value >= 0.0) || !std::isfinite(value)) {
+      std::ostringstream message;
+      message << "ParallelJawGripper." << field << " must be finite and >= 0, got " << value;
+      throw std::invalid_argument(message.str());
+    }
+  }
+  if (wrist_length_m > 0.0 && !(wrist_diameter_m > 0.0)) {
+    std::ostringstream message;
+    message << "ParallelJawGripper.wrist_diameter_m must be positive when wrist_length_m (" << wrist_length_m
+            << ") is, got " << wrist_diameter_m;
+    throw std::invalid_argument(message.str());
+  }
   const double needed = max_opening_m + 2.0 * finger_thickness_m;
   if (palm_width_m < needed) {
     std::ostringstream message;
@@ -58,6 +72,10 @@ std::array<GripperBox, 3> ParallelJawGripper::collisionBoxes(double opening_m) c
           GripperBox{Eigen::Vector3d(finger_x, 0.0, 0.5 * finger_length_m), finger_size},
           GripperBox{Eigen::Vector3d(0.0, 0.0, finger_length_m + 0.5 * palm_height_m),
                      Eigen::Vector3d(palm_width_m, palm_depth_m, palm_height_m)}};
+}
+
+Eigen::Vector3d ParallelJawGripper::wristCenter() const {
+  return Eigen::Vector3d(0.0, 0.0, finger_length_m + palm_height_m + 0.5 * wrist_length_m);
 }
 
 }  // namespace deepbin

@@ -34,6 +34,13 @@ struct ParallelJawGripper {
   double palm_width_m = 0.070;       // along x; holds both fingers at full opening
   double palm_depth_m = 0.020;       // along y
   double palm_height_m = 0.015;      // along z
+  /// The wrist/arm stub above the palm: a cylinder along the approach axis (z), centred on
+  /// it, from the palm's top up. What makes a tilted approach honest: the flange and arm
+  /// behind a real gripper cannot pass through the crate rim. 0 length: no stub (the
+  /// top-down check of before tilted approaches). 40 mm x 15 cm: about a Franka Hand's
+  /// flange and the last link behind it.
+  double wrist_diameter_m = 0.040;
+  double wrist_length_m = 0.150;
 
   /// Throws std::invalid_argument naming the field and value when a dimension is not
   /// positive and finite, or the palm is too narrow to carry the fully open fingers.
@@ -46,6 +53,10 @@ struct ParallelJawGripper {
   /// Collision boxes at a given opening (0..max_opening_m): finger at -x, finger at +x,
   /// palm. Fingertips at z = 0, the palm's underside at z = finger_length_m.
   std::array<GripperBox, 3> collisionBoxes(double opening_m) const;
+  /// The wrist stub's centre in the gripper frame (on the z axis, above the palm); its axis
+  /// is z, its radius wrist_diameter_m / 2 and its length wrist_length_m.
+  Eigen::Vector3d wristCenter() const;
+  bool hasWrist() const { return wrist_length_m > 0.0; }
 };
 
 }  // namespace deepbin

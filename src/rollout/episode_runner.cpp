@@ -48,7 +48,7 @@ const RolloutSetup& checked(const RolloutSetup& setup) {
 }  // namespace
 
 EpisodeRunner::EpisodeRunner(const RolloutSetup& setup)
-    : sim_(*checked(setup).catalog, setup.sim),
+    : sim_(*checked(setup).catalog, setup.sim, setup.gripper),
       planner_(*setup.catalog, *setup.database, setup.gripper, setup.sim.crate, setup.planner) {}
 
 DqnAgent& EpisodeRunner::agentFor(const std::string& checkpoint) {

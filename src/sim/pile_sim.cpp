@@ -26,6 +26,8 @@ constexpr int kContactBuffer = 32;
 constexpr double kDropStartGap_m = 0.01;  // a dropped item starts this far above what is under it
 constexpr double kLiftClearance_m = 0.01;       // the lift ends early once the item hangs this far above the rest
 constexpr double kLiftClearInterval_s = 0.02;   //   and has touched nothing for this long
+constexpr int kPusherSlot = -2;                 // GeomInfo::pile_slot of the pusher's geoms
+constexpr double kMaxPushLength_m = 0.5;
 
 double uniform(std::mt19937_64& rng, double lo, double hi) {
   // Our own mapping (53 random bits), identical on every standard library.
@@ -123,12 +125,17 @@ void odeInitOnce() {
 
 }  // namespace
 
+double approachTiltRad(const GraspAction& action) {
+  const Eigen::Vector3d approach_up = action.gripper_orientation.normalized() * Eigen::Vector3d::UnitZ();
+  return std::acos(std::clamp(approach_up.z(), -1.0, 1.0));
+}
+
 const char* toString(Termination t) {
   switch (t) {
     case Termination::NotDone: return "not_done";
     case Termination::CrateEmpty: return "crate_empty";
     case Termination::NoCandidate: return "no_candidate";
-    case Termination::FailedGrasps: return "failed_grasps";
+    case Termination::NoRemovalStreak: return "no_removal_streak";
     case Termination::PhysicsFailure: return "physics_failure";
     case Termination::StepLimit: return "step_limit";
   }
@@ -156,6 +163,10 @@ struct PileSim::World {
   std::vector<std::unique_ptr<GeomInfo>> crate_infos;
   std::vector<PileBody> pile;
   dBodyID lifted = nullptr;                         // kinematic body being removed
+  dBodyID pusher = nullptr;                         // the closed gripper during a push
+  dSpaceID pusher_space = nullptr;
+  std::vector<ConvexContactShape> pusher_shapes;
+  std::vector<std::unique_ptr<GeomInfo>> pusher_infos;
   int lifted_contacts = 0;                          // contacts of the lifted body in the last step
   double step_max_depth_m = 0.0;                    // deepest item contact this step
   bool exploded = false;
@@ -184,6 +195,7 @@ struct PileSim::World {
   }
 
   ~World() {
+    removePusher();
     clearPile();
     dJointGroupDestroy(contact_group);
     dSpaceDestroy(top);  // destroys the crate space and its geoms (cleanup on by default)
@@ -234,6 +246,46 @@ struct PileSim::World {
     dBodyDestroy(pile[slot].body);
     pile.erase(pile.begin() + static_cast<std::ptrdiff_t>(slot));
     renumber();
+  }
+
+  /// The closed gripper (fingers, palm, wrist stub as its bounding box) as a kinematic body
+  /// with its fingertip centre at `tip` and the gripper frame at `orientation`.
+  void addPusher(const ParallelJawGripper& gripper, const Eigen::Vector3d& tip, const Eigen::Quaterniond& orientation) {
+    removePusher();
+    std::vector<GripperBox> boxes;
+    for (const GripperBox& b : gripper.collisionBoxes(0.0)) boxes.push_back(b);
+    if (gripper.hasWrist()) {
+      boxes.push_back(GripperBox{gripper.wristCenter(),
+                                 Eigen::Vector3d(gripper.wrist_diameter_m, gripper.wrist_diameter_m, gripper.wrist_length_m)});
+    }
+    pusher = dBodyCreate(world);
+    pusher_space = dSimpleSpaceCreate(top);
+    dGeomSetData(reinterpret_cast<dGeomID>(pusher_space), pusher);
+    pusher_shapes.clear();
+    pusher_shapes.reserve(boxes.size());
+    pusher_infos.clear();
+    for (const GripperBox& b : boxes) {
+      dGeomID g = dCreateBox(pusher_space, b.size_m.x(), b.size_m.y(), b.size_m.z());
+      pusher_shapes.emplace_back(ode_contact::boxPolyhedron(b.size_m), "gripper");
+      pusher_infos.push_back(std::make_unique<GeomInfo>(GeomInfo{kPusherSlot, &pusher_shapes.back()}));
+      dGeomSetData(g, pusher_infos.back().get());
+      dGeomSetBody(g, pusher);
+      dGeomSetOffsetPosition(g, b.center_m.x(), b.center_m.y(), b.center_m.z());
+    }
+    dBodySetKinematic(pusher);
+    dBodySetAutoDisableFlag(pusher, 0);
+    dBodySetPosition(pusher, tip.x(), tip.y(), tip.z());
+    const Eigen::Quaterniond q = orientation.normalized();
+    const dQuaternion dq = {q.w(), q.x(), q.y(), q.z()};
+    dBodySetQuaternion(pusher, dq);
+  }
+
+  void removePusher() {
+    if (pusher == nullptr) return;
+    dSpaceDestroy(pusher_space);
+    dBodyDestroy(pusher);
+    pusher = nullptr;
+    pusher_space = nullptr;
   }
 
   void addItem(int item_id, const ItemModel& model, const Eigen::Vector3d& position,
@@ -299,11 +351,12 @@ struct PileSim::World {
     const int n = dCollide(o1, o2, max_contacts, &contacts[0].geom, sizeof(dContact));
     if (n == 0) return;
     const bool involves_lifted = self->lifted != nullptr && (b1 == self->lifted || b2 == self->lifted);
-    if (involves_lifted) {
-      self->lifted_contacts += n;
-      // The kinematic lift does not wake what it touches: wake it here.
-      if (b1 != nullptr && b1 != self->lifted) dBodyEnable(b1);
-      if (b2 != nullptr && b2 != self->lifted) dBodyEnable(b2);
+    const bool involves_pusher = self->pusher != nullptr && (b1 == self->pusher || b2 == self->pusher);
+    if (involves_lifted) self->lifted_contacts += n;
+    if (involves_lifted || involves_pusher) {
+      // A kinematic body does not wake what it touches: wake it here.
+      if (b1 != nullptr && !dBodyIsKinematic(b1)) dBodyEnable(b1);
+      if (b2 != nullptr && !dBodyIsKinematic(b2)) dBodyEnable(b2);
     }
     const double mu = std::sqrt(self->frictionOf(o1) * self->frictionOf(o2));
     for (int i = 0; i < n; ++i) {
@@ -311,7 +364,9 @@ struct PileSim::World {
       if (!std::isfinite(c.geom.depth) || !std::isfinite(c.geom.normal[0])) continue;
       c.surface.mode = dContactApprox1;
       c.surface.mu = mu;
-      if (!involves_lifted) self->step_max_depth_m = std::max(self->step_max_depth_m, static_cast<double>(c.geom.depth));
+      if (!involves_lifted && !involves_pusher) {
+        self->step_max_depth_m = std::max(self->step_max_depth_m, static_cast<double>(c.geom.depth));
+      }
       dJointID j = dJointCreateContact(self->world, self->contact_group, &c);
       dJointAttach(j, b1, b2);
     }
@@ -397,8 +452,10 @@ struct PileSim::World {
   }
 };
 
-PileSim::PileSim(const Catalog& catalog, const SimConfig& config) : catalog_(catalog), config_(config) {
+PileSim::PileSim(const Catalog& catalog, const SimConfig& config, const ParallelJawGripper& gripper)
+    : catalog_(catalog), config_(config), gripper_(gripper) {
   config_.validate();
+  gripper_.validate();
   if (static_cast<int>(catalog_.items.size()) < config_.items_per_episode) {
     throw std::invalid_argument(fmt::format("catalog has {} usable items, fewer than items_per_episode = {}",
                                             catalog_.items.size(), config_.items_per_episode));
@@ -506,7 +563,7 @@ const PileState& PileSim::reset(std::uint64_t seed, std::int64_t episode_id) {
   reset_stats_ = ResetStats{};
   fell_out_during_settle_.clear();
   done_ = false;
-  consecutive_failures_ = 0;
+  actions_without_removal_ = 0;
   state_ = PileState{};
   state_.episode_id = episode_id;
 
@@ -606,7 +663,7 @@ void PileSim::placeItems(const std::vector<ItemPose>& items, std::int64_t episod
   reset_stats_ = ResetStats{};
   fell_out_during_settle_.clear();
   done_ = items.empty();
-  consecutive_failures_ = 0;
+  actions_without_removal_ = 0;
   state_ = PileState{};
   state_.episode_id = episode_id;
   for (const ItemPose& item : items) {
@@ -638,6 +695,22 @@ StepResult PileSim::step(const GraspAction& action) {
   if (action.kind == GraspAction::Kind::Grasp && (action.p_grasp < 0.0 || action.p_grasp > 1.0)) {
     throw InvalidAction(fmt::format("action p_grasp = {} is outside [0, 1]", action.p_grasp));
   }
+  if (action.kind == GraspAction::Kind::Push) {
+    const Eigen::Vector3d& d = action.push_direction;
+    if (!d.allFinite() || std::abs(d.norm() - 1.0) > 1e-6 || std::abs(d.z()) > 1e-6) {
+      throw InvalidAction(fmt::format("push direction ({}, {}, {}) of item {} is not a horizontal unit vector", d.x(),
+                                      d.y(), d.z(), action.item_id));
+    }
+    if (!(action.push_length_m > 0.0) || !(action.push_length_m <= kMaxPushLength_m)) {
+      throw InvalidAction(fmt::format("push length {} m of item {} is outside (0, {}]", action.push_length_m,
+                                      action.item_id, kMaxPushLength_m));
+    }
+    const double qn = action.gripper_orientation.norm();
+    if (!action.gripper_orientation.coeffs().allFinite() || std::abs(qn - 1.0) > 1e-6) {
+      throw InvalidAction(fmt::format("push of item {}: gripper orientation has norm {}, not a unit quaternion",
+                                      action.item_id, qn));
+    }
+  }
   std::size_t target_slot = w.pile.size();
   if (action.kind != GraspAction::Kind::NoCandidate) {
     for (std::size_t i = 0; i < w.pile.size(); ++i) {
@@ -659,9 +732,23 @@ StepResult PileSim::step(const GraspAction& action) {
     ++state_.step_index;
     return result;
   }
+  if (action.kind == GraspAction::Kind::Push) {
+    fell_out_during_settle_.clear();
+    pushAlong(action, result.settle);
+    if (!result.settle.exploded) {
+      const SettleStats after = settle();
+      result.settle.sim_s += after.sim_s;
+      result.settle.hit_cap = after.hit_cap;
+      result.settle.exploded = after.exploded;
+      result.settle.max_penetration_m = std::max(result.settle.max_penetration_m, after.max_penetration_m);
+    }
+    collectFallen(result);
+    ++actions_without_removal_;
+    return finishStep(result);
+  }
   result.grasp_succeeded = action.kind == GraspAction::Kind::OracleRemove || uniform(rng_, 0.0, 1.0) < action.p_grasp;
   if (result.grasp_succeeded) {
-    consecutive_failures_ = 0;
+    actions_without_removal_ = 0;
     fell_out_during_settle_.clear();
     result.target_was_stuck = w.crateContactDepth(target_slot) > config_.stuck_penetration_m;
     if (!result.target_was_stuck) liftOut(target_slot, result.settle);
@@ -683,18 +770,28 @@ StepResult PileSim::step(const GraspAction& action) {
       result.settle.exploded = after.exploded;
       result.settle.max_penetration_m = std::max(result.settle.max_penetration_m, after.max_penetration_m);
     }
-    for (std::size_t i = w.pile.size(); i-- > 0;) {
-      if (w.isOutsideCrate(i)) {
-        fell_out_during_settle_.push_back(w.pile[i].item_id);
-        w.removeSlot(i);
-      }
-    }
-    result.fell_out_ids = fell_out_during_settle_;
-    fell_out_during_settle_.clear();
-    result.reward += config_.reward_fell_out * static_cast<double>(result.fell_out_ids.size());
+    collectFallen(result);
   } else {
-    ++consecutive_failures_;
+    ++actions_without_removal_;
   }
+  return finishStep(result);
+}
+
+void PileSim::collectFallen(StepResult& result) {
+  World& w = *world_;
+  for (std::size_t i = w.pile.size(); i-- > 0;) {
+    if (w.isOutsideCrate(i)) {
+      fell_out_during_settle_.push_back(w.pile[i].item_id);
+      w.removeSlot(i);
+    }
+  }
+  result.fell_out_ids = fell_out_during_settle_;
+  fell_out_during_settle_.clear();
+  result.reward += config_.reward_fell_out * static_cast<double>(result.fell_out_ids.size());
+}
+
+StepResult PileSim::finishStep(StepResult& result) {
+  World& w = *world_;
   ++state_.step_index;
   refreshState();
   if (result.settle.exploded) {
@@ -702,14 +799,39 @@ StepResult PileSim::step(const GraspAction& action) {
     result.termination = Termination::PhysicsFailure;
   } else if (w.pile.empty()) {
     result.termination = Termination::CrateEmpty;
-  } else if (consecutive_failures_ >= config_.max_consecutive_failures) {
-    result.termination = Termination::FailedGrasps;
+  } else if (actions_without_removal_ >= config_.max_actions_without_removal) {
+    result.termination = Termination::NoRemovalStreak;
   } else if (state_.step_index >= config_.max_steps) {
     result.termination = Termination::StepLimit;
   }
   result.done = result.termination != Termination::NotDone;
   done_ = result.done;
   return result;
+}
+
+void PileSim::pushAlong(const GraspAction& action, SettleStats& stats) {
+  World& w = *world_;
+  w.addPusher(gripper_, Eigen::Vector3d(action.x_m, action.y_m, action.depth_m), action.gripper_orientation);
+  const Eigen::Vector3d velocity = action.push_direction.normalized() * config_.push_speed_m_s;
+  const int push_steps = static_cast<int>(std::ceil(action.push_length_m / (config_.push_speed_m_s * config_.step_s)));
+  for (int step = 0; step < push_steps && !stats.exploded; ++step) {
+    dBodySetLinearVel(w.pusher, velocity.x(), velocity.y(), velocity.z());
+    dBodySetAngularVel(w.pusher, 0, 0, 0);
+    stats.max_penetration_m = std::max(stats.max_penetration_m, w.physicsStep());
+    stats.sim_s += config_.step_s;
+    for (std::size_t i = w.pile.size(); i-- > 0;) {
+      if (!w.bodyIsSane(i)) {
+        stats.exploded = true;
+        break;
+      }
+      if (w.isGone(i)) {
+        fell_out_during_settle_.push_back(w.pile[i].item_id);
+        w.removeSlot(i);
+      }
+    }
+  }
+  w.removePusher();
+  // What the push left moving settles; the rest of the pile stays asleep.
 }
 
 void PileSim::liftOut(std::size_t slot, SettleStats& stats) {

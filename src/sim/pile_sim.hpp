@@ -5,6 +5,7 @@
 #pragma once
 
 #include "catalog/catalog.hpp"
+#include "gripper/gripper.hpp"
 #include "sim/sim_config.hpp"
 
 #include <cstdint>
@@ -28,15 +29,30 @@ struct PileState {
   std::vector<ItemPose> items;      // items in the crate, in drop order
 };
 
+/// One action of the MDP. A grasp is the full 6-DOF gripper pose at the grasp (a tilted
+/// approach, or top-down when gripper_orientation is a rotation about z only) with its
+/// 4-DOF summary; a push is the closed gripper placed at a start point beside an item and
+/// moved push_length_m along push_direction.
 struct GraspAction {
-  enum class Kind { Grasp, OracleRemove, NoCandidate };
+  enum class Kind { Grasp, OracleRemove, NoCandidate, Push };
   Kind kind = Kind::Grasp;
-  int item_id = -1;
-  double x_m = 0, y_m = 0, theta_rad = 0, depth_m = 0;  // top-down 4-DOF grasp
-  double p_grasp = 0.0;
+  int item_id = -1;                 // the item grasped (push: the item pushed)
+  /// Grasp: the grasp centre (x, y, depth = its height z) and the jaw axis angle about z,
+  /// the 4-DOF form of seed §3.1. Push: the fingertip centre at the start of the push.
+  double x_m = 0, y_m = 0, theta_rad = 0, depth_m = 0;
+  double p_grasp = 0.0;             // grasp success probability (push: 0)
+  /// World (crate frame) from gripper frame (gripper/gripper.hpp: x the jaw axis, z the
+  /// approach axis pointing away from the item). Top-down: rotation about z by theta_rad.
+  Eigen::Quaterniond gripper_orientation = Eigen::Quaterniond::Identity();
+  double opening_m = 0.0;           // jaw opening at the grasp (the contact width); push: 0
+  Eigen::Vector3d push_direction = Eigen::Vector3d::UnitX();  // push: horizontal unit vector
+  double push_length_m = 0.0;       // push: distance moved along push_direction [m]
 };
 
-enum class Termination { NotDone, CrateEmpty, NoCandidate, FailedGrasps, PhysicsFailure, StepLimit };
+/// Angle between the action's approach (gripper -z) and straight down [rad]: 0 top-down.
+double approachTiltRad(const GraspAction& action);
+
+enum class Termination { NotDone, CrateEmpty, NoCandidate, NoRemovalStreak, PhysicsFailure, StepLimit };
 const char* toString(Termination t);
 
 /// Measurements of one settle (after a drop or a removal).
@@ -73,9 +89,10 @@ class InvalidAction : public std::invalid_argument {
 
 class PileSim {
  public:
-  /// `catalog` must outlive the simulator. Throws std::invalid_argument for a bad config
-  /// or a catalog with fewer items than `items_per_episode`.
-  PileSim(const Catalog& catalog, const SimConfig& config);
+  /// `catalog` must outlive the simulator. `gripper` is the pusher of push actions (the
+  /// closed fingers, palm and wrist stub). Throws std::invalid_argument for a bad config or
+  /// gripper, or a catalog with fewer items than `items_per_episode`.
+  PileSim(const Catalog& catalog, const SimConfig& config, const ParallelJawGripper& gripper = {});
   ~PileSim();
   PileSim(const PileSim&) = delete;
   PileSim& operator=(const PileSim&) = delete;
@@ -84,8 +101,9 @@ class PileSim {
   /// same arguments => bit-identical pile.
   const PileState& reset(std::uint64_t seed, std::int64_t episode_id);
   /// Executes one action. Throws InvalidAction (state unchanged) for an action that is
-  /// not finite, names an item not in the crate, or has p_grasp outside [0, 1], or when
-  /// the episode is already done.
+  /// not finite, names an item not in the crate, has p_grasp outside [0, 1], a push whose
+  /// direction is not a horizontal unit vector or whose length is not in (0, 0.5] m, or
+  /// when the episode is already done.
   StepResult step(const GraspAction& action);
 
   const PileState& state() const { return state_; }
@@ -111,16 +129,25 @@ class PileSim {
   /// Lifts the item in `slot` kinematically at constant velocity to the lift height
   /// (what rides on it comes along and is gone above gone_z_max_m).
   void liftOut(std::size_t slot, SettleStats& stats);
+  /// Moves the closed gripper, a kinematic body, from the action's start pose along its
+  /// push direction at push_speed_m_s for push_length_m; what it touches responds.
+  void pushAlong(const GraspAction& action, SettleStats& stats);
+  /// Removes the items that left the crate in this step into result.fell_out_ids, with their
+  /// reward.
+  void collectFallen(StepResult& result);
+  /// Step index, state and termination after the action; returns `result`.
+  StepResult finishStep(StepResult& result);
 
   const Catalog& catalog_;
   SimConfig config_;
+  ParallelJawGripper gripper_;
   std::unique_ptr<World> world_;
   PileState state_;
   ResetStats reset_stats_;
   std::mt19937_64 rng_;
   std::uint64_t seed_ = 0;
   bool done_ = true;
-  int consecutive_failures_ = 0;
+  int actions_without_removal_ = 0;
   std::vector<int> fell_out_during_settle_;  // item ids that left the crate in this phase
 };
 

@@ -43,8 +43,9 @@ void SimConfig::validate() const {
   require(lift_speed_m_s > 0.0 && lift_speed_m_s <= 10.0, "lift_speed_m_s", lift_speed_m_s, "0 .. 10");
   require(lift_height_m > crate.inner_size_m && lift_height_m < 2.0, "lift_height_m", lift_height_m, "above the rim, < 2");
   require(stuck_penetration_m > 0.0, "stuck_penetration_m", stuck_penetration_m, "> 0");
+  require(push_speed_m_s > 0.0 && push_speed_m_s <= 2.0, "push_speed_m_s", push_speed_m_s, "in (0, 2]");
   require(gone_z_min_m < 0.0 && gone_z_max_m > crate.inner_size_m, "gone_z_min_m", gone_z_min_m, "min < 0 and max above the rim");
-  require(max_consecutive_failures >= 1, "max_consecutive_failures", max_consecutive_failures, ">= 1");
+  require(max_actions_without_removal >= 1, "max_actions_without_removal", max_actions_without_removal, ">= 1");
   require(max_steps >= 1, "max_steps", max_steps, ">= 1");
   require(gamma > 0.0 && gamma <= 1.0, "gamma", gamma, "0 < gamma <= 1");
   require(explosion_speed_m_s > 1.0, "explosion_speed_m_s", explosion_speed_m_s, "> 1");

@@ -45,12 +45,14 @@ struct SimConfig {
   double lift_height_m = 0.26;      // lift until its centre of mass is this high, then take it
                                     // away; what rides on it above gone_z_max_m is gone too
   double stuck_penetration_m = 0.004; // deeper than this in a wall or the floor => stuck
+  // Push: the closed gripper, a kinematic body, moved at this constant speed along the push.
+  double push_speed_m_s = 0.1;
   // MDP.
   double gone_z_min_m = -0.10;      // items outside [gone_z_min, gone_z_max] are gone
   double gone_z_max_m = 0.25;
   double reward_removed = 1.0;
   double reward_fell_out = -10.0;
-  int max_consecutive_failures = 10;
+  int max_actions_without_removal = 10;  // failed grasps and pushes in a row, then the episode ends
   int max_steps = 100;
   double gamma = 0.9;
   // Safety.

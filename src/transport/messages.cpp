@@ -41,18 +41,55 @@ std::string checkCount(const char* type, const char* count_field, std::int64_t c
 
 std::string checkCandidate(const std::string& where, const deepbin::grasp_candidate_t& c, const ValidationLimits& limits,
                            bool id_required) {
+  if (c.kind != deepbin::grasp_candidate_t::GRASP && c.kind != deepbin::grasp_candidate_t::PUSH) {
+    return fmt::format("{}.kind = {} is not a known candidate kind (GRASP 0, PUSH 1)", where, int{c.kind});
+  }
   if (id_required) {
     std::string e = checkItemId((where + ".item_id").c_str(), c.item_id, limits);
     if (!e.empty()) return e;
   }
   if (c.grasp_index < -1) return fmt::format("{}.grasp_index = {} is below -1", where, c.grasp_index);
   const std::pair<const char*, double> fields[] = {
-      {"x_m", c.x_m}, {"y_m", c.y_m}, {"theta_rad", c.theta_rad}, {"depth_m", c.depth_m}, {"p_grasp", c.p_grasp}};
+      {"x_m", c.x_m},         {"y_m", c.y_m},         {"theta_rad", c.theta_rad},
+      {"depth_m", c.depth_m}, {"p_grasp", c.p_grasp}, {"opening_m", c.opening_m},
+      {"push_length_m", c.push_length_m}};
   for (const auto& [name, value] : fields) {
     if (!finite(value)) return fmt::format("{}.{} = {} is not finite", where, name, value);
   }
   if (c.p_grasp < 0.0 || c.p_grasp > 1.0) {
     return fmt::format("{}.p_grasp = {} is outside [0, 1]", where, c.p_grasp);
+  }
+  double norm_sq = 0.0;
+  for (int k = 0; k < 4; ++k) {
+    if (!finite(c.orientation[k])) return fmt::format("{}.orientation[{}] = {} is not finite", where, k, c.orientation[k]);
+    norm_sq += c.orientation[k] * c.orientation[k];
+  }
+  if (std::abs(std::sqrt(norm_sq) - 1.0) > kQuaternionNormTolerance) {
+    return fmt::format("{}.orientation has norm {:.9g}, not a unit quaternion (tolerance {:g})", where,
+                       std::sqrt(norm_sq), kQuaternionNormTolerance);
+  }
+  if (c.opening_m < 0.0 || c.opening_m > kMaxOpening_m) {
+    return fmt::format("{}.opening_m = {} is outside [0, {}]", where, c.opening_m, kMaxOpening_m);
+  }
+  double dir_sq = 0.0;
+  for (int k = 0; k < 3; ++k) {
+    if (!finite(c.push_direction[k])) {
+      return fmt::format("{}.push_direction[{}] = {} is not finite", where, k, c.push_direction[k]);
+    }
+    dir_sq += c.push_direction[k] * c.push_direction[k];
+  }
+  if (c.kind == deepbin::grasp_candidate_t::PUSH) {
+    if (std::abs(std::sqrt(dir_sq) - 1.0) > kDirectionNormTolerance || std::abs(c.push_direction[2]) > kDirectionNormTolerance) {
+      return fmt::format("{}.push_direction = ({}, {}, {}) is not a horizontal unit vector", where, c.push_direction[0],
+                         c.push_direction[1], c.push_direction[2]);
+    }
+    if (!(c.push_length_m > 0.0) || c.push_length_m > kMaxPushLength_m) {
+      return fmt::format("{}.push_length_m = {} is outside (0, {}]", where, c.push_length_m, kMaxPushLength_m);
+    }
+    if (c.p_grasp != 0.0) return fmt::format("{}.p_grasp = {} must be 0 for a push", where, c.p_grasp);
+  } else if (dir_sq != 0.0 || c.push_length_m != 0.0) {
+    return fmt::format("{}: a grasp carries push_direction ({}, {}, {}) and push_length_m {}; both must be 0", where,
+                       c.push_direction[0], c.push_direction[1], c.push_direction[2], c.push_length_m);
   }
   return {};
 }
@@ -115,6 +152,7 @@ GraspAction::Kind actionKindFromCode(std::int8_t code) {
     case deepbin::grasp_action_t::GRASP: return GraspAction::Kind::Grasp;
     case deepbin::grasp_action_t::ORACLE_REMOVE: return GraspAction::Kind::OracleRemove;
     case deepbin::grasp_action_t::NO_CANDIDATE: return GraspAction::Kind::NoCandidate;
+    case deepbin::grasp_action_t::PUSH: return GraspAction::Kind::Push;
     default: throw MessageError(fmt::format("unknown action kind {}", int{code}));
   }
 }
@@ -124,6 +162,7 @@ std::int8_t actionKindCode(GraspAction::Kind kind) {
     case GraspAction::Kind::Grasp: return deepbin::grasp_action_t::GRASP;
     case GraspAction::Kind::OracleRemove: return deepbin::grasp_action_t::ORACLE_REMOVE;
     case GraspAction::Kind::NoCandidate: return deepbin::grasp_action_t::NO_CANDIDATE;
+    case GraspAction::Kind::Push: return deepbin::grasp_action_t::PUSH;
   }
   throw MessageError(fmt::format("unknown GraspAction::Kind {}", static_cast<int>(kind)));
 }
@@ -133,7 +172,7 @@ Termination terminationFromCode(std::int8_t code) {
     case deepbin::step_result_t::NOT_DONE: return Termination::NotDone;
     case deepbin::step_result_t::CRATE_EMPTY: return Termination::CrateEmpty;
     case deepbin::step_result_t::NO_CANDIDATE: return Termination::NoCandidate;
-    case deepbin::step_result_t::FAILED_GRASPS: return Termination::FailedGrasps;
+    case deepbin::step_result_t::NO_REMOVAL_STREAK: return Termination::NoRemovalStreak;
     case deepbin::step_result_t::PHYSICS_FAILURE: return Termination::PhysicsFailure;
     case deepbin::step_result_t::STEP_LIMIT: return Termination::StepLimit;
     default: throw MessageError(fmt::format("unknown termination code {}", int{code}));
@@ -145,7 +184,7 @@ std::int8_t terminationCode(Termination termination) {
     case Termination::NotDone: return deepbin::step_result_t::NOT_DONE;
     case Termination::CrateEmpty: return deepbin::step_result_t::CRATE_EMPTY;
     case Termination::NoCandidate: return deepbin::step_result_t::NO_CANDIDATE;
-    case Termination::FailedGrasps: return deepbin::step_result_t::FAILED_GRASPS;
+    case Termination::NoRemovalStreak: return deepbin::step_result_t::NO_REMOVAL_STREAK;
     case Termination::PhysicsFailure: return deepbin::step_result_t::PHYSICS_FAILURE;
     case Termination::StepLimit: return deepbin::step_result_t::STEP_LIMIT;
   }
@@ -205,9 +244,14 @@ std::string validationError(const deepbin::grasp_action_t& msg, const Validation
   std::string e = checkHeader("grasp_action_t", msg.worker_id, msg.episode_id, msg.step_index);
   if (!e.empty()) return e;
   if (msg.kind != deepbin::grasp_action_t::GRASP && msg.kind != deepbin::grasp_action_t::ORACLE_REMOVE &&
-      msg.kind != deepbin::grasp_action_t::NO_CANDIDATE) {
-    return fmt::format("grasp_action_t.kind = {} is not a known action kind (GRASP 0, ORACLE_REMOVE 1, NO_CANDIDATE 2)",
-                       int{msg.kind});
+      msg.kind != deepbin::grasp_action_t::NO_CANDIDATE && msg.kind != deepbin::grasp_action_t::PUSH) {
+    return fmt::format(
+        "grasp_action_t.kind = {} is not a known action kind (GRASP 0, ORACLE_REMOVE 1, NO_CANDIDATE 2, PUSH 3)",
+        int{msg.kind});
+  }
+  const bool is_push = msg.kind == deepbin::grasp_action_t::PUSH;
+  if (is_push != (msg.grasp.kind == deepbin::grasp_candidate_t::PUSH)) {
+    return fmt::format("grasp_action_t.kind = {} does not match grasp.kind = {}", int{msg.kind}, int{msg.grasp.kind});
   }
   const bool names_item = msg.kind != deepbin::grasp_action_t::NO_CANDIDATE;
   return checkCandidate("grasp_action_t.grasp", msg.grasp, limits, names_item);
@@ -216,7 +260,7 @@ std::string validationError(const deepbin::grasp_action_t& msg, const Validation
 std::string validationError(const deepbin::step_result_t& msg, const ValidationLimits& limits) {
   std::string e = checkHeader("step_result_t", msg.worker_id, msg.episode_id, msg.step_index);
   if (!e.empty()) return e;
-  if (msg.action_kind < 0 || msg.action_kind > deepbin::grasp_action_t::NO_CANDIDATE) {
+  if (msg.action_kind < 0 || msg.action_kind > deepbin::grasp_action_t::PUSH) {
     return fmt::format("step_result_t.action_kind = {} is not a known action kind", int{msg.action_kind});
   }
   if (msg.action_kind != deepbin::grasp_action_t::NO_CANDIDATE) {
@@ -282,6 +326,8 @@ deepbin::pile_state_t toMessage(const PileState& state, int worker_id, std::uint
 namespace {
 deepbin::grasp_candidate_t candidateOf(const GraspAction& action, int grasp_index) {
   deepbin::grasp_candidate_t c;
+  const bool push = action.kind == GraspAction::Kind::Push;
+  c.kind = push ? deepbin::grasp_candidate_t::PUSH : deepbin::grasp_candidate_t::GRASP;
   c.item_id = action.item_id;
   c.grasp_index = grasp_index;
   c.x_m = action.x_m;
@@ -289,6 +335,13 @@ deepbin::grasp_candidate_t candidateOf(const GraspAction& action, int grasp_inde
   c.theta_rad = action.theta_rad;
   c.depth_m = action.depth_m;
   c.p_grasp = action.p_grasp;
+  c.orientation[0] = action.gripper_orientation.w();
+  c.orientation[1] = action.gripper_orientation.x();
+  c.orientation[2] = action.gripper_orientation.y();
+  c.orientation[3] = action.gripper_orientation.z();
+  c.opening_m = action.opening_m;
+  for (int k = 0; k < 3; ++k) c.push_direction[k] = push ? action.push_direction[k] : 0.0;
+  c.push_length_m = push ? action.push_length_m : 0.0;
   return c;
 }
 GraspAction actionOf(const deepbin::grasp_candidate_t& c, GraspAction::Kind kind) {
@@ -300,6 +353,12 @@ GraspAction actionOf(const deepbin::grasp_candidate_t& c, GraspAction::Kind kind
   action.theta_rad = c.theta_rad;
   action.depth_m = c.depth_m;
   action.p_grasp = c.p_grasp;
+  action.gripper_orientation = Eigen::Quaterniond(c.orientation[0], c.orientation[1], c.orientation[2], c.orientation[3]);
+  action.opening_m = c.opening_m;
+  if (kind == GraspAction::Kind::Push) {
+    action.push_direction = Eigen::Vector3d(c.push_direction[0], c.push_direction[1], c.push_direction[2]);
+    action.push_length_m = c.push_length_m;
+  }
   return action;
 }
 }  // namespace
@@ -378,7 +437,7 @@ std::vector<PlannedGrasp> fromMessage(const deepbin::grasp_candidates_t& msg, co
   throwIfInvalid(msg, limits);
   std::vector<PlannedGrasp> out;
   for (const deepbin::grasp_candidate_t& c : msg.candidates) {
-    out.push_back({actionOf(c, GraspAction::Kind::Grasp), c.grasp_index});
+    out.push_back({actionOf(c, c.kind == deepbin::grasp_candidate_t::PUSH ? GraspAction::Kind::Push : GraspAction::Kind::Grasp), c.grasp_index});
   }
   return out;
 }

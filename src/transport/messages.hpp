@@ -27,6 +27,9 @@ inline constexpr const char* kStepResultChannel = "DEEPBIN_STEP_RESULT";
 inline constexpr int kMaxItems = 64;       // pile_state_t.num_items, step_result_t id lists
 inline constexpr int kMaxCandidates = 64;  // grasp_candidates_t.num_candidates
 inline constexpr double kQuaternionNormTolerance = 1e-6;
+inline constexpr double kDirectionNormTolerance = 1e-6;  // push_direction: unit length, z = 0
+inline constexpr double kMaxOpening_m = 1.0;             // grasp_candidate_t.opening_m
+inline constexpr double kMaxPushLength_m = 0.5;          // grasp_candidate_t.push_length_m
 
 /// A message that failed decoding or validation; what() names the type, field and value.
 class MessageError : public std::invalid_argument {
@@ -46,7 +49,7 @@ struct MessageHeader {
   int step_index = 0;
 };
 
-/// One planned grasp as carried by grasp_candidates_t (kind is always Grasp).
+/// One planned candidate as carried by grasp_candidates_t (kind Grasp or Push).
 struct PlannedGrasp {
   GraspAction grasp;
   int grasp_index = -1;  // index into the item's grasp list

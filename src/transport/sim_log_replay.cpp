@@ -140,7 +140,7 @@ int replayLog(const std::string& path, const std::optional<std::string>& catalog
       }
       deepbin::SimConfig config = run_config.sim;
       config.items_per_episode = info.items_per_episode;
-      deepbin::PileSim sim(catalog, config);
+      deepbin::PileSim sim(catalog, config, run_config.gripper);
       const tx::ValidationLimits limits{static_cast<int>(catalog.items.size())};
       ++workers;
       std::set<std::int64_t> episode_ids;

@@ -44,7 +44,7 @@ void expectSame(const RunConfig& a, const RunConfig& b) {
   SAME(sim.settle_position_tolerance_m); SAME(sim.settle_angle_tolerance_rad); SAME(sim.settle_min_s);
   SAME(sim.settle_cap_s); SAME(sim.lift_speed_m_s); SAME(sim.lift_height_m); SAME(sim.stuck_penetration_m);
   SAME(sim.gone_z_min_m); SAME(sim.gone_z_max_m); SAME(sim.reward_removed); SAME(sim.reward_fell_out);
-  SAME(sim.max_consecutive_failures); SAME(sim.max_steps); SAME(sim.gamma); SAME(sim.explosion_speed_m_s);
+  SAME(sim.max_actions_without_removal); SAME(sim.max_steps); SAME(sim.gamma); SAME(sim.explosion_speed_m_s);
   SAME(gripper.max_opening_m); SAME(gripper.finger_width_m); SAME(gripper.finger_length_m);
   SAME(gripper.finger_thickness_m); SAME(gripper.palm_width_m); SAME(gripper.palm_depth_m);
   SAME(gripper.palm_height_m);
@@ -84,7 +84,7 @@ RunConfig everyFieldChanged() {
   s.settle_position_tolerance_m = 0.0033; s.settle_angle_tolerance_rad = 0.1 / 3.0; s.settle_min_s = 0.07;
   s.settle_cap_s = 2.5; s.lift_speed_m_s = 0.45; s.lift_height_m = 0.29; s.stuck_penetration_m = 0.0045;
   s.gone_z_min_m = -0.12; s.gone_z_max_m = 0.27; s.reward_removed = 2.0; s.reward_fell_out = -7.5;
-  s.max_consecutive_failures = 12; s.max_steps = 80; s.gamma = 0.95; s.explosion_speed_m_s = 25.0;
+  s.max_actions_without_removal = 12; s.max_steps = 80; s.gamma = 0.95; s.explosion_speed_m_s = 25.0;
   ParallelJawGripper& g = c.gripper;
   g.max_opening_m = 0.06; g.finger_width_m = 0.013; g.finger_length_m = 0.025; g.finger_thickness_m = 0.007;
   g.palm_width_m = 0.08; g.palm_depth_m = 0.021; g.palm_height_m = 0.016;
@@ -182,7 +182,7 @@ TEST(RunConfigErrors, UnknownKeysAndTablesAreNamedWithTheirPlace) {
   EXPECT_EQ(parseError("[sim]\nerp = 0.2\nstepsize = 0.1\n"),
             "run.toml:3:1: [sim] stepsize = 0.1: unknown key (known keys: angular_damping, cfm, crate, drop_height_m, "
             "drop_jitter_m, erp, explosion_speed_m_s, friction_max, friction_min, gamma, gone_z_max_m, gone_z_min_m, "
-            "gravity_m_s2, items_per_episode, lift_height_m, lift_speed_m_s, linear_damping, max_consecutive_failures, "
+            "gravity_m_s2, items_per_episode, lift_height_m, lift_speed_m_s, linear_damping, max_actions_without_removal, "
             "max_contacts_per_pair, max_correcting_velocity_m_s, max_steps, reward_fell_out, reward_removed, "
             "settle_angle_tolerance_rad, settle_cap_s, settle_interval_s, settle_min_s, settle_position_tolerance_m, "
             "solver_iterations, step_s, stuck_penetration_m, surface_layer_m)");

@@ -117,7 +117,7 @@ TEST(Writers, JsonAndCsvAreWrittenAtomicallyWithAllFields) {
   episodes[0].termination = Termination::CrateEmpty;
   episodes[1].episode_id = 1;
   episodes[1].discounted_return = -0.5;
-  episodes[1].termination = Termination::FailedGrasps;
+  episodes[1].termination = Termination::NoRemovalStreak;
   EvaluationInfo info;
   info.policy = "lowest";
   info.seed = 7;

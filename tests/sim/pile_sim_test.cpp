@@ -103,7 +103,7 @@ TEST(PileSim, TenFailedGraspsInARowEndTheEpisodeWithNothingMoved) {
     EXPECT_DOUBLE_EQ(r.reward, 0.0);
   }
   EXPECT_TRUE(r.done);
-  EXPECT_EQ(r.termination, Termination::FailedGrasps);
+  EXPECT_EQ(r.termination, Termination::NoRemovalStreak);
   EXPECT_EQ(sim.state().items.size(), 1u);
 }
 
@@ -121,7 +121,7 @@ TEST(PileSim, NoCandidateEndsTheEpisode) {
 TEST(PileSim, GraspSucceedsWithItsProbability) {
   const Catalog catalog = boxCatalog();
   SimConfig config;
-  config.max_consecutive_failures = 1000;
+  config.max_actions_without_removal = 1000;
   PileSim sim(catalog, config);
   int successes = 0;
   const int trials = 400;

@@ -140,10 +140,10 @@ TEST(Messages, CandidatesRoundTrip) {
 
 TEST(Messages, EnumCodesMatchTheMessageConstants) {
   for (Termination t : {Termination::NotDone, Termination::CrateEmpty, Termination::NoCandidate,
-                        Termination::FailedGrasps, Termination::PhysicsFailure, Termination::StepLimit}) {
+                        Termination::NoRemovalStreak, Termination::PhysicsFailure, Termination::StepLimit}) {
     EXPECT_EQ(terminationFromCode(terminationCode(t)), t);
   }
-  EXPECT_EQ(int{terminationCode(Termination::FailedGrasps)}, int{step_result_t::FAILED_GRASPS});
+  EXPECT_EQ(int{terminationCode(Termination::NoRemovalStreak)}, int{step_result_t::NO_REMOVAL_STREAK});
   EXPECT_EQ(int{actionKindCode(GraspAction::Kind::OracleRemove)}, int{grasp_action_t::ORACLE_REMOVE});
   EXPECT_THROW(terminationFromCode(9), MessageError);
   EXPECT_THROW(actionKindFromCode(-1), MessageError);
