@@ -393,7 +393,7 @@ void AgentCoordinator::decideReady() {
     }
     const Choice& choice = choices[i];
     if (choice.action.kind == GraspAction::Kind::NoCandidate) ++no_candidate_steps_;
-    if (trainer_ && w.episode && choice.action.kind == GraspAction::Kind::Grasp) {
+    if (trainer_ && w.episode && (choice.action.kind == GraspAction::Kind::Grasp || choice.action.kind == GraspAction::Kind::Push)) {
       w.open.emplace();
       w.open->state = state;
       w.open->action = toActionFeatures(choice.action);

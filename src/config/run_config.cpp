@@ -186,6 +186,13 @@ void writeCheck(TableWriter& t, const GripperCheckConfig& c) {
 
 void readPlanner(TableReader& t, PlannerConfig& p) {
   t.read("max_axis_tilt_rad", p.max_axis_tilt_rad);
+  t.read("max_approach_tilt_deg", p.max_approach_tilt_deg);
+  t.read("approach_tilt_levels", p.approach_tilt_levels);
+  t.read("pushes", p.pushes);
+  t.read("push_items", p.push_items);
+  t.read("push_length_m", p.push_length_m);
+  t.read("push_gap_m", p.push_gap_m);
+  t.read("push_height_fraction", p.push_height_fraction);
   t.read("min_candidates", p.min_candidates);
   t.read("fully_searched_items", p.fully_searched_items);
   t.read("sampled_ranks", p.sampled_ranks);
@@ -198,6 +205,13 @@ void readPlanner(TableReader& t, PlannerConfig& p) {
 }
 void writePlanner(TableWriter& t, const PlannerConfig& p) {
   t.write("max_axis_tilt_rad", p.max_axis_tilt_rad);
+  t.write("max_approach_tilt_deg", p.max_approach_tilt_deg);
+  t.write("approach_tilt_levels", p.approach_tilt_levels);
+  t.write("pushes", p.pushes);
+  t.write("push_items", p.push_items);
+  t.write("push_length_m", p.push_length_m);
+  t.write("push_gap_m", p.push_gap_m);
+  t.write("push_height_fraction", p.push_height_fraction);
   t.write("min_candidates", p.min_candidates);
   t.write("fully_searched_items", p.fully_searched_items);
   t.write("sampled_ranks", p.sampled_ranks);

@@ -69,13 +69,26 @@ int chooseGreedyHighest(const PileState& state, const std::vector<GraspAction>& 
 int chooseBaselineCandidate(BaselinePolicy policy, const PileState& state, const std::vector<GraspAction>& candidates,
                             std::mt19937_64& rng) {
   if (candidates.empty()) return -1;
-  switch (policy) {
-    case BaselinePolicy::Random: {
-      std::uniform_int_distribution<int> pick(0, static_cast<int>(candidates.size()) - 1);
-      return pick(rng);
+  if (policy == BaselinePolicy::Random) {
+    std::uniform_int_distribution<int> pick(0, static_cast<int>(candidates.size()) - 1);
+    return pick(rng);
+  }
+  // Greedy and greedy_highest grasp whenever they can; with pushes only, they push the
+  // highest item, its first push in the planner's order (towards the crate centre, then away
+  // from its nearest neighbour): greedy_highest's rule applied to the pushes.
+  std::vector<GraspAction> grasps;
+  std::vector<int> grasp_index;
+  for (std::size_t i = 0; i < candidates.size(); ++i) {
+    if (candidates[i].kind != GraspAction::Kind::Push) {
+      grasps.push_back(candidates[i]);
+      grasp_index.push_back(static_cast<int>(i));
     }
-    case BaselinePolicy::Greedy: return chooseGreedy(candidates);
-    case BaselinePolicy::GreedyHighest: return chooseGreedyHighest(state, candidates);
+  }
+  if (grasps.empty()) return chooseGreedyHighest(state, candidates);
+  switch (policy) {
+    case BaselinePolicy::Random: break;
+    case BaselinePolicy::Greedy: return grasp_index[static_cast<std::size_t>(chooseGreedy(grasps))];
+    case BaselinePolicy::GreedyHighest: return grasp_index[static_cast<std::size_t>(chooseGreedyHighest(state, grasps))];
   }
   throw std::invalid_argument(fmt::format("chooseBaselineCandidate: unknown policy {}", static_cast<int>(policy)));
 }

@@ -19,7 +19,10 @@ const char* toString(BaselinePolicy policy);
 bool isBaselinePolicyName(const std::string& name);
 
 /// Index into `candidates` of the policy's choice, or -1 when there is none.
-/// - Random: uniform over the candidates, one draw from `rng` (none when empty).
+/// - Random: uniform over the candidates (grasps and pushes), one draw from `rng` (none when
+///   empty).
+/// - Greedy and GreedyHighest choose among the grasps as below whenever there is one; with
+///   pushes only, both push the highest item (its first push: ties keep the earlier one).
 /// - Greedy: largest p_grasp; ties by the smaller item id, then the earlier candidate.
 /// - GreedyHighest: the candidate whose item has the largest centre-of-mass z in `state`;
 ///   ties by larger p_grasp, then smaller item id. Throws std::invalid_argument when a

@@ -5,6 +5,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstring>
+#include <limits>
 #include <random>
 #include <sstream>
 #include <stdexcept>
@@ -19,22 +20,32 @@ std::uint64_t bitsOf(double value) {
   return bits;
 }
 
-/// Per-item search bookkeeping within one plan() call.
+/// Per-item search bookkeeping within one plan() call. A "grasp" of the search is one
+/// database grasp with all its gripper poses (top-down, then tilted): trying it checks its
+/// poses in order until one is free.
 struct ItemSearch {
   std::size_t slot = 0;
-  std::vector<std::pair<int, TopDownGrasp>> usable;  // decreasing p_g
-  std::vector<bool> tried;                           // per entry of `usable`
+  std::vector<std::pair<int, PlacedGrasp>> poses;  // usableGrasps: decreasing p_g, grouped by grasp
+  std::vector<std::size_t> group_begin;            // per grasp: its first entry in `poses` (+ end)
+  std::vector<bool> tried;                         // per grasp
+  std::size_t grasps() const { return tried.size(); }
 };
 
-Candidate makeCandidate(const ItemPose& pose, std::size_t slot, int grasp_index, const TopDownGrasp& g, int pass) {
+ItemSearch makeItemSearch(std::size_t slot, std::vector<std::pair<int, PlacedGrasp>> poses) {
+  ItemSearch search;
+  search.slot = slot;
+  search.poses = std::move(poses);
+  for (std::size_t k = 0; k < search.poses.size(); ++k) {
+    if (k == 0 || search.poses[k].first != search.poses[k - 1].first) search.group_begin.push_back(k);
+  }
+  search.tried.assign(search.group_begin.size(), false);
+  search.group_begin.push_back(search.poses.size());
+  return search;
+}
+
+Candidate makeCandidate(const ItemPose& pose, std::size_t slot, int grasp_index, const PlacedGrasp& g, int pass) {
   Candidate c;
-  c.action.kind = GraspAction::Kind::Grasp;
-  c.action.item_id = pose.item_id;
-  c.action.x_m = g.x_m;
-  c.action.y_m = g.y_m;
-  c.action.theta_rad = g.theta_rad;
-  c.action.depth_m = g.depth_m;
-  c.action.p_grasp = g.p_grasp;
+  c.action = toGraspAction(g, pose.item_id);
   c.grasp_index = grasp_index;
   c.slot = static_cast<int>(slot);
   c.search_pass = pass;
@@ -52,6 +63,16 @@ void PlannerConfig::validate() const {
   if (!(max_axis_tilt_rad >= 0.0) || !(max_axis_tilt_rad <= M_PI_2)) {
     fail("max_axis_tilt_rad", max_axis_tilt_rad, "must be in [0, pi/2]");
   }
+  if (!(max_approach_tilt_deg >= 0.0) || !(max_approach_tilt_deg <= 80.0)) {
+    fail("max_approach_tilt_deg", max_approach_tilt_deg, "must be in [0, 80]");
+  }
+  if (approach_tilt_levels < 1 || approach_tilt_levels > 16) fail("approach_tilt_levels", approach_tilt_levels, "must be in 1 .. 16");
+  if (push_items < 0) fail("push_items", push_items, "must be >= 0");
+  if (!(push_length_m > 0.0) || !(push_length_m <= 0.5)) fail("push_length_m", push_length_m, "must be in (0, 0.5]");
+  if (!(push_gap_m >= 0.0) || !(push_gap_m <= 0.05)) fail("push_gap_m", push_gap_m, "must be in [0, 0.05]");
+  if (!(push_height_fraction >= 0.0) || !(push_height_fraction <= 1.0)) {
+    fail("push_height_fraction", push_height_fraction, "must be in [0, 1]");
+  }
   if (min_candidates < 0) fail("min_candidates", min_candidates, "must be >= 0");
   if (fully_searched_items < 0) fail("fully_searched_items", fully_searched_items, "must be >= 0");
   if (unlikely_rounds < 0) fail("unlikely_rounds", unlikely_rounds, "must be >= 0");
@@ -66,6 +87,12 @@ CandidatePlanner::CandidatePlanner(const Catalog& catalog, const GraspDatabase& 
                                    const PlannerConfig& config)
     : database_(database), config_(config), checker_(catalog, gripper, crate, config.check) {
   config_.validate();
+  item_points_.reserve(catalog.items.size());
+  for (const ItemModel& item : catalog.items) {
+    std::vector<Eigen::Vector3d> points;
+    for (const ItemPart& part : item.parts) points.insert(points.end(), part.hull.vertices.begin(), part.hull.vertices.end());
+    item_points_.push_back(std::move(points));
+  }
   if (database_.items.size() != catalog.items.size()) {
     std::ostringstream message;
     message << "CandidatePlanner: grasp database has " << database_.items.size() << " items, catalog has "
@@ -104,12 +131,16 @@ const ItemGrasps& CandidatePlanner::graspsOf(int item_id) const {
   return database_.items[static_cast<std::size_t>(item_id)];
 }
 
-std::vector<std::pair<int, TopDownGrasp>> CandidatePlanner::usableGrasps(const ItemPose& pose) const {
+std::vector<std::pair<int, PlacedGrasp>> CandidatePlanner::usableGrasps(const ItemPose& pose) const {
   const ItemGrasps& item = graspsOf(pose.item_id);
-  std::vector<std::pair<int, TopDownGrasp>> usable;
+  std::vector<std::pair<int, PlacedGrasp>> usable;
   for (std::size_t g = 0; g < item.grasps.size(); ++g) {
     if (auto top_down = toTopDownGrasp(item.grasps[g], pose, config_.max_axis_tilt_rad)) {
       usable.emplace_back(static_cast<int>(g), *top_down);
+    }
+    for (const PlacedGrasp& tilted : tiltedGrasps(item.grasps[g], pose, config_.max_approach_tilt_deg * M_PI / 180.0,
+                                                  config_.approach_tilt_levels, config_.max_axis_tilt_rad)) {
+      usable.emplace_back(static_cast<int>(g), tilted);
     }
   }
   return usable;
@@ -147,25 +178,22 @@ std::vector<Candidate> CandidatePlanner::plan(const PileState& state, SearchMode
   const std::vector<std::size_t> order = slotsByHeight(state);
   std::vector<ItemSearch> items;
   items.reserve(order.size());
-  for (std::size_t slot : order) {
-    ItemSearch search;
-    search.slot = slot;
-    search.usable = usableGrasps(state.items[slot]);
-    search.tried.assign(search.usable.size(), false);
-    items.push_back(std::move(search));
-  }
-  // Checks entry `k` of the item's usable list; on success appends the candidate.
+  for (std::size_t slot : order) items.push_back(makeItemSearch(slot, usableGrasps(state.items[slot])));
+  // Checks grasp `k` of the item (its poses in order); on success appends the candidate.
   auto try_grasp = [&](ItemSearch& item, std::size_t k, int pass) {
     item.tried[k] = true;
-    const auto& [grasp_index, grasp] = item.usable[k];
-    if (!checker_.isFree(item.slot, grasp)) return false;
-    candidates.push_back(makeCandidate(state.items[item.slot], item.slot, grasp_index, grasp, pass));
-    return true;
+    for (std::size_t p = item.group_begin[k]; p < item.group_begin[k + 1]; ++p) {
+      const auto& [grasp_index, grasp] = item.poses[p];
+      if (!checker_.isFree(item.slot, grasp)) continue;
+      candidates.push_back(makeCandidate(state.items[item.slot], item.slot, grasp_index, grasp, pass));
+      return true;
+    }
+    return false;
   };
 
   if (mode == SearchMode::Exhaustive) {
     for (ItemSearch& item : items) {
-      for (std::size_t k = 0; k < item.usable.size(); ++k) {
+      for (std::size_t k = 0; k < item.grasps(); ++k) {
         if (try_grasp(item, k, 0)) break;
       }
     }
@@ -176,10 +204,10 @@ std::vector<Candidate> CandidatePlanner::plan(const PileState& state, SearchMode
       ItemSearch& item = items[rank_in_height];
       bool found = false;
       if (rank_in_height < static_cast<std::size_t>(config_.fully_searched_items)) {
-        for (std::size_t k = 0; k < item.usable.size() && !found; ++k) found = try_grasp(item, k, 1);
+        for (std::size_t k = 0; k < item.grasps() && !found; ++k) found = try_grasp(item, k, 1);
       } else {
         for (int rank : config_.sampled_ranks) {
-          if (static_cast<std::size_t>(rank) >= item.usable.size()) continue;  // no such grasp
+          if (static_cast<std::size_t>(rank) >= item.grasps()) continue;  // no such grasp
           if (item.tried[static_cast<std::size_t>(rank)]) continue;            // repeated rank
           if ((found = try_grasp(item, static_cast<std::size_t>(rank), 1))) break;
         }
@@ -201,7 +229,7 @@ std::vector<Candidate> CandidatePlanner::plan(const PileState& state, SearchMode
           break;
         }
         std::vector<std::size_t> untried;
-        for (std::size_t k = 0; k < item->usable.size(); ++k) {
+        for (std::size_t k = 0; k < item->grasps(); ++k) {
           if (!item->tried[k]) untried.push_back(k);
         }
         if (untried.empty()) continue;  // nothing left to draw: the item leaves the list
@@ -211,10 +239,108 @@ std::vector<Candidate> CandidatePlanner::plan(const PileState& state, SearchMode
       unlikely.swap(still_unlikely);
     }
   }
-  local.grasps_checked = checker_.graspChecks() - checks_before;
+  if (config_.pushes) {
+    std::vector<Candidate> pushes = planPushes(state, local);
+    candidates.insert(candidates.end(), pushes.begin(), pushes.end());
+  }
+  local.grasps_checked = checker_.graspChecks() - checks_before - local.pushes_checked;
   local.narrowphase_queries = checker_.narrowphaseQueries() - queries_before;
   if (stats) *stats = local;
   return candidates;
+}
+
+std::vector<PushPose> CandidatePlanner::proposedPushes(const PileState& state, std::size_t slot) const {
+  const ItemPose& pose = state.items.at(slot);
+  const std::vector<Eigen::Vector3d>& local_points = item_points_.at(static_cast<std::size_t>(pose.item_id));
+  const Eigen::Quaterniond q = pose.orientation.normalized();
+  auto world_points = [&](const ItemPose& p) {
+    const Eigen::Quaterniond pq = p.orientation.normalized();
+    std::vector<Eigen::Vector3d> out;
+    for (const Eigen::Vector3d& v : item_points_.at(static_cast<std::size_t>(p.item_id))) out.push_back(p.position_m + pq * v);
+    return out;
+  };
+  std::vector<Eigen::Vector3d> points;
+  points.reserve(local_points.size());
+  Eigen::AlignedBox3d box;
+  for (const Eigen::Vector3d& v : local_points) {
+    points.push_back(pose.position_m + q * v);
+    box.extend(points.back());
+  }
+  if (points.empty()) return {};
+  const Eigen::Vector2d centre = pose.position_m.head<2>();
+  std::vector<Eigen::Vector3d> directions;
+  if (centre.norm() > 0.01) directions.push_back(Eigen::Vector3d(-centre.x(), -centre.y(), 0.0).normalized());
+  // The nearest neighbour (by centre distance) whose bounds touch the item's, 5 mm apart at most.
+  double nearest = std::numeric_limits<double>::infinity();
+  Eigen::Vector2d away = Eigen::Vector2d::Zero();
+  const Eigen::AlignedBox3d reach(box.min() - Eigen::Vector3d::Constant(0.005), box.max() + Eigen::Vector3d::Constant(0.005));
+  for (std::size_t other = 0; other < state.items.size(); ++other) {
+    if (other == slot) continue;
+    Eigen::AlignedBox3d other_box;
+    for (const Eigen::Vector3d& p : world_points(state.items[other])) other_box.extend(p);
+    if (!reach.intersects(other_box)) continue;
+    const Eigen::Vector2d d = centre - state.items[other].position_m.head<2>();
+    if (d.norm() > 1e-6 && d.norm() < nearest) {
+      nearest = d.norm();
+      away = d / d.norm();
+    }
+  }
+  if (std::isfinite(nearest)) {
+    const Eigen::Vector3d dir(away.x(), away.y(), 0.0);
+    if (directions.empty() || directions.front().dot(dir) < std::cos(M_PI / 8)) directions.push_back(dir);
+  }
+
+  const ParallelJawGripper& gripper = checker_.gripper();
+  const double tip_z = std::max(0.003, box.min().z() + config_.push_height_fraction * (box.max().z() - box.min().z()));
+  // How far behind the fingertip centre the gripper reaches at the item's heights.
+  double half_back = 0.5 * gripper.finger_width_m;
+  if (box.max().z() > tip_z + gripper.finger_length_m) half_back = std::max(half_back, 0.5 * gripper.palm_depth_m);
+  if (gripper.hasWrist() && box.max().z() > tip_z + gripper.finger_length_m + gripper.palm_height_m) {
+    half_back = std::max(half_back, 0.5 * gripper.wrist_diameter_m);
+  }
+  std::vector<PushPose> pushes;
+  for (const Eigen::Vector3d& dir : directions) {
+    double back = 0.0;  // the item's extent behind its centre, against the push
+    for (const Eigen::Vector3d& p : points) back = std::max(back, -(p - pose.position_m).head<2>().dot(dir.head<2>()));
+    PushPose push;
+    push.direction = dir;
+    push.length_m = config_.push_length_m;
+    const Eigen::Vector2d start = centre - (back + config_.push_gap_m + half_back) * dir.head<2>();
+    push.tip_start_m = Eigen::Vector3d(start.x(), start.y(), tip_z);
+    pushes.push_back(push);
+  }
+  return pushes;
+}
+
+std::vector<Candidate> CandidatePlanner::planPushes(const PileState& state, PlanStats& stats) {
+  std::vector<Candidate> out;
+  const std::vector<std::size_t> order = slotsByHeight(state);
+  const std::size_t count = std::min(order.size(), static_cast<std::size_t>(config_.push_items));
+  for (std::size_t r = 0; r < count; ++r) {
+    const std::size_t slot = order[r];
+    for (const PushPose& push : proposedPushes(state, slot)) {
+      ++stats.pushes_checked;
+      if (checker_.checkPush(push) != GraspBlock::Free) continue;
+      Candidate c;
+      c.action.kind = GraspAction::Kind::Push;
+      c.action.item_id = state.items[slot].item_id;
+      c.action.x_m = push.tip_start_m.x();
+      c.action.y_m = push.tip_start_m.y();
+      c.action.depth_m = push.tip_start_m.z();
+      const Eigen::Matrix3d rotation = push.rotation();
+      c.action.theta_rad = wrapJawAngle(std::atan2(rotation(1, 0), rotation(0, 0)));
+      c.action.gripper_orientation = Eigen::Quaterniond(rotation).normalized();
+      c.action.opening_m = 0.0;
+      c.action.p_grasp = 0.0;
+      c.action.push_direction = push.direction;
+      c.action.push_length_m = push.length_m;
+      c.grasp_index = -1;
+      c.slot = static_cast<int>(slot);
+      c.search_pass = 3;
+      out.push_back(c);
+    }
+  }
+  return out;
 }
 
 }  // namespace deepbin

@@ -1,14 +1,17 @@
-// Collision-free top-down grasp candidates for a pile state: the multi-pass search of seed
-// §3.3.2 (heuristic) and an exhaustive search to measure what the heuristic misses.
+// Collision-free candidates for a pile state: grasps (top-down or tilted) by the multi-pass
+// search of seed §3.3.2 (heuristic) or an exhaustive search that measures what the heuristic
+// misses, then pushes of the top items.
 // Pipeline of plan(): place the pile -> order items by height -> first pass (top items fully,
-// others at ranks 1/11/22) -> while too few: random rounds over the "unlikely" list.
+// others at ranks 1/11/22) -> while too few: random rounds over the "unlikely" list -> pushes.
 #pragma once
 
 #include "catalog/catalog.hpp"
 #include "graspdb/grasp.hpp"
 #include "gripper/gripper.hpp"
 #include "planner/gripper_collision.hpp"
-#include "planner/top_down_grasp.hpp"
+#include "planner/grasp_pose.hpp"
+
+#include <Eigen/Geometry>
 #include "sim/pile_sim.hpp"
 
 #include <cstdint>
@@ -22,6 +25,18 @@ struct PlannerConfig {
   /// this angle; with mu = 0.5 (friction cone half-angle 26.6 deg) a contact whose normal lies
   /// along the axis stays well inside its cone, leaving margin for the grasp's own normal offset.
   double max_axis_tilt_rad = 15.0 * 3.14159265358979323846 / 180.0;
+  /// Tilted approaches: the approach axis may lie up to this far from straight down, turned
+  /// about the jaw axis (grasp_pose.hpp, tiltedGrasps) [deg]; 0 = top-down only, the seed's
+  /// action space.
+  double max_approach_tilt_deg = 0.0;
+  int approach_tilt_levels = 2;          // tilts tried per grasp: k/levels of the maximum, both sides
+  /// Pushes: for the `push_items` highest items, the closed gripper from the item's wall side
+  /// towards the crate centre, and from its nearest neighbour away from it, `push_length_m`.
+  bool pushes = false;
+  int push_items = 3;
+  double push_length_m = 0.05;
+  double push_gap_m = 0.005;             // start this far from the item's extent along the push
+  double push_height_fraction = 0.3;     // fingertips at this fraction of the item's height
   /// Return after the first pass when at least this many candidates were found; else search
   /// the unlikely list. 5 = half of a 10-item pile: enough choice for the learner's max over
   /// candidates while keeping the random rounds short.
@@ -38,12 +53,12 @@ struct PlannerConfig {
 
 enum class SearchMode { Heuristic, Exhaustive };
 
-/// One collision-free grasp of one item, ready to be executed.
+/// One collision-free grasp of one item, or one push, ready to be executed.
 struct Candidate {
-  GraspAction action;        // kind Grasp; item_id, x, y, theta, depth, p_grasp
-  int grasp_index = -1;      // index into the item's ItemGrasps::grasps
+  GraspAction action;        // kind Grasp (item_id, pose, opening, p_grasp) or Push
+  int grasp_index = -1;      // index into the item's ItemGrasps::grasps (-1: a push)
   int slot = -1;             // index into PileState::items
-  int search_pass = 0;       // 1: first pass, 2: unlikely rounds, 0: exhaustive
+  int search_pass = 0;       // 1: first pass, 2: unlikely rounds, 0: exhaustive, 3: push
 };
 
 struct PlanStats {
@@ -51,6 +66,7 @@ struct PlanStats {
   std::uint64_t narrowphase_queries = 0;   // FCL narrowphase calls inside those checks
   int unlikely_after_first_pass = 0;       // items on the unlikely list after the first pass
   int unlikely_rounds_run = 0;
+  std::uint64_t pushes_checked = 0;        // push checks run
 };
 
 /// Plans candidates for pile states. Builds the collision model of every catalog item once;
@@ -69,9 +85,14 @@ class CandidatePlanner {
   /// outside the catalog or a non-finite pose.
   std::vector<Candidate> plan(const PileState& state, SearchMode mode, PlanStats* stats = nullptr);
 
-  /// Indices (into the item's grasp list, decreasing p_g) of the grasps usable top-down for
-  /// the item in `pose`, with their 4-DOF form.
-  std::vector<std::pair<int, TopDownGrasp>> usableGrasps(const ItemPose& pose) const;
+  /// Indices (into the item's grasp list, decreasing p_g) of the grasps usable for the item
+  /// in `pose`, each with its gripper poses: the top-down one (when the jaw axis is nearly
+  /// horizontal), then the tilted ones by increasing tilt; grouped by grasp.
+  std::vector<std::pair<int, PlacedGrasp>> usableGrasps(const ItemPose& pose) const;
+  /// The pushes proposed for the item in `slot` of the state last planned (or placed with
+  /// checker().setState), before their check: towards the crate centre, then away from the
+  /// nearest neighbour (each when defined).
+  std::vector<PushPose> proposedPushes(const PileState& state, std::size_t slot) const;
 
   /// Slots of `state` ordered by decreasing centre-of-mass height (ties: lower slot first).
   static std::vector<std::size_t> slotsByHeight(const PileState& state);
@@ -84,7 +105,10 @@ class CandidatePlanner {
  private:
   const ItemGrasps& graspsOf(int item_id) const;
 
+  std::vector<Candidate> planPushes(const PileState& state, PlanStats& stats);
+
   GraspDatabase database_;
+  std::vector<std::vector<Eigen::Vector3d>> item_points_;  // hull vertices per catalog item, item frame
   PlannerConfig config_;
   GripperCollisionChecker checker_;
 };

@@ -9,6 +9,7 @@
 #include <fcl/broadphase/broadphase_dynamic_AABB_tree.h>
 #include <fcl/geometry/bvh/BVH_model.h>
 #include <fcl/geometry/shape/box.h>
+#include <fcl/geometry/shape/cylinder.h>
 #include <fcl/math/bv/OBB.h>
 #include <fcl/narrowphase/collision.h>
 #include <fcl/narrowphase/collision_object.h>
@@ -110,31 +111,58 @@ const char* toString(GraspBlock block) {
     case GraspBlock::ApproachHitsTarget: return "approach hits the target item";
     case GraspBlock::ClosingHitsOther: return "closing jaws hit another item";
     case GraspBlock::ClosingHitsWall: return "closing jaws hit the crate";
+    case GraspBlock::WristHitsOther: return "wrist hits an item";
+    case GraspBlock::WristHitsWall: return "wrist hits the crate";
+    case GraspBlock::PushPathHitsWall: return "push path hits the crate";
   }
   return "unknown";
 }
 
 GripperSweepBoxes gripperSweepBoxes(const ParallelJawGripper& gripper, const GripperCheckConfig& config,
-                                    const TopDownGrasp& grasp, double sweep_top_tip_z_m, double approach_opening_m) {
-  const double tip_z = grasp.depth_m - config.fingertip_below_center_m;
-  const double rise = sweep_top_tip_z_m - tip_z;
-  if (!(rise >= 0.0) || !std::isfinite(rise)) {
+                                    const PlacedGrasp& grasp, double sweep_top_tip_z_m, double approach_opening_m) {
+  const Eigen::Vector3d x_axis = grasp.rotation.col(0), y_axis = grasp.rotation.col(1), z_axis = grasp.rotation.col(2);
+  if (!(z_axis.z() > 1e-6)) {
     std::ostringstream message;
-    message << "gripperSweepBoxes: sweep top (fingertips at z = " << sweep_top_tip_z_m
-            << " m) is below the grasp's fingertips (z = " << tip_z << " m)";
+    message << "gripperSweepBoxes: the approach axis (" << z_axis.transpose() << ") does not point up";
     throw std::invalid_argument(message.str());
   }
   const double opening = approach_opening_m < 0.0
                              ? GripperCollisionChecker::pregraspOpening(gripper, config, grasp.closing_width_m)
                              : std::clamp(approach_opening_m, 0.0, gripper.max_opening_m);
+  const Eigen::Vector3d centre(grasp.x_m, grasp.y_m, grasp.depth_m);
+  const Eigen::Vector3d tip = centre - config.fingertip_below_center_m * z_axis;
+  // The fingertips' lowest corner below the tip centre (0 for a vertical gripper): it, not the
+  // centre, must start above the sweep top.
+  const double half_x = 0.5 * opening + gripper.finger_thickness_m, half_y = 0.5 * gripper.finger_width_m;
+  const double lowest_z = tip.z() - std::abs(x_axis.z()) * half_x - std::abs(y_axis.z()) * half_y;
+  const double rise = (sweep_top_tip_z_m - lowest_z) / z_axis.z();
+  if (!(rise >= 0.0) || !std::isfinite(rise)) {
+    std::ostringstream message;
+    message << "gripperSweepBoxes: sweep top (z = " << sweep_top_tip_z_m
+            << " m) is below the grasp's fingertips (z = " << lowest_z << " m)";
+    throw std::invalid_argument(message.str());
+  }
   const auto open = gripper.collisionBoxes(opening);
   const auto closed = gripper.collisionBoxes(std::clamp(grasp.closing_width_m, 0.0, gripper.max_opening_m));
   GripperSweepBoxes out;
   for (int b = 0; b < 3; ++b) sweepUp(open[b], rise, out.approach_center_m[b], out.approach_size_m[b]);
   for (int f = 0; f < 2; ++f) sweepAlongX(open[f], closed[f], out.closing_center_m[f], out.closing_size_m[f]);
-  out.gripper_to_crate = Eigen::Translation3d(grasp.x_m, grasp.y_m, tip_z) *
-                         Eigen::AngleAxisd(grasp.theta_rad, Eigen::Vector3d::UnitZ());
+  if (gripper.hasWrist()) {
+    out.wrist_radius_m = 0.5 * gripper.wrist_diameter_m;
+    out.wrist_length_m = gripper.wrist_length_m + rise;
+    out.wrist_center_m = gripper.wristCenter() + Eigen::Vector3d(0.0, 0.0, 0.5 * rise);
+  }
+  out.gripper_to_crate.linear() = grasp.rotation;
+  out.gripper_to_crate.translation() = tip;
   return out;
+}
+
+Eigen::Matrix3d PushPose::rotation() const {
+  Eigen::Matrix3d r;
+  r.col(0) = Eigen::Vector3d(-direction.y(), direction.x(), 0.0);
+  r.col(1) = -direction;
+  r.col(2) = Eigen::Vector3d::UnitZ();
+  return r;
 }
 
 struct GripperCollisionChecker::Impl {
@@ -146,9 +174,11 @@ struct GripperCollisionChecker::Impl {
   fcl::DynamicAABBTreeCollisionManagerd manager;
   double sweep_top_tip_z_m = 0.0;
   bool has_state = false;
-  // Gripper sweep boxes, resized per query (3 approach, 2 closing).
+  // Gripper sweep boxes, resized per query (3 approach, 2 closing), and the wrist cylinder.
   std::array<std::shared_ptr<fcl::Boxd>, 5> boxes;
   std::array<std::unique_ptr<fcl::CollisionObjectd>, 5> box_objects;
+  std::shared_ptr<fcl::Cylinderd> wrist;
+  std::unique_ptr<fcl::CollisionObjectd> wrist_object;
   fcl::CollisionRequestd request{1, false};
   fcl::CollisionResultd result;
 };
@@ -225,6 +255,9 @@ GripperCollisionChecker::GripperCollisionChecker(const Catalog& catalog, const P
     impl_->box_objects[b] = std::make_unique<fcl::CollisionObjectd>(impl_->boxes[b]);
     impl_->box_objects[b]->setUserData(nullptr);
   }
+  impl_->wrist = std::make_shared<fcl::Cylinderd>(0.01, 0.01);
+  impl_->wrist_object = std::make_unique<fcl::CollisionObjectd>(impl_->wrist);
+  impl_->wrist_object->setUserData(nullptr);
 }
 
 GripperCollisionChecker::~GripperCollisionChecker() = default;
@@ -280,7 +313,7 @@ void GripperCollisionChecker::setState(const PileState& state) {
 
 double GripperCollisionChecker::sweepTopTipZ() const { return impl_->sweep_top_tip_z_m; }
 
-GraspBlock GripperCollisionChecker::check(std::size_t target_slot, const TopDownGrasp& grasp) {
+GraspBlock GripperCollisionChecker::check(std::size_t target_slot, const PlacedGrasp& grasp) {
   Impl& impl = *impl_;
   if (!impl.has_state) throw std::logic_error("GripperCollisionChecker::check called before setState");
   if (target_slot >= impl.slot_objects.size()) {
@@ -291,7 +324,7 @@ GraspBlock GripperCollisionChecker::check(std::size_t target_slot, const TopDown
   }
   ++grasp_checks_;
   if (grasp.closing_width_m > gripper_.max_opening_m) return GraspBlock::TooWide;
-  const double tip_z = grasp.depth_m - config_.fingertip_below_center_m;
+  const double tip_z = grasp.depth_m - config_.fingertip_below_center_m * grasp.rotation(2, 2);
   // Full sweep from above the rim / pile, or (approach_distance_m) only the last stretch of it.
   const double sweep_top = std::max(tip_z, std::min(impl.sweep_top_tip_z_m, tip_z + config_.approach_distance_m));
   const double preshaped = pregraspOpening(gripper_, config_, grasp.closing_width_m);
@@ -304,50 +337,137 @@ GraspBlock GripperCollisionChecker::check(std::size_t target_slot, const TopDown
   return fully_open == GraspBlock::Free ? GraspBlock::Free : first;
 }
 
-GraspBlock GripperCollisionChecker::checkAtOpening(std::size_t target_slot, const TopDownGrasp& grasp,
+fcl::CollisionObjectd* GripperCollisionChecker::placeBox(std::size_t b, const Eigen::Isometry3d& gripper_to_crate,
+                                                         const Eigen::Vector3d& center, const Eigen::Vector3d& size) {
+  Impl& impl = *impl_;
+  fcl::Boxd& box = *impl.boxes[b];
+  box.side = size;
+  box.computeLocalAABB();
+  fcl::Transform3d tf = gripper_to_crate;
+  tf.translation() += gripper_to_crate.linear() * center;
+  impl.box_objects[b]->setTransform(tf);
+  impl.box_objects[b]->computeAABB();
+  return impl.box_objects[b].get();
+}
+
+fcl::CollisionObjectd* GripperCollisionChecker::placeWrist(const Eigen::Isometry3d& gripper_to_crate,
+                                                           const Eigen::Vector3d& center, double radius, double length) {
+  Impl& impl = *impl_;
+  impl.wrist->radius = radius;
+  impl.wrist->lz = length;
+  impl.wrist->computeLocalAABB();
+  fcl::Transform3d tf = gripper_to_crate;
+  tf.translation() += gripper_to_crate.linear() * center;
+  impl.wrist_object->setTransform(tf);
+  impl.wrist_object->computeAABB();
+  return impl.wrist_object.get();
+}
+
+GraspBlock GripperCollisionChecker::againstPile(fcl::CollisionObjectd* object, std::intptr_t ignored_tag, GraspBlock other,
+                                                GraspBlock wall) {
+  Impl& impl = *impl_;
+  BroadphaseQuery query{&impl.request, &impl.result, ignored_tag};
+  impl.manager.collide(object, &query, &onBroadphasePair);
+  narrowphase_queries_ += query.narrowphase_queries;
+  if (query.hit_tag == std::numeric_limits<std::intptr_t>::min()) return GraspBlock::Free;
+  return query.hit_tag == kWallTag ? wall : other;
+}
+
+GraspBlock GripperCollisionChecker::checkAtOpening(std::size_t target_slot, const PlacedGrasp& grasp,
                                                    const GripperSweepBoxes& sweep) {
   Impl& impl = *impl_;
-
-  auto place = [&](std::size_t b, const Eigen::Vector3d& center, const Eigen::Vector3d& size) {
-    fcl::Boxd& box = *impl.boxes[b];
-    box.side = size;
-    box.computeLocalAABB();
-    fcl::Transform3d tf = sweep.gripper_to_crate;
-    tf.translation() += sweep.gripper_to_crate.linear() * center;
-    impl.box_objects[b]->setTransform(tf);
-    impl.box_objects[b]->computeAABB();
-    return impl.box_objects[b].get();
-  };
+  (void)grasp;
   const std::intptr_t target_tag = slotTag(target_slot);
-  auto against_pile = [&](fcl::CollisionObjectd* box_object, GraspBlock other, GraspBlock wall) {
-    BroadphaseQuery query{&impl.request, &impl.result, target_tag};
-    impl.manager.collide(box_object, &query, &onBroadphasePair);
-    narrowphase_queries_ += query.narrowphase_queries;
-    if (query.hit_tag == std::numeric_limits<std::intptr_t>::min()) return GraspBlock::Free;
-    return query.hit_tag == kWallTag ? wall : other;
+  fcl::CollisionObjectd* target = impl.slot_objects[target_slot];
+  auto hits_target = [&](fcl::CollisionObjectd* object) {
+    if (!object->getAABB().overlap(target->getAABB())) return false;
+    impl.result.clear();
+    ++narrowphase_queries_;
+    fcl::collide(object, target, impl.request, impl.result);
+    return impl.result.isCollision();
   };
 
   // 1. The open gripper swept down: against the pile (minus the target) and the crate.
   std::array<fcl::CollisionObjectd*, 3> approach{};
   for (std::size_t b = 0; b < 3; ++b) {
-    approach[b] = place(b, sweep.approach_center_m[b], sweep.approach_size_m[b]);
-    const GraspBlock block = against_pile(approach[b], GraspBlock::ApproachHitsOther, GraspBlock::ApproachHitsWall);
+    approach[b] = placeBox(b, sweep.gripper_to_crate, sweep.approach_center_m[b], sweep.approach_size_m[b]);
+    const GraspBlock block = againstPile(approach[b], target_tag, GraspBlock::ApproachHitsOther, GraspBlock::ApproachHitsWall);
     if (block != GraspBlock::Free) return block;
   }
   // 2. The open gripper must come down beside the target, not through it.
-  fcl::CollisionObjectd* target = impl.slot_objects[target_slot];
   for (std::size_t b = 0; b < 3; ++b) {
-    if (!approach[b]->getAABB().overlap(target->getAABB())) continue;
-    impl.result.clear();
-    ++narrowphase_queries_;
-    fcl::collide(approach[b], target, impl.request, impl.result);
-    if (impl.result.isCollision()) return GraspBlock::ApproachHitsTarget;
+    if (hits_target(approach[b])) return GraspBlock::ApproachHitsTarget;
   }
-  // 3. The closing fingers, from open to the contact width: against the pile and the crate.
-  for (std::size_t f = 0; f < 2; ++f) {
-    fcl::CollisionObjectd* finger = place(3 + f, sweep.closing_center_m[f], sweep.closing_size_m[f]);
-    const GraspBlock block = against_pile(finger, GraspBlock::ClosingHitsOther, GraspBlock::ClosingHitsWall);
+  // 3. The wrist stub above the palm, swept the same way: against everything.
+  if (sweep.wrist_length_m > 0.0) {
+    fcl::CollisionObjectd* wrist =
+        placeWrist(sweep.gripper_to_crate, sweep.wrist_center_m, sweep.wrist_radius_m, sweep.wrist_length_m);
+    const GraspBlock block = againstPile(wrist, target_tag, GraspBlock::WristHitsOther, GraspBlock::WristHitsWall);
     if (block != GraspBlock::Free) return block;
+    if (hits_target(wrist)) return GraspBlock::WristHitsOther;
+  }
+  // 4. The closing fingers, from open to the contact width: against the pile and the crate.
+  for (std::size_t f = 0; f < 2; ++f) {
+    fcl::CollisionObjectd* finger = placeBox(3 + f, sweep.gripper_to_crate, sweep.closing_center_m[f], sweep.closing_size_m[f]);
+    const GraspBlock block = againstPile(finger, target_tag, GraspBlock::ClosingHitsOther, GraspBlock::ClosingHitsWall);
+    if (block != GraspBlock::Free) return block;
+  }
+  return GraspBlock::Free;
+}
+
+GraspBlock GripperCollisionChecker::checkPush(const PushPose& push) {
+  Impl& impl = *impl_;
+  if (!impl.has_state) throw std::logic_error("GripperCollisionChecker::checkPush called before setState");
+  if (!push.tip_start_m.allFinite() || !push.direction.allFinite() || std::abs(push.direction.norm() - 1.0) > 1e-9 ||
+      push.direction.z() != 0.0 || !(push.length_m > 0.0)) {
+    std::ostringstream message;
+    message << "GripperCollisionChecker::checkPush: bad push (start " << push.tip_start_m.transpose() << ", direction "
+            << push.direction.transpose() << ", length " << push.length_m << ")";
+    throw std::invalid_argument(message.str());
+  }
+  ++grasp_checks_;
+  constexpr std::intptr_t kNoTag = std::numeric_limits<std::intptr_t>::min() + 1;
+  Eigen::Isometry3d pose = Eigen::Isometry3d::Identity();
+  pose.linear() = push.rotation();
+  pose.translation() = push.tip_start_m;
+  const auto closed = gripper_.collisionBoxes(0.0);
+  const double rise = std::max(0.0, impl.sweep_top_tip_z_m - push.tip_start_m.z());
+  // 1. Lowered straight down to the start: against everything, the pushed item included.
+  for (std::size_t b = 0; b < 3; ++b) {
+    Eigen::Vector3d center, size;
+    sweepUp(closed[b], rise, center, size);
+    const GraspBlock block =
+        againstPile(placeBox(b, pose, center, size), kNoTag, GraspBlock::ApproachHitsOther, GraspBlock::ApproachHitsWall);
+    if (block != GraspBlock::Free) return block;
+  }
+  if (gripper_.hasWrist()) {
+    const Eigen::Vector3d center = gripper_.wristCenter() + Eigen::Vector3d(0.0, 0.0, 0.5 * rise);
+    const GraspBlock block = againstPile(placeWrist(pose, center, 0.5 * gripper_.wrist_diameter_m, gripper_.wrist_length_m + rise),
+                                         kNoTag, GraspBlock::WristHitsOther, GraspBlock::WristHitsWall);
+    if (block != GraspBlock::Free) return block;
+  }
+  // 2. The path: the closed gripper swept along the push (gripper -y) against the crate only.
+  auto hits_crate = [&](fcl::CollisionObjectd* object) {
+    if (!config_.check_crate) return false;
+    for (const auto& slab : impl.crate_objects) {
+      if (!object->getAABB().overlap(slab->getAABB())) continue;
+      impl.result.clear();
+      ++narrowphase_queries_;
+      fcl::collide(object, slab.get(), impl.request, impl.result);
+      if (impl.result.isCollision()) return true;
+    }
+    return false;
+  };
+  for (std::size_t b = 0; b < 3; ++b) {
+    const Eigen::Vector3d center = closed[b].center_m - Eigen::Vector3d(0.0, 0.5 * push.length_m, 0.0);
+    const Eigen::Vector3d size = closed[b].size_m + Eigen::Vector3d(0.0, push.length_m, 0.0);
+    if (hits_crate(placeBox(b, pose, center, size))) return GraspBlock::PushPathHitsWall;
+  }
+  if (gripper_.hasWrist()) {
+    // The wrist's path as its bounding box swept along the push.
+    const Eigen::Vector3d center = gripper_.wristCenter() - Eigen::Vector3d(0.0, 0.5 * push.length_m, 0.0);
+    const Eigen::Vector3d size(gripper_.wrist_diameter_m, gripper_.wrist_diameter_m + push.length_m, gripper_.wrist_length_m);
+    if (hits_crate(placeBox(3, pose, center, size))) return GraspBlock::PushPathHitsWall;
   }
   return GraspBlock::Free;
 }

@@ -1,16 +1,23 @@
-// FCL collision check of a top-down parallel-jaw grasp in a pile: the open gripper swept
-// from above the crate rim (and the pile) down to the grasp depth, then the closing jaws.
+// FCL collision check of a parallel-jaw grasp in a pile: the open gripper (fingers, palm and
+// wrist stub) swept along its approach axis, top-down or tilted, from above the crate rim
+// (and the pile) to the grasp, then the closing jaws; and of a push: the closed gripper
+// lowered to the start beside an item, then its path along the push against the crate.
 #pragma once
 
 #include "catalog/catalog.hpp"
 #include "gripper/gripper.hpp"
-#include "planner/top_down_grasp.hpp"
+#include "planner/grasp_pose.hpp"
 #include "sim/pile_sim.hpp"
 
 #include <array>
 #include <cstdint>
 #include <limits>
 #include <memory>
+
+namespace fcl {
+template <typename S> class CollisionObject;
+using CollisionObjectd = CollisionObject<double>;
+}  // namespace fcl
 
 namespace deepbin {
 
@@ -50,26 +57,40 @@ struct GripperCheckConfig {
 
 /// Which part of the check failed first (Free when none did).
 enum class GraspBlock { Free, TooWide, ApproachHitsOther, ApproachHitsWall, ApproachHitsTarget, ClosingHitsOther,
-                        ClosingHitsWall };
+                        ClosingHitsWall, WristHitsOther, WristHitsWall, PushPathHitsWall };
 const char* toString(GraspBlock block);
 
-/// The three stages of a grasp check as world-frame boxes (crate frame), for tests and
-/// rendering: the open gripper's vertical sweep (finger, finger, palm) at the pre-grasp
-/// opening, the closing sweep of each finger (finger at -x, finger at +x) from there to the
-/// contact width.
+/// The stages of a grasp check as gripper-frame volumes, for tests and rendering: the open
+/// gripper's sweep along its approach axis (finger, finger, palm) at the pre-grasp opening,
+/// the wrist stub's sweep (a cylinder along z; length 0 when the gripper has none), the
+/// closing sweep of each finger (finger at -x, finger at +x) from there to the contact width.
 struct GripperSweepBoxes {
   std::array<Eigen::Vector3d, 3> approach_center_m, approach_size_m;  // in the gripper frame's axes
   std::array<Eigen::Vector3d, 2> closing_center_m, closing_size_m;
-  Eigen::Isometry3d gripper_to_crate = Eigen::Isometry3d::Identity();  // rotation about z + translation
+  Eigen::Vector3d wrist_center_m = Eigen::Vector3d::Zero();
+  double wrist_radius_m = 0.0, wrist_length_m = 0.0;
+  Eigen::Isometry3d gripper_to_crate = Eigen::Isometry3d::Identity();  // fingertip centre and orientation
 };
 
-/// Boxes (in the gripper frame, plus the gripper's pose in the crate frame) of a grasp
-/// whose fingertips descend from `sweep_top_tip_z_m` to the grasp, the fingers opened to
+/// Volumes (in the gripper frame, plus the gripper's pose in the crate frame) of a grasp
+/// approached along its gripper z axis from where the gripper's lowest point is at
+/// `sweep_top_tip_z_m` (top-down: the fingertips) to the grasp, the fingers opened to
 /// `approach_opening_m` (negative: GripperCollisionChecker::pregraspOpening). Throws
-/// std::invalid_argument when the sweep top is below the fingertips.
+/// std::invalid_argument when the sweep top is below that point or the approach axis does
+/// not point up.
 GripperSweepBoxes gripperSweepBoxes(const ParallelJawGripper& gripper, const GripperCheckConfig& config,
-                                    const TopDownGrasp& grasp, double sweep_top_tip_z_m,
+                                    const PlacedGrasp& grasp, double sweep_top_tip_z_m,
                                     double approach_opening_m = -1.0);
+
+/// A push of the closed gripper, checked by GripperCollisionChecker::checkPush.
+struct PushPose {
+  Eigen::Vector3d tip_start_m = Eigen::Vector3d::Zero();  // fingertip centre at the start
+  Eigen::Vector3d direction = Eigen::Vector3d::UnitX();   // horizontal unit vector
+  double length_m = 0.05;
+  /// World from gripper frame: vertical approach, jaw axis x perpendicular to the push,
+  /// gripper y = -direction.
+  Eigen::Matrix3d rotation() const;
+};
 
 /// Collision world of one pile. Builds one OBB BVH per catalog item (the triangulated
 /// hulls of all its parts, item frame) once; setState() places the items and rebuilds the
@@ -94,11 +115,16 @@ class GripperCollisionChecker {
   /// crate slabs (floor and walls) and the target itself; the closing fingers against the
   /// other items and the crate slabs. At the pre-shaped opening, then (retry_fully_open)
   /// fully open; the block reported is the pre-shaped one's.
-  GraspBlock check(std::size_t target_slot, const TopDownGrasp& grasp);
+  GraspBlock check(std::size_t target_slot, const PlacedGrasp& grasp);
   /// The opening of the fingers during the approach for a grasp of `closing_width_m` [m].
   static double pregraspOpening(const ParallelJawGripper& gripper, const GripperCheckConfig& config,
                                 double closing_width_m);
-  bool isFree(std::size_t target_slot, const TopDownGrasp& grasp) { return check(target_slot, grasp) == GraspBlock::Free; }
+  bool isFree(std::size_t target_slot, const PlacedGrasp& grasp) { return check(target_slot, grasp) == GraspBlock::Free; }
+  /// Checks a push: the closed gripper (fingers, palm, wrist) lowered straight down from
+  /// above the rim / pile top to the start must touch nothing, the target included
+  /// (Approach... / Wrist... blocks); its path along the push must not reach the crate walls
+  /// (PushPathHitsWall). What it meets on the path is the point of the push.
+  GraspBlock checkPush(const PushPose& push);
 
   /// Fingertip height at the top of the full sweep in the current state [m] (a finite
   /// approach_distance_m starts lower: min(this, grasp fingertips + approach_distance_m)).
@@ -109,7 +135,14 @@ class GripperCollisionChecker {
 
  private:
   struct Impl;
-  GraspBlock checkAtOpening(std::size_t target_slot, const TopDownGrasp& grasp, const GripperSweepBoxes& sweep);
+  GraspBlock checkAtOpening(std::size_t target_slot, const PlacedGrasp& grasp, const GripperSweepBoxes& sweep);
+  fcl::CollisionObjectd* placeBox(std::size_t b, const Eigen::Isometry3d& gripper_to_crate, const Eigen::Vector3d& center,
+                                  const Eigen::Vector3d& size);
+  fcl::CollisionObjectd* placeWrist(const Eigen::Isometry3d& gripper_to_crate, const Eigen::Vector3d& center,
+                                    double radius, double length);
+  /// First pile object (other than `ignored_tag`) the object collides with: Free, or the
+  /// `other` / `wall` block.
+  GraspBlock againstPile(fcl::CollisionObjectd* object, std::intptr_t ignored_tag, GraspBlock other, GraspBlock wall);
 
   std::unique_ptr<Impl> impl_;
   ParallelJawGripper gripper_;

@@ -31,15 +31,23 @@ Catalog sceneCatalog() {
   return c;
 }
 
+/// The hand alone (fingers and palm, no wrist stub): the scenes below test the jaws' geometry;
+/// the wrist has tests of its own (tilted_approach_test.cpp).
+ParallelJawGripper handOnly() {
+  ParallelJawGripper hand;
+  hand.wrist_length_m = 0.0;
+  return hand;
+}
+
 class GripperCheck : public ::testing::Test {
  protected:
-  GripperCheck() : checker_(sceneCatalog(), ParallelJawGripper{}, CrateConfig{}) {}
+  GripperCheck() : checker_(sceneCatalog(), handOnly(), CrateConfig{}) {}
 
   /// The 4-DOF form of a centred grasp on the item in slot 0 of `state`.
-  TopDownGrasp graspOnSlot0(const PileState& state, const Eigen::Vector3d& axis, double width_m) {
+  PlacedGrasp graspOnSlot0(const PileState& state, const Eigen::Vector3d& axis, double width_m) {
     const auto g = toTopDownGrasp(centredGrasp(axis, width_m, 0.5), state.items[0], degrees(15));
     EXPECT_TRUE(g.has_value());
-    return g.value_or(TopDownGrasp{});
+    return g.value_or(PlacedGrasp{});
   }
   GraspBlock check(const PileState& state, const Eigen::Vector3d& axis, double width_m) {
     checker_.setState(state);
@@ -210,11 +218,12 @@ TEST(GripperCollisionChecker, ShortApproachDistanceIgnoresItemsHighAboveTheGrasp
   // the short sweep, it still does; lying on the cube it blocks even a zero-length approach.
   const auto plank_at = [](double z_m) { return pileOf({poseAt(kCube, {0, 0, 0.015}), poseAt(kPlank, {0, 0, z_m})}); };
   const auto verdict = [](const GripperCheckConfig& config, const PileState& s) {
-    GripperCollisionChecker checker(sceneCatalog(), ParallelJawGripper{}, CrateConfig{}, config);
+    // Dex-Net's check, which approach_distance_m models, has no wrist either.
+    GripperCollisionChecker checker(sceneCatalog(), handOnly(), CrateConfig{}, config);
     checker.setState(s);
     const auto grasp = toTopDownGrasp(centredGrasp(Eigen::Vector3d::UnitX(), 0.03, 0.5), s.items[0], degrees(15));
     EXPECT_TRUE(grasp.has_value());
-    return checker.check(0, grasp.value_or(TopDownGrasp{}));
+    return checker.check(0, grasp.value_or(PlacedGrasp{}));
   };
   const GripperCheckConfig full_sweep;  // the default
   EXPECT_TRUE(std::isinf(full_sweep.approach_distance_m));
@@ -246,12 +255,13 @@ TEST(GripperCollisionChecker, ApproachDistanceMustBeNonNegative) {
 TEST(GripperSweepBoxes, SpanTheVerticalSweepAndTheClosing) {
   const ParallelJawGripper gripper;
   const GripperCheckConfig config;
-  TopDownGrasp g;
+  PlacedGrasp g;
   g.x_m = 0.01;
   g.y_m = -0.02;
   g.theta_rad = 0.5;
   g.depth_m = 0.03;
   g.closing_width_m = 0.02;
+  g.rotation = Eigen::AngleAxisd(0.5, Eigen::Vector3d::UnitZ()).toRotationMatrix();
   const GripperSweepBoxes b = gripperSweepBoxes(gripper, config, g, 0.16);
   const double tip_z = 0.03 - config.fingertip_below_center_m;
   const double rise = 0.16 - tip_z;
@@ -274,16 +284,20 @@ TEST(GripperSweepBoxes, SpanTheVerticalSweepAndTheClosing) {
   EXPECT_TRUE(b.gripper_to_crate.translation().isApprox(Eigen::Vector3d(0.01, -0.02, tip_z)));
   EXPECT_TRUE((b.gripper_to_crate.linear() * Eigen::Vector3d::UnitX())
                   .isApprox(Eigen::Vector3d(std::cos(0.5), std::sin(0.5), 0.0)));
+  // The wrist stub: on the axis above the palm, swept up by the same rise.
+  EXPECT_NEAR(b.wrist_radius_m, 0.5 * gripper.wrist_diameter_m, 1e-12);
+  EXPECT_NEAR(b.wrist_length_m, gripper.wrist_length_m + rise, 1e-12);
+  EXPECT_NEAR(b.wrist_center_m.z() - 0.5 * b.wrist_length_m, gripper.finger_length_m + gripper.palm_height_m, 1e-12);
   EXPECT_THROW(gripperSweepBoxes(gripper, config, g, tip_z - 0.001), std::invalid_argument);
 }
 
 TEST(GripperCollisionChecker, RejectsBadStates) {
   GripperCollisionChecker checker(sceneCatalog(), ParallelJawGripper{}, CrateConfig{});
-  EXPECT_THROW(checker.check(0, TopDownGrasp{}), std::logic_error);  // no state yet
+  EXPECT_THROW(checker.check(0, PlacedGrasp{}), std::logic_error);  // no state yet
   EXPECT_THROW(checker.setState(pileOf({poseAt(17, {0, 0, 0})})), std::invalid_argument);
   EXPECT_THROW(checker.setState(pileOf({poseAt(0, {0, 0, std::nan("")})})), std::invalid_argument);
   checker.setState(pileOf({poseAt(0, {0, 0, 0.015})}));
-  EXPECT_THROW(checker.check(1, TopDownGrasp{}), std::invalid_argument);
+  EXPECT_THROW(checker.check(1, PlacedGrasp{}), std::invalid_argument);
 }
 
 }  // namespace

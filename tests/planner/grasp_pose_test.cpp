@@ -1,6 +1,6 @@
 // Tests of the top-down 4-DOF conversion: angle wrapping, the jaw-axis tilt filter, and the
 // world position/angle/depth of a grasp on a rotated, translated item.
-#include "planner/top_down_grasp.hpp"
+#include "planner/grasp_pose.hpp"
 
 #include "planner/planner_scenes.hpp"
 
@@ -32,7 +32,7 @@ TEST(WrapJawAngle, FoldsIntoHalfOpenInterval) {
   EXPECT_THROW(wrapJawAngle(std::numeric_limits<double>::quiet_NaN()), std::invalid_argument);
 }
 
-TEST(TopDownGrasp, TiltFilterKeepsNearlyHorizontalAxesOnly) {
+TEST(PlacedGrasp, TiltFilterKeepsNearlyHorizontalAxesOnly) {
   const Grasp along_x = centredGrasp(Eigen::Vector3d::UnitX(), 0.03, 0.5);
   const double limit = degrees(15);
   for (double tilt_deg : {0.0, 5.0, 14.9, 15.1, 30.0, 90.0}) {
@@ -53,7 +53,7 @@ TEST(TopDownGrasp, TiltFilterKeepsNearlyHorizontalAxesOnly) {
                              limit));
 }
 
-TEST(TopDownGrasp, FourDofPoseFollowsTheItemPose) {
+TEST(PlacedGrasp, FourDofPoseFollowsTheItemPose) {
   // Grasp 1 cm off the centre along item y, jaw axis along item x.
   const Grasp g = centredGrasp(Eigen::Vector3d::UnitX(), 0.02, 0.7, Eigen::Vector3d(0.0, 0.01, 0.0));
   const Eigen::Quaterniond about_z(Eigen::AngleAxisd(degrees(100), Eigen::Vector3d::UnitZ()));
@@ -84,7 +84,7 @@ TEST(TopDownGrasp, FourDofPoseFollowsTheItemPose) {
   EXPECT_NEAR(td2->tilt_rad, std::asin(std::abs(a.z())), 1e-12);
 }
 
-TEST(TopDownGrasp, RejectsADegenerateAxis) {
+TEST(PlacedGrasp, RejectsADegenerateAxis) {
   Grasp g = centredGrasp(Eigen::Vector3d::UnitX(), 0.02, 0.5);
   g.axis = Eigen::Vector3d::Zero();
   EXPECT_THROW(toTopDownGrasp(g, poseAt(0, {0, 0, 0}), degrees(15)), std::invalid_argument);

@@ -1,0 +1,254 @@
+// Tests of tilted approaches, the wrist stub and push candidates on constructed scenes: the
+// tilted poses' geometry, a cube against a wall that only a tilted approach can grasp, a
+// tilted approach whose wrist (not its fingers) hits the crate, tilt 0 giving the top-down
+// candidates, and pushes proposed, checked and refused.
+#include "planner/candidate_planner.hpp"
+#include "planner/gripper_collision.hpp"
+
+#include "planner/planner_scenes.hpp"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+
+namespace deepbin {
+namespace {
+
+using test::boxItem;
+using test::centredGrasp;
+using test::degrees;
+using test::pileOf;
+using test::poseAt;
+
+enum Item { kCube = 0, kTall, kCube2 };
+
+Catalog sceneCatalog() {
+  Catalog c;
+  c.items.push_back(boxItem("cube", {0.03, 0.03, 0.03}));
+  c.items.push_back(boxItem("tall", {0.03, 0.03, 0.06}));
+  c.items.push_back(boxItem("cube2", {0.03, 0.03, 0.03}));
+  return c;
+}
+
+/// One grasp per item: through the centre along y (item frame), 3 cm wide, p 0.8.
+GraspDatabase sceneDatabase() {
+  GraspDatabase db;
+  for (int i = 0; i < 3; ++i) {
+    ItemGrasps item;
+    item.grasps.push_back(centredGrasp(Eigen::Vector3d::UnitY(), 0.03, 0.8));
+    db.items.push_back(item);
+  }
+  return db;
+}
+
+double inner_half() { return CrateConfig{}.inner_size_m / 2; }
+
+TEST(TiltedGrasps, ApproachAxesArePerpendicularToTheJawsWithinTheCone) {
+  const ItemPose pose = poseAt(kCube, {0.01, 0.02, 0.015});
+  const Grasp grasp = centredGrasp(Eigen::Vector3d::UnitY(), 0.03, 0.8);
+  const std::vector<PlacedGrasp> tilted = tiltedGrasps(grasp, pose, degrees(30), 2, degrees(15));
+  // A horizontal axis has a top-down form: the levels 15 and 30 deg, each to both sides.
+  ASSERT_EQ(tilted.size(), 4u);
+  const double expected_tilts[] = {15, 15, 30, 30};
+  for (std::size_t i = 0; i < tilted.size(); ++i) {
+    const PlacedGrasp& g = tilted[i];
+    EXPECT_NEAR(g.approach_tilt_rad, degrees(expected_tilts[i]), 1e-9);
+    EXPECT_NEAR(g.rotation.col(2).z(), std::cos(degrees(expected_tilts[i])), 1e-9);
+    EXPECT_NEAR(std::abs(g.rotation.col(0).dot(Eigen::Vector3d::UnitY())), 1.0, 1e-12);  // jaws along the grasp axis
+    EXPECT_NEAR(g.rotation.col(0).dot(g.rotation.col(2)), 0.0, 1e-12);
+    EXPECT_NEAR(g.rotation.determinant(), 1.0, 1e-12);
+    EXPECT_NEAR(g.closing_width_m, 0.03, 1e-12);
+    EXPECT_NEAR(g.depth_m, 0.015, 1e-12);
+  }
+  // The two sides lean opposite ways (about the jaw axis y: towards +x and -x).
+  EXPECT_LT(tilted[0].rotation.col(2).x() * tilted[1].rotation.col(2).x(), 0.0);
+  EXPECT_TRUE(tiltedGrasps(grasp, pose, 0.0, 2, degrees(15)).empty());
+
+  // An axis 40 deg from horizontal: no top-down form; within a 45 deg cone it is grasped
+  // exactly perpendicular (tilt 40) and, at the 45 deg level, to both sides of that.
+  const Grasp steep = centredGrasp(Eigen::Vector3d(std::cos(degrees(40)), 0.0, std::sin(degrees(40))), 0.03, 0.8);
+  EXPECT_FALSE(toTopDownGrasp(steep, pose, degrees(15)).has_value());
+  const std::vector<PlacedGrasp> steep_tilted = tiltedGrasps(steep, pose, degrees(45), 1, degrees(15));
+  ASSERT_EQ(steep_tilted.size(), 3u);
+  EXPECT_NEAR(steep_tilted[0].approach_tilt_rad, degrees(40), 1e-9);
+  EXPECT_NEAR(steep_tilted[1].approach_tilt_rad, degrees(45), 1e-9);
+  EXPECT_TRUE(tiltedGrasps(steep, pose, degrees(30), 2, degrees(15)).empty());
+}
+
+class TiltedScene : public ::testing::Test {
+ protected:
+  GripperCollisionChecker checker_{sceneCatalog(), ParallelJawGripper{}, CrateConfig{}};
+  GraspBlock topDown(const PileState& s) {
+    checker_.setState(s);
+    const auto g = toTopDownGrasp(centredGrasp(Eigen::Vector3d::UnitY(), 0.03, 0.8), s.items[0], degrees(15));
+    EXPECT_TRUE(g.has_value());
+    return checker_.check(0, g.value_or(PlacedGrasp{}));
+  }
+  /// The tilted poses of the centred y grasp, 30 deg: [0], [1] at 15 deg, [2], [3] at 30 deg.
+  std::vector<PlacedGrasp> tilted(const PileState& s) {
+    return tiltedGrasps(centredGrasp(Eigen::Vector3d::UnitY(), 0.03, 0.8), s.items[0], degrees(30), 2, degrees(15));
+  }
+};
+
+TEST_F(TiltedScene, CubeAgainstAWallIsGraspableOnlyTilted) {
+  // A cube 2 mm from the +x wall, jaws along the wall (y): the fingers fit, but the 40 mm
+  // wrist above the palm, centred 17 mm from the wall, cannot come down inside the crate.
+  const PileState s = pileOf({poseAt(kCube, {inner_half() - 0.015 - 0.002, 0, 0.015})});
+  EXPECT_EQ(topDown(s), GraspBlock::WristHitsWall);
+  int free_away = 0, blocked_towards = 0;
+  for (const PlacedGrasp& g : tilted(s)) {
+    const GraspBlock block = checker_.check(0, g);
+    if (g.rotation.col(2).x() < 0.0) free_away += block == GraspBlock::Free ? 1 : 0;  // leaning away from the wall
+    if (g.rotation.col(2).x() > 0.0) blocked_towards += block != GraspBlock::Free ? 1 : 0;
+  }
+  EXPECT_EQ(free_away, 2);        // 15 and 30 deg away from the wall are free
+  EXPECT_EQ(blocked_towards, 2);  // leaning into the wall is not
+
+  // The planner finds it only with tilted approaches.
+  PlannerConfig top_down_only;
+  top_down_only.check.approach_clearance_m = 0.01;
+  CandidatePlanner flat(sceneCatalog(), sceneDatabase(), ParallelJawGripper{}, CrateConfig{}, top_down_only);
+  EXPECT_TRUE(flat.plan(s, SearchMode::Heuristic).empty());
+  PlannerConfig with_tilt = top_down_only;
+  with_tilt.max_approach_tilt_deg = 30;
+  CandidatePlanner tilting(sceneCatalog(), sceneDatabase(), ParallelJawGripper{}, CrateConfig{}, with_tilt);
+  const std::vector<Candidate> found = tilting.plan(s, SearchMode::Heuristic);
+  ASSERT_EQ(found.size(), 1u);
+  EXPECT_NEAR(approachTiltRad(found[0].action), degrees(15), 1e-9);  // the least tilted free pose
+  const Eigen::Vector3d approach_up = found[0].action.gripper_orientation * Eigen::Vector3d::UnitZ();
+  EXPECT_LT(approach_up.x(), 0.0);
+  EXPECT_NEAR(found[0].action.opening_m, 0.03, 1e-12);
+}
+
+TEST_F(TiltedScene, TheWristNotTheFingersHitsTheCrate) {
+  // The cube at x = -23 mm, approached 30 deg leaning towards +x: the approach axis passes
+  // the +x rim (98 mm away horizontally, 140 mm up from the fingertips) at 15 mm, so the
+  // fingers and the palm (10 mm behind the axis on that side) go over it, and the 40 mm wrist
+  // (20 mm) does not.
+  const PileState s = pileOf({poseAt(kCube, {-0.023, 0, 0.015})});
+  EXPECT_EQ(topDown(s), GraspBlock::Free);
+  const std::vector<PlacedGrasp> poses = tilted(s);
+  const PlacedGrasp& towards_wall = poses[2].rotation.col(2).x() > 0.0 ? poses[2] : poses[3];
+  ASSERT_NEAR(towards_wall.approach_tilt_rad, degrees(30), 1e-9);
+  ASSERT_GT(towards_wall.rotation.col(2).x(), 0.0);
+  EXPECT_EQ(checker_.check(0, towards_wall), GraspBlock::WristHitsWall);
+  ParallelJawGripper hand_only;
+  hand_only.wrist_length_m = 0.0;
+  GripperCollisionChecker without_wrist(sceneCatalog(), hand_only, CrateConfig{});
+  without_wrist.setState(s);
+  EXPECT_EQ(without_wrist.check(0, towards_wall), GraspBlock::Free);
+  // 20 mm further from the wall, the wrist clears the rim too.
+  const PileState further = pileOf({poseAt(kCube, {-0.043, 0, 0.015})});
+  checker_.setState(further);
+  const std::vector<PlacedGrasp> further_poses = tilted(further);
+  const PlacedGrasp& clear = further_poses[2].rotation.col(2).x() > 0.0 ? further_poses[2] : further_poses[3];
+  EXPECT_EQ(checker_.check(0, clear), GraspBlock::Free);
+}
+
+TEST(TiltZero, GivesTheTopDownCandidatesAndPosesExactly) {
+  // Three items in a row, each free top-down: with a tilt cone, wherever a top-down pose is
+  // free the candidate is that top-down pose, bit for bit; with tilt 0 no tilted pose exists.
+  const PileState s = pileOf({poseAt(kCube, {-0.045, 0, 0.015}), poseAt(kTall, {0.0, 0.0, 0.03}),
+                              poseAt(kCube2, {0.045, 0.0, 0.015})});
+  PlannerConfig flat_config;
+  PlannerConfig tilt_config;
+  tilt_config.max_approach_tilt_deg = 45;
+  CandidatePlanner flat(sceneCatalog(), sceneDatabase(), ParallelJawGripper{}, CrateConfig{}, flat_config);
+  CandidatePlanner tilting(sceneCatalog(), sceneDatabase(), ParallelJawGripper{}, CrateConfig{}, tilt_config);
+  for (const ItemPose& pose : s.items) {
+    const auto usable = flat.usableGrasps(pose);
+    ASSERT_EQ(usable.size(), 1u);
+    EXPECT_EQ(usable[0].second.approach_tilt_rad, 0.0);
+    EXPECT_GT(tilting.usableGrasps(pose).size(), usable.size());
+  }
+  const std::vector<Candidate> a = flat.plan(s, SearchMode::Heuristic);
+  const std::vector<Candidate> b = tilting.plan(s, SearchMode::Heuristic);
+  ASSERT_EQ(a.size(), 3u);
+  ASSERT_EQ(b.size(), a.size());
+  for (std::size_t i = 0; i < a.size(); ++i) {
+    EXPECT_EQ(a[i].action.item_id, b[i].action.item_id);
+    EXPECT_EQ(a[i].action.x_m, b[i].action.x_m);
+    EXPECT_EQ(a[i].action.y_m, b[i].action.y_m);
+    EXPECT_EQ(a[i].action.theta_rad, b[i].action.theta_rad);
+    EXPECT_EQ(a[i].action.depth_m, b[i].action.depth_m);
+    EXPECT_EQ(a[i].action.gripper_orientation.coeffs(), b[i].action.gripper_orientation.coeffs());
+    // Top-down: a rotation about z by theta.
+    const Eigen::Quaterniond about_z(Eigen::AngleAxisd(a[i].action.theta_rad, Eigen::Vector3d::UnitZ()));
+    EXPECT_NEAR(a[i].action.gripper_orientation.angularDistance(about_z), 0.0, 1e-9);
+    EXPECT_EQ(approachTiltRad(a[i].action), 0.0);
+  }
+}
+
+TEST(PushCandidates, ProposedFromTheWallSideAndAwayFromTheNeighbourAndChecked) {
+  // A cube 40 mm from the +x wall touching another cube on its -y side.
+  const ItemPose near_wall = poseAt(kCube, {0.02, 0.0, 0.015});
+  const ItemPose neighbour = poseAt(kCube2, {0.02, -0.031, 0.015});
+  const PileState s = pileOf({near_wall, neighbour});
+  PlannerConfig config;
+  config.pushes = true;
+  config.push_items = 1;
+  CandidatePlanner planner(sceneCatalog(), sceneDatabase(), ParallelJawGripper{}, CrateConfig{}, config);
+  planner.checker().setState(s);
+  const std::vector<PushPose> proposed = planner.proposedPushes(s, 0);
+  ASSERT_EQ(proposed.size(), 2u);
+  // Towards the centre (-x), starting beside the cube's +x face: 15 mm + 5 mm gap + 6 mm half finger.
+  EXPECT_TRUE(proposed[0].direction.isApprox(Eigen::Vector3d(-1, 0, 0)));
+  EXPECT_NEAR(proposed[0].tip_start_m.x(), 0.02 + 0.015 + 0.005 + 0.006, 1e-9);
+  EXPECT_NEAR(proposed[0].tip_start_m.z(), 0.3 * 0.03, 1e-9);
+  EXPECT_NEAR(proposed[0].length_m, 0.05, 1e-12);
+  // Away from the neighbour (+y), from the cube's -y side, where the neighbour stands.
+  EXPECT_TRUE(proposed[1].direction.isApprox(Eigen::Vector3d(0, 1, 0)));
+  // The first comes down between the cube and the wall, its wrist (20 mm behind the axis)
+  // 9 mm from the wall: free; the second would come down onto the neighbour.
+  EXPECT_EQ(planner.checker().checkPush(proposed[0]), GraspBlock::Free);
+  EXPECT_EQ(planner.checker().checkPush(proposed[1]), GraspBlock::ApproachHitsOther);
+  // A push whose path runs into the wall is refused.
+  PushPose into_wall = proposed[0];
+  into_wall.tip_start_m = Eigen::Vector3d(0.0, 0.03, 0.01);
+  into_wall.direction = Eigen::Vector3d::UnitX();
+  into_wall.length_m = 0.08;
+  EXPECT_EQ(planner.checker().checkPush(into_wall), GraspBlock::PushPathHitsWall);
+  into_wall.length_m = 0.02;
+  EXPECT_EQ(planner.checker().checkPush(into_wall), GraspBlock::Free);
+
+  const std::vector<Candidate> candidates = planner.plan(s, SearchMode::Heuristic);
+  int pushes = 0;
+  for (const Candidate& c : candidates) {
+    if (c.action.kind != GraspAction::Kind::Push) continue;
+    ++pushes;
+    EXPECT_EQ(c.action.item_id, kCube);
+    EXPECT_EQ(c.grasp_index, -1);
+    EXPECT_EQ(c.action.p_grasp, 0.0);
+    EXPECT_TRUE(c.action.push_direction.isApprox(Eigen::Vector3d(-1, 0, 0)));
+    EXPECT_NEAR((c.action.gripper_orientation * Eigen::Vector3d::UnitY()).dot(c.action.push_direction), -1.0, 1e-12);
+  }
+  EXPECT_EQ(pushes, 1);
+  // Without pushes in the config there are none.
+  CandidatePlanner no_push(sceneCatalog(), sceneDatabase(), ParallelJawGripper{}, CrateConfig{}, PlannerConfig{});
+  for (const Candidate& c : no_push.plan(s, SearchMode::Heuristic)) EXPECT_NE(c.action.kind, GraspAction::Kind::Push);
+}
+
+TEST(PushCandidates, BadPushesAndConfigsAreRefused) {
+  GripperCollisionChecker checker(sceneCatalog(), ParallelJawGripper{}, CrateConfig{});
+  checker.setState(pileOf({poseAt(kCube, {0, 0, 0.015})}));
+  PushPose bad;
+  bad.direction = Eigen::Vector3d(std::nan(""), 0, 0);
+  EXPECT_THROW(checker.checkPush(bad), std::invalid_argument);
+  bad.direction = Eigen::Vector3d(0, 0, 1);
+  EXPECT_THROW(checker.checkPush(bad), std::invalid_argument);
+  bad.direction = Eigen::Vector3d::UnitX();
+  bad.length_m = 0.0;
+  EXPECT_THROW(checker.checkPush(bad), std::invalid_argument);
+  PlannerConfig config;
+  config.max_approach_tilt_deg = 90;
+  EXPECT_THROW(config.validate(), std::invalid_argument);
+  config = PlannerConfig{};
+  config.push_length_m = 0.0;
+  EXPECT_THROW(config.validate(), std::invalid_argument);
+  config = PlannerConfig{};
+  config.approach_tilt_levels = 0;
+  EXPECT_THROW(config.validate(), std::invalid_argument);
+}
+
+}  // namespace
+}  // namespace deepbin
