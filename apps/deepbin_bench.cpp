@@ -168,6 +168,8 @@ nlohmann::json benchPlanner(const PlannerBenchOptions& opt) {
   double heuristic_candidates = 0, exhaustive_candidates = 0, exhaustive_check_s = 0;
   std::uint64_t exhaustive_checks = 0, exhaustive_narrowphase = 0, heuristic_checks = 0;
   std::map<std::string, long> block_counts;  // over all usable grasps of all piles
+  std::map<std::string, std::map<std::string, long>> tilt_block_counts;  // the same per approach tilt [deg]
+  std::map<std::string, long> push_block_counts;  // over all proposed pushes of all items of all piles
   long top_item_graspable = 0;  // piles whose highest item has a free grasp
   long pairs = 0, pairs_exhaustive_found = 0, pairs_missed = 0, piles_without_candidate = 0, usable_grasps = 0;
   for (int e = 0; e < opt.piles; ++e) {
@@ -195,7 +197,16 @@ nlohmann::json benchPlanner(const PlannerBenchOptions& opt) {
     // Why grasps fail: every usable grasp of every item checked (the planner's state is `state`).
     for (std::size_t slot = 0; slot < state.items.size(); ++slot) {
       for (const auto& [index, grasp] : planner.usableGrasps(state.items[slot])) {
-        ++block_counts[deepbin::toString(planner.checker().check(slot, grasp))];
+        const char* outcome = deepbin::toString(planner.checker().check(slot, grasp));
+        ++block_counts[outcome];
+        // Per tilt bin: the approach tilt rounded to 5 deg.
+        const int bin = static_cast<int>(std::lround(grasp.approach_tilt_rad * 180.0 / M_PI / 5.0)) * 5;
+        ++tilt_block_counts[std::to_string(bin)][outcome];
+      }
+      if (planner_config.pushes) {
+        for (const deepbin::PushPose& push : planner.proposedPushes(state, slot)) {
+          ++push_block_counts[deepbin::toString(planner.checker().checkPush(push))];
+        }
       }
     }
     std::set<int> heuristic_items;
@@ -246,6 +257,10 @@ nlohmann::json benchPlanner(const PlannerBenchOptions& opt) {
       {"heuristic_loss", pairs_exhaustive_found ? static_cast<double>(pairs_missed) / pairs_exhaustive_found : 0.0},
       {"heuristic_loss_over_all_pairs", pairs ? static_cast<double>(pairs_missed) / pairs : 0.0},
       {"usable_grasp_check_outcomes", block_counts},
+      {"usable_grasp_check_outcomes_by_tilt_deg", tilt_block_counts},
+      {"proposed_push_check_outcomes", push_block_counts},
+      {"max_approach_tilt_deg", planner_config.max_approach_tilt_deg},
+      {"pushes", planner_config.pushes},
       {"exhaustive_found_fraction", pairs ? static_cast<double>(pairs_exhaustive_found) / pairs : 0.0},
   };
 }

@@ -190,6 +190,8 @@ void readPlanner(TableReader& t, PlannerConfig& p) {
   t.read("approach_tilt_levels", p.approach_tilt_levels);
   t.read("pushes", p.pushes);
   t.read("push_items", p.push_items);
+  t.read("pushes_per_item", p.pushes_per_item);
+  t.read("push_compass_directions", p.push_compass_directions);
   t.read("push_length_m", p.push_length_m);
   t.read("push_gap_m", p.push_gap_m);
   t.read("push_height_fraction", p.push_height_fraction);
@@ -209,6 +211,8 @@ void writePlanner(TableWriter& t, const PlannerConfig& p) {
   t.write("approach_tilt_levels", p.approach_tilt_levels);
   t.write("pushes", p.pushes);
   t.write("push_items", p.push_items);
+  t.write("pushes_per_item", p.pushes_per_item);
+  t.write("push_compass_directions", p.push_compass_directions);
   t.write("push_length_m", p.push_length_m);
   t.write("push_gap_m", p.push_gap_m);
   t.write("push_height_fraction", p.push_height_fraction);

@@ -68,6 +68,10 @@ void PlannerConfig::validate() const {
   }
   if (approach_tilt_levels < 1 || approach_tilt_levels > 16) fail("approach_tilt_levels", approach_tilt_levels, "must be in 1 .. 16");
   if (push_items < 0) fail("push_items", push_items, "must be >= 0");
+  if (pushes_per_item < 1) fail("pushes_per_item", pushes_per_item, "must be >= 1");
+  if (push_compass_directions < 0 || push_compass_directions > 64) {
+    fail("push_compass_directions", push_compass_directions, "must be in 0 .. 64");
+  }
   if (!(push_length_m > 0.0) || !(push_length_m <= 0.5)) fail("push_length_m", push_length_m, "must be in (0, 0.5]");
   if (!(push_gap_m >= 0.0) || !(push_gap_m <= 0.05)) fail("push_gap_m", push_gap_m, "must be in [0, 0.05]");
   if (!(push_height_fraction >= 0.0) || !(push_height_fraction <= 1.0)) {
@@ -285,29 +289,53 @@ std::vector<PushPose> CandidatePlanner::proposedPushes(const PileState& state, s
       away = d / d.norm();
     }
   }
-  if (std::isfinite(nearest)) {
-    const Eigen::Vector3d dir(away.x(), away.y(), 0.0);
-    if (directions.empty() || directions.front().dot(dir) < std::cos(M_PI / 8)) directions.push_back(dir);
+  auto add_direction = [&](const Eigen::Vector3d& dir) {
+    for (const Eigen::Vector3d& d : directions) {
+      if (d.dot(dir) > std::cos(M_PI / 8)) return;  // within 22.5 deg of one already there
+    }
+    directions.push_back(dir);
+  };
+  if (std::isfinite(nearest)) add_direction(Eigen::Vector3d(away.x(), away.y(), 0.0));
+  // Then every 45 deg, those closest to the crate centre's direction first: what the two
+  // above cannot reach (an item flush against a wall) may still be pushed along it.
+  std::vector<Eigen::Vector3d> compass;
+  for (int k = 0; k < config_.push_compass_directions; ++k) {
+    const double a = 2.0 * M_PI * k / config_.push_compass_directions;
+    compass.emplace_back(std::cos(a), std::sin(a), 0.0);
   }
+  const Eigen::Vector3d inward = centre.norm() > 1e-9 ? Eigen::Vector3d(-centre.x(), -centre.y(), 0.0).normalized()
+                                                      : Eigen::Vector3d::UnitX();
+  std::stable_sort(compass.begin(), compass.end(),
+                   [&](const Eigen::Vector3d& a, const Eigen::Vector3d& b) { return a.dot(inward) > b.dot(inward); });
+  for (const Eigen::Vector3d& dir : compass) add_direction(dir);
 
   const ParallelJawGripper& gripper = checker_.gripper();
   const double tip_z = std::max(0.003, box.min().z() + config_.push_height_fraction * (box.max().z() - box.min().z()));
-  // How far behind the fingertip centre the gripper reaches at the item's heights.
-  double half_back = 0.5 * gripper.finger_width_m;
-  if (box.max().z() > tip_z + gripper.finger_length_m) half_back = std::max(half_back, 0.5 * gripper.palm_depth_m);
-  if (gripper.hasWrist() && box.max().z() > tip_z + gripper.finger_length_m + gripper.palm_height_m) {
-    half_back = std::max(half_back, 0.5 * gripper.wrist_diameter_m);
-  }
+  // How far ahead of the fingertip centre (towards the item) the gripper reaches at the
+  // item's heights, for the jaws across and along the push.
+  auto reach_ahead = [&](bool jaws_along) {
+    double half = jaws_along ? gripper.finger_thickness_m : 0.5 * gripper.finger_width_m;
+    if (box.max().z() > tip_z + gripper.finger_length_m) {
+      half = std::max(half, jaws_along ? 0.5 * gripper.palm_width_m : 0.5 * gripper.palm_depth_m);
+    }
+    if (gripper.hasWrist() && box.max().z() > tip_z + gripper.finger_length_m + gripper.palm_height_m) {
+      half = std::max(half, 0.5 * gripper.wrist_diameter_m);
+    }
+    return half;
+  };
   std::vector<PushPose> pushes;
   for (const Eigen::Vector3d& dir : directions) {
     double back = 0.0;  // the item's extent behind its centre, against the push
     for (const Eigen::Vector3d& p : points) back = std::max(back, -(p - pose.position_m).head<2>().dot(dir.head<2>()));
-    PushPose push;
-    push.direction = dir;
-    push.length_m = config_.push_length_m;
-    const Eigen::Vector2d start = centre - (back + config_.push_gap_m + half_back) * dir.head<2>();
-    push.tip_start_m = Eigen::Vector3d(start.x(), start.y(), tip_z);
-    pushes.push_back(push);
+    for (const bool jaws_along : {false, true}) {
+      PushPose push;
+      push.direction = dir;
+      push.length_m = config_.push_length_m;
+      push.jaws_along_push = jaws_along;
+      const Eigen::Vector2d start = centre - (back + config_.push_gap_m + reach_ahead(jaws_along)) * dir.head<2>();
+      push.tip_start_m = Eigen::Vector3d(start.x(), start.y(), tip_z);
+      pushes.push_back(push);
+    }
   }
   return pushes;
 }
@@ -318,9 +346,12 @@ std::vector<Candidate> CandidatePlanner::planPushes(const PileState& state, Plan
   const std::size_t count = std::min(order.size(), static_cast<std::size_t>(config_.push_items));
   for (std::size_t r = 0; r < count; ++r) {
     const std::size_t slot = order[r];
+    int found = 0;
     for (const PushPose& push : proposedPushes(state, slot)) {
+      if (found >= config_.pushes_per_item) break;
       ++stats.pushes_checked;
       if (checker_.checkPush(push) != GraspBlock::Free) continue;
+      ++found;
       Candidate c;
       c.action.kind = GraspAction::Kind::Push;
       c.action.item_id = state.items[slot].item_id;

@@ -34,6 +34,8 @@ struct PlannerConfig {
   /// towards the crate centre, and from its nearest neighbour away from it, `push_length_m`.
   bool pushes = false;
   int push_items = 3;
+  int pushes_per_item = 2;               // at most this many free pushes per item
+  int push_compass_directions = 8;       // then these directions (every 360/n deg), inward first
   double push_length_m = 0.05;
   double push_gap_m = 0.005;             // start this far from the item's extent along the push
   double push_height_fraction = 0.3;     // fingertips at this fraction of the item's height
@@ -89,9 +91,10 @@ class CandidatePlanner {
   /// in `pose`, each with its gripper poses: the top-down one (when the jaw axis is nearly
   /// horizontal), then the tilted ones by increasing tilt; grouped by grasp.
   std::vector<std::pair<int, PlacedGrasp>> usableGrasps(const ItemPose& pose) const;
-  /// The pushes proposed for the item in `slot` of the state last planned (or placed with
-  /// checker().setState), before their check: towards the crate centre, then away from the
-  /// nearest neighbour (each when defined).
+  /// The pushes proposed for the item in `slot` of `state`, before their check, each with the
+  /// jaws across the push, then along it: towards the crate centre, then away from the
+  /// nearest neighbour (each when defined), then push_compass_directions more, the most
+  /// inward first (none within 22.5 deg of one before).
   std::vector<PushPose> proposedPushes(const PileState& state, std::size_t slot) const;
 
   /// Slots of `state` ordered by decreasing centre-of-mass height (ties: lower slot first).

@@ -159,10 +159,19 @@ GripperSweepBoxes gripperSweepBoxes(const ParallelJawGripper& gripper, const Gri
 
 Eigen::Matrix3d PushPose::rotation() const {
   Eigen::Matrix3d r;
-  r.col(0) = Eigen::Vector3d(-direction.y(), direction.x(), 0.0);
-  r.col(1) = -direction;
+  if (jaws_along_push) {
+    r.col(0) = direction;
+    r.col(1) = Eigen::Vector3d(-direction.y(), direction.x(), 0.0);
+  } else {
+    r.col(0) = Eigen::Vector3d(-direction.y(), direction.x(), 0.0);
+    r.col(1) = -direction;
+  }
   r.col(2) = Eigen::Vector3d::UnitZ();
   return r;
+}
+
+Eigen::Vector3d PushPose::directionInGripper() const {
+  return jaws_along_push ? Eigen::Vector3d(Eigen::Vector3d::UnitX()) : Eigen::Vector3d(-Eigen::Vector3d::UnitY());
 }
 
 struct GripperCollisionChecker::Impl {
@@ -458,16 +467,17 @@ GraspBlock GripperCollisionChecker::checkPush(const PushPose& push) {
     }
     return false;
   };
+  const Eigen::Vector3d along = push.directionInGripper();  // a unit gripper axis
+  const Eigen::Vector3d grow = along.cwiseAbs() * push.length_m;
   for (std::size_t b = 0; b < 3; ++b) {
-    const Eigen::Vector3d center = closed[b].center_m - Eigen::Vector3d(0.0, 0.5 * push.length_m, 0.0);
-    const Eigen::Vector3d size = closed[b].size_m + Eigen::Vector3d(0.0, push.length_m, 0.0);
-    if (hits_crate(placeBox(b, pose, center, size))) return GraspBlock::PushPathHitsWall;
+    const Eigen::Vector3d center = closed[b].center_m + 0.5 * push.length_m * along;
+    if (hits_crate(placeBox(b, pose, center, closed[b].size_m + grow))) return GraspBlock::PushPathHitsWall;
   }
   if (gripper_.hasWrist()) {
     // The wrist's path as its bounding box swept along the push.
-    const Eigen::Vector3d center = gripper_.wristCenter() - Eigen::Vector3d(0.0, 0.5 * push.length_m, 0.0);
-    const Eigen::Vector3d size(gripper_.wrist_diameter_m, gripper_.wrist_diameter_m + push.length_m, gripper_.wrist_length_m);
-    if (hits_crate(placeBox(3, pose, center, size))) return GraspBlock::PushPathHitsWall;
+    const Eigen::Vector3d center = gripper_.wristCenter() + 0.5 * push.length_m * along;
+    const Eigen::Vector3d size(gripper_.wrist_diameter_m, gripper_.wrist_diameter_m, gripper_.wrist_length_m);
+    if (hits_crate(placeBox(3, pose, center, size + grow))) return GraspBlock::PushPathHitsWall;
   }
   return GraspBlock::Free;
 }

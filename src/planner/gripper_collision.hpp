@@ -87,9 +87,14 @@ struct PushPose {
   Eigen::Vector3d tip_start_m = Eigen::Vector3d::Zero();  // fingertip centre at the start
   Eigen::Vector3d direction = Eigen::Vector3d::UnitX();   // horizontal unit vector
   double length_m = 0.05;
-  /// World from gripper frame: vertical approach, jaw axis x perpendicular to the push,
-  /// gripper y = -direction.
+  /// false: the jaw axis (and the 70 mm palm) across the push, the fingers side by side;
+  /// true: along it, the palm's narrow side leading.
+  bool jaws_along_push = false;
+  /// World from gripper frame: vertical approach; jaws across: x perpendicular to the push,
+  /// y = -direction; jaws along: x = direction, y perpendicular.
   Eigen::Matrix3d rotation() const;
+  /// The push direction in the gripper frame (-y across, +x along).
+  Eigen::Vector3d directionInGripper() const;
 };
 
 /// Collision world of one pile. Builds one OBB BVH per catalog item (the triangulated

@@ -190,18 +190,26 @@ TEST(PushCandidates, ProposedFromTheWallSideAndAwayFromTheNeighbourAndChecked) {
   CandidatePlanner planner(sceneCatalog(), sceneDatabase(), ParallelJawGripper{}, CrateConfig{}, config);
   planner.checker().setState(s);
   const std::vector<PushPose> proposed = planner.proposedPushes(s, 0);
-  ASSERT_EQ(proposed.size(), 2u);
+  // 8 directions (towards the centre, away from the neighbour, 6 of the 8 compass ones: two
+  // repeat those), each with the jaws across and along the push.
+  ASSERT_EQ(proposed.size(), 16u);
   // Towards the centre (-x), starting beside the cube's +x face: 15 mm + 5 mm gap + 6 mm half finger.
   EXPECT_TRUE(proposed[0].direction.isApprox(Eigen::Vector3d(-1, 0, 0)));
+  EXPECT_FALSE(proposed[0].jaws_along_push);
   EXPECT_NEAR(proposed[0].tip_start_m.x(), 0.02 + 0.015 + 0.005 + 0.006, 1e-9);
   EXPECT_NEAR(proposed[0].tip_start_m.z(), 0.3 * 0.03, 1e-9);
   EXPECT_NEAR(proposed[0].length_m, 0.05, 1e-12);
+  // The same with the jaws along the push: the 6 mm finger thickness leads.
+  EXPECT_TRUE(proposed[1].jaws_along_push);
+  EXPECT_NEAR(proposed[1].tip_start_m.x(), 0.02 + 0.015 + 0.005 + 0.006, 1e-9);
+  EXPECT_TRUE((proposed[1].rotation() * Eigen::Vector3d::UnitX()).isApprox(proposed[1].direction));
   // Away from the neighbour (+y), from the cube's -y side, where the neighbour stands.
-  EXPECT_TRUE(proposed[1].direction.isApprox(Eigen::Vector3d(0, 1, 0)));
+  EXPECT_TRUE(proposed[2].direction.isApprox(Eigen::Vector3d(0, 1, 0)));
+  for (const PushPose& p : proposed) EXPECT_NEAR(p.rotation().determinant(), 1.0, 1e-12);
   // The first comes down between the cube and the wall, its wrist (20 mm behind the axis)
-  // 9 mm from the wall: free; the second would come down onto the neighbour.
+  // 9 mm from the wall: free; the third would come down onto the neighbour.
   EXPECT_EQ(planner.checker().checkPush(proposed[0]), GraspBlock::Free);
-  EXPECT_EQ(planner.checker().checkPush(proposed[1]), GraspBlock::ApproachHitsOther);
+  EXPECT_EQ(planner.checker().checkPush(proposed[2]), GraspBlock::ApproachHitsOther);
   // A push whose path runs into the wall is refused.
   PushPose into_wall = proposed[0];
   into_wall.tip_start_m = Eigen::Vector3d(0.0, 0.03, 0.01);
@@ -219,10 +227,10 @@ TEST(PushCandidates, ProposedFromTheWallSideAndAwayFromTheNeighbourAndChecked) {
     EXPECT_EQ(c.action.item_id, kCube);
     EXPECT_EQ(c.grasp_index, -1);
     EXPECT_EQ(c.action.p_grasp, 0.0);
-    EXPECT_TRUE(c.action.push_direction.isApprox(Eigen::Vector3d(-1, 0, 0)));
-    EXPECT_NEAR((c.action.gripper_orientation * Eigen::Vector3d::UnitY()).dot(c.action.push_direction), -1.0, 1e-12);
+    EXPECT_NEAR(c.action.push_direction.norm(), 1.0, 1e-12);
+    EXPECT_EQ(c.action.push_direction.z(), 0.0);
   }
-  EXPECT_EQ(pushes, 1);
+  EXPECT_EQ(pushes, config.pushes_per_item);  // the first two free ones
   // Without pushes in the config there are none.
   CandidatePlanner no_push(sceneCatalog(), sceneDatabase(), ParallelJawGripper{}, CrateConfig{}, PlannerConfig{});
   for (const Candidate& c : no_push.plan(s, SearchMode::Heuristic)) EXPECT_NE(c.action.kind, GraspAction::Kind::Push);
