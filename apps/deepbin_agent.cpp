@@ -208,6 +208,7 @@ int main(int argc, char** argv) {
   if (!app.count("--replay-capacity")) options.replay_capacity = run_config.learner.dqn.replay_capacity;
   if (!app.count("--ensemble")) options.ensemble_size = run_config.learner.dqn.ensemble_size;
   options.running_average_episodes = run_config.learner.running_average_episodes;
+  options.time_model = run_config.metrics;
 
   tx::installStopSignalHandlers();
   try {

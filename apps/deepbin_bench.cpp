@@ -499,11 +499,17 @@ nlohmann::json benchEpisodes(const EpisodesBenchOptions& opt) {
   setup.sim = opt.run.sim;
   setup.gripper = opt.run.gripper;
   setup.planner = opt.run.planner;
+  setup.time_model = opt.run.metrics;
   nlohmann::json out;
   out["benchmark"] = "episodes";
   out["catalog"] = opt.catalog_dir.empty() ? "builtin" : opt.catalog_dir;
   out["episodes"] = opt.episodes;
   out["items_per_episode"] = opt.run.sim.items_per_episode;
+  // The cycles behind robot_time_s and picks_per_hour ([metrics] of the config).
+  out["robot_time_model"] = {{"successful_grasp_s", setup.time_model.successfulGrasp_s()},
+                             {"failed_grasp_s", setup.time_model.failedGrasp_s()},
+                             {"push_s", setup.time_model.pushCycle_s()},
+                             {"no_candidate_s", setup.time_model.sense_plan_s}};
   std::map<std::string, std::vector<double>> returns;
   for (const std::string& name : opt.policies) {
     const deepbin::RolloutPolicy policy = deepbin::parseRolloutPolicy(name, name == "dqn" ? opt.checkpoint : "");
@@ -530,7 +536,18 @@ nlohmann::json benchEpisodes(const EpisodesBenchOptions& opt) {
                              {"sd_return", s.sd_return},
                              {"removed_per_episode", s.removed_per_episode},
                              {"extraneous_per_episode", s.extraneous_per_episode},
+                             {"fell_out_per_episode", s.fell_out_per_episode},
                              {"attempts_per_episode", s.grasp_attempts_per_episode},
+                             {"mean_clearance", s.mean_clearance},
+                             {"ci95_clearance", s.ci95_clearance},
+                             {"sd_clearance", s.sd_clearance},
+                             {"cleared_fraction", s.cleared_fraction},
+                             {"grasp_success_rate", s.grasp_success_rate},
+                             {"action_efficiency", s.action_efficiency},
+                             {"actions_per_episode", s.actions_per_episode},
+                             {"pushes_per_episode", s.pushes_per_episode},
+                             {"robot_time_s", s.robot_time_s},
+                             {"picks_per_hour", s.picks_per_hour},
                              {"candidates_per_step", plans > 0 ? candidates / plans : 0.0},
                              {"candidates_first_step", first_mean},
                              {"terminations", ends},

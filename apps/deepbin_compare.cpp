@@ -1,6 +1,7 @@
 // deepbin_compare: the Table-2-style comparison of evaluations. Reads DIR/summary.json and
 // DIR/episodes.csv of each evaluation, prints policy, mean return, ci95 and n beside the
-// paper's value, Welch t-tests between every pair (one- and two-tailed), paired t-tests where
+// paper's value, the bin-clearing metrics (clearance with its ci95, grasp success rate, action
+// efficiency, fell out and pushes per episode, picks per hour in robot time), Welch t-tests between every pair (one- and two-tailed), paired t-tests where
 // two evaluations ran the same piles (same seed, catalog and config: episodes matched by
 // worker and episode id from episode_workers.csv), the check of the paper's baseline
 // ordering, and writes compare.md, compare.json and a gnuplot bar chart
@@ -36,12 +37,24 @@ const std::map<std::string, double> kPaperTable2 = {
     {"highest", 4.9}, {"greedy_highest", -0.55}, {"greedy", -8.2}, {"random", -9.6}, {"lowest", -13.8}};
 constexpr double kSignificance = 0.05;
 
+/// The bin-clearing metrics of one evaluation, from the columns of its episodes.csv (ratios
+/// are ratios of sums over the episodes; NaN when a denominator is 0).
+struct ClearingMetrics {
+  double mean_clearance = 0.0, ci95_clearance = 0.0;  // ci95 NaN for < 2 episodes
+  double grasp_success_rate = 0.0;    // grasp_successes / grasp_attempts
+  double action_efficiency = 0.0;     // removed / actions
+  double fell_out_per_episode = 0.0;
+  double pushes_per_episode = 0.0;
+  double picks_per_hour = 0.0;        // 3600 * removed / robot_time_s
+};
+
 struct Evaluation {
   std::string label;   // policy name, made unique with the folder name when repeated
   std::string policy;
   fs::path dir;
   std::vector<double> returns;  // discounted return per episode, from episodes.csv
   double mean = 0.0, sd = 0.0, ci95 = 0.0;
+  std::optional<ClearingMetrics> clearing;  // none for an episodes.csv from before these columns
   double wall_s = 0.0;
   // What makes two evaluations' piles the same: the pile of (worker, episode) depends on the
   // seed, the catalog and the simulator/planner config; empty when a part is missing.
@@ -57,7 +70,14 @@ std::string readText(const fs::path& path) {
   return ss.str();
 }
 
-std::vector<double> readReturns(const fs::path& csv_path) {
+/// The columns of episodes.csv that compare reads: discounted_return (required) and the
+/// bin-clearing ones (all of them or none).
+const std::vector<std::string> kClearingColumns = {"removed", "fell_out", "grasp_attempts", "grasp_successes",
+                                                   "pushes", "actions", "clearance", "robot_time_s"};
+
+/// Numeric columns of episodes.csv by name: discounted_return always, the clearing columns when
+/// the header has every one of them. Every cell read must be a finite number.
+std::map<std::string, std::vector<double>> readEpisodeColumns(const fs::path& csv_path) {
   std::istringstream csv(readText(csv_path));
   std::string line;
   if (!std::getline(csv, line)) throw std::runtime_error(fmt::format("'{}': empty file", csv_path.string()));
@@ -66,12 +86,24 @@ std::vector<double> readReturns(const fs::path& csv_path) {
     std::stringstream ls(line);
     for (std::string cell; std::getline(ls, cell, ',');) header.push_back(cell);
   }
-  const auto column = std::find(header.begin(), header.end(), "discounted_return");
-  if (column == header.end()) {
+  const auto indexOf = [&](const std::string& name) -> std::optional<std::size_t> {
+    const auto column = std::find(header.begin(), header.end(), name);
+    if (column == header.end()) return std::nullopt;
+    return static_cast<std::size_t>(column - header.begin());
+  };
+  std::vector<std::pair<std::string, std::size_t>> wanted;
+  if (const auto index = indexOf("discounted_return")) {
+    wanted.emplace_back("discounted_return", *index);
+  } else {
     throw std::runtime_error(fmt::format("'{}': no column 'discounted_return' in the header '{}'", csv_path.string(), line));
   }
-  const std::size_t index = static_cast<std::size_t>(column - header.begin());
-  std::vector<double> returns;
+  const bool has_clearing = std::all_of(kClearingColumns.begin(), kClearingColumns.end(),
+                                        [&](const std::string& name) { return indexOf(name).has_value(); });
+  if (has_clearing) {
+    for (const std::string& name : kClearingColumns) wanted.emplace_back(name, *indexOf(name));
+  }
+  std::map<std::string, std::vector<double>> columns;
+  for (const auto& [name, index] : wanted) columns[name];
   int line_number = 1;
   while (std::getline(csv, line)) {
     ++line_number;
@@ -83,31 +115,66 @@ std::vector<double> readReturns(const fs::path& csv_path) {
       throw std::runtime_error(fmt::format("'{}' line {}: {} cells, header has {}", csv_path.string(), line_number,
                                            cells.size(), header.size()));
     }
-    std::size_t used = 0;
-    double value = 0.0;
-    try {
-      value = std::stod(cells[index], &used);
-    } catch (const std::exception&) {
-      used = 0;
+    for (const auto& [name, index] : wanted) {
+      std::size_t used = 0;
+      double value = 0.0;
+      try {
+        value = std::stod(cells[index], &used);
+      } catch (const std::exception&) {
+        used = 0;
+      }
+      if (used != cells[index].size() || !std::isfinite(value)) {
+        throw std::runtime_error(fmt::format("'{}' line {}: {} '{}' is not a finite number", csv_path.string(),
+                                             line_number, name, cells[index]));
+      }
+      columns[name].push_back(value);
     }
-    if (used != cells[index].size() || !std::isfinite(value)) {
-      throw std::runtime_error(fmt::format("'{}' line {}: discounted_return '{}' is not a finite number",
-                                           csv_path.string(), line_number, cells[index]));
-    }
-    returns.push_back(value);
   }
-  return returns;
+  return columns;
 }
 
-/// The run config without its [learner] table (which cannot change a pile or a candidate).
+double sumOf(const std::vector<double>& values) {
+  double sum = 0.0;
+  for (double v : values) sum += v;
+  return sum;
+}
+
+/// The metrics of the clearing columns of episodes.csv (`columns` has them all).
+ClearingMetrics clearingMetrics(const std::map<std::string, std::vector<double>>& columns) {
+  const std::vector<double>& clearance = columns.at("clearance");
+  const double n = static_cast<double>(clearance.size());
+  const double nan = std::nan("");
+  ClearingMetrics m;
+  m.mean_clearance = sumOf(clearance) / n;
+  if (clearance.size() >= 2) {
+    double ss = 0.0;
+    for (double c : clearance) ss += (c - m.mean_clearance) * (c - m.mean_clearance);
+    m.ci95_clearance = deepbin::studentTQuantile(0.975, n - 1.0) * std::sqrt(ss / (n - 1.0)) / std::sqrt(n);
+  } else {
+    m.ci95_clearance = nan;
+  }
+  const double removed = sumOf(columns.at("removed")), attempts = sumOf(columns.at("grasp_attempts"));
+  const double actions = sumOf(columns.at("actions"));
+  m.grasp_success_rate = attempts > 0 ? sumOf(columns.at("grasp_successes")) / attempts : nan;
+  m.action_efficiency = actions > 0 ? removed / actions : nan;
+  m.fell_out_per_episode = sumOf(columns.at("fell_out")) / n;
+  m.pushes_per_episode = sumOf(columns.at("pushes")) / n;
+  m.picks_per_hour = deepbin::picksPerHour(removed, sumOf(columns.at("robot_time_s")));
+  return m;
+}
+
+/// The run config without its [learner] and [metrics] tables (which cannot change a pile or a
+/// candidate: the learner's settings and the robot time model).
 std::string configWithoutLearner(const std::string& text) {
   std::istringstream in(text);
   std::string out, line;
-  bool in_learner = false;
+  bool skipped = false;
   while (std::getline(in, line)) {
     const std::size_t first = line.find_first_not_of(" \t");
-    if (first != std::string::npos && line[first] == '[') in_learner = line.compare(first, 9, "[learner]") == 0;
-    if (!in_learner) out += line + "\n";
+    if (first != std::string::npos && line[first] == '[') {
+      skipped = line.compare(first, 9, "[learner]") == 0 || line.compare(first, 9, "[metrics]") == 0;
+    }
+    if (!skipped) out += line + "\n";
   }
   return out;
 }
@@ -181,7 +248,9 @@ Evaluation loadEvaluation(const fs::path& dir) {
   e.policy = summary["policy"].get<std::string>();
   e.label = e.policy;
   if (summary.contains("wall_s") && summary["wall_s"].is_number()) e.wall_s = summary["wall_s"].get<double>();
-  e.returns = readReturns(dir / "episodes.csv");
+  const std::map<std::string, std::vector<double>> columns = readEpisodeColumns(dir / "episodes.csv");
+  e.returns = columns.at("discounted_return");
+  if (columns.count("clearance") && !e.returns.empty()) e.clearing = clearingMetrics(columns);
   if (summary.contains("seed") && summary["seed"].is_number_integer() && summary.contains("catalog_hash") &&
       summary["catalog_hash"].is_string() && fs::is_regular_file(dir / "config.toml") &&
       fs::is_regular_file(dir / "episode_workers.csv")) {
@@ -208,6 +277,22 @@ Evaluation loadEvaluation(const fs::path& dir) {
       throw std::runtime_error(fmt::format("'{}': mean_return {} differs from the mean {} of episodes.csv",
                                            summary_path.string(), m, e.mean));
     }
+  }
+  if (e.clearing) {
+    const auto agree = [&](const char* key, double from_csv) {
+      if (!summary.contains(key) || !summary[key].is_number()) return;  // (null: NaN, e.g. no robot time)
+      const double v = summary[key].get<double>();
+      if (std::abs(v - from_csv) > 1e-6 * std::max(1.0, std::abs(v))) {
+        throw std::runtime_error(fmt::format("'{}': {} {} differs from the {} of episodes.csv", summary_path.string(),
+                                             key, v, from_csv));
+      }
+    };
+    agree("mean_clearance", e.clearing->mean_clearance);
+    agree("grasp_success_rate", e.clearing->grasp_success_rate);
+    agree("action_efficiency", e.clearing->action_efficiency);
+    agree("pushes_per_episode", e.clearing->pushes_per_episode);
+    agree("fell_out_per_episode", e.clearing->fell_out_per_episode);
+    agree("picks_per_hour", e.clearing->picks_per_hour);
   }
   return e;
 }
@@ -318,8 +403,9 @@ int main(int argc, char** argv) {
     const fs::path out_abs = fs::absolute(out);  // the gnuplot script works from any folder
 
     std::string md;
-    md += "| policy | mean return (γ = 0.9) | ci95 | sd | n | episodes/s | paper (Table 2) |\n";
-    md += "|---|---|---|---|---|---|---|\n";
+    md += "| policy | mean return (γ = 0.9) | ci95 | sd | n | episodes/s | clearance (± ci95) | grasp success | "
+          "action efficiency | fell out/ep | pushes/ep | picks/h | paper (Table 2) |\n";
+    md += "|---|---|---|---|---|---|---|---|---|---|---|---|---|\n";
     nlohmann::ordered_json j;
     j["significance"] = kSignificance;
     for (const Evaluation& e : evals) {
@@ -327,8 +413,20 @@ int main(int argc, char** argv) {
       const std::string paper_text = paper != kPaperTable2.end() ? fmt::format("{}", paper->second)
                                      : e.policy == "dqn" ? "−2.0 (NN + φ_simple), −4.5 (linear)" : "";
       const double eps = e.wall_s > 0 ? e.returns.size() / e.wall_s : std::nan("");
-      md += fmt::format("| {} | {:.3f} | ±{:.3f} | {:.3f} | {} | {:.2f} | {} |\n", e.label, e.mean, e.ci95, e.sd,
-                        e.returns.size(), eps, paper_text);
+      // "n/a" for a NaN (e.g. no grasp attempts), "–" for files without the clearing columns.
+      const auto num = [](double v, int decimals) {
+        return std::isfinite(v) ? fmt::format("{:.{}f}", v, decimals) : std::string("n/a");
+      };
+      std::string clearing_cells = "– | – | – | – | – | –";
+      if (e.clearing) {
+        const ClearingMetrics& c = *e.clearing;
+        clearing_cells = fmt::format("{} ± {} | {} | {} | {} | {} | {}", num(c.mean_clearance, 3), num(c.ci95_clearance, 3),
+                                     num(c.grasp_success_rate, 3), num(c.action_efficiency, 3),
+                                     num(c.fell_out_per_episode, 2), num(c.pushes_per_episode, 2),
+                                     num(c.picks_per_hour, 0));
+      }
+      md += fmt::format("| {} | {:.3f} | ±{:.3f} | {:.3f} | {} | {:.2f} | {} | {} |\n", e.label, e.mean, e.ci95, e.sd,
+                        e.returns.size(), eps, clearing_cells, paper_text);
       nlohmann::ordered_json row;
       row["label"] = e.label;
       row["policy"] = e.policy;
@@ -338,9 +436,22 @@ int main(int argc, char** argv) {
       row["ci95"] = e.ci95;
       row["sd_return"] = e.sd;
       row["episodes_per_s"] = eps;
+      if (e.clearing) {  // (NaN is written as null)
+        row["mean_clearance"] = e.clearing->mean_clearance;
+        row["ci95_clearance"] = e.clearing->ci95_clearance;
+        row["grasp_success_rate"] = e.clearing->grasp_success_rate;
+        row["action_efficiency"] = e.clearing->action_efficiency;
+        row["fell_out_per_episode"] = e.clearing->fell_out_per_episode;
+        row["pushes_per_episode"] = e.clearing->pushes_per_episode;
+        row["picks_per_hour"] = e.clearing->picks_per_hour;
+      }
       if (paper != kPaperTable2.end()) row["paper"] = paper->second;
       j["evaluations"].push_back(row);
     }
+    md += "\nClearance: items removed / items in the crate at reset, the mean over episodes with its Student-t\n"
+          "95% interval. Grasp success: removals / grasp attempts; action efficiency: removals / actions\n"
+          "(grasps and pushes); fell out: items that left the crate unintentionally; picks/h: 3600 × removals /\n"
+          "simulated robot time (the [metrics] time model of the run config). Ratios are over all episodes.\n";
     md += "\nWelch's t-test (unequal variances) for every pair, A listed above B (mean A ≥ mean B);\n"
           "one-tailed p for H1: mean A > mean B, two-tailed for H1: mean A ≠ mean B. Where both ran\n"
           "the same piles (same seed, catalog and config), also the paired t-test over the episodes\n"

@@ -363,7 +363,7 @@ void AgentCoordinator::decideReady() {
         warnRateLimited(fmt::format("worker {}: episode {} ended without its final result; dropped from the "
                                     "statistics", w.worker_id, w.episode->record(0).episode_id));
       }
-      w.episode.emplace(state.episode_id, options_.gamma);
+      w.episode.emplace(state.episode_id, options_.gamma, static_cast<int>(state.items.size()), options_.time_model);
       w.episode_done = false;
       w.episode_started_at = now_();
     } else if (!w.episode || w.episode_done || w.expected_next != key) {
@@ -594,6 +594,7 @@ void AgentCoordinator::writeOutputs(double wall_s, double process_wall_s) {
   info.catalog_hash = catalog_hash_;
   info.worker_id = multiWorker() ? -1 : options_.worker_id;
   info.gamma = options_.gamma;
+  info.time_model = options_.time_model;
   const EvaluationSummary summary = totals_.summary(wall_s);
   // A training run's episodes are not an evaluation: other names, so `compare` skips them.
   const std::filesystem::path summary_path = dir / (trainer_ ? "train_summary.json" : "summary.json");

@@ -41,6 +41,7 @@ struct AgentOptions {
   int replay_capacity = DqnConfig{}.replay_capacity;  // transitions held (new runs)
   int ensemble_size = DqnConfig{}.ensemble_size;      // networks acting on their mean q (new runs)
   int running_average_episodes = 250;  // the learning curve's window (Table 1)
+  RobotTimeModel time_model;           // [metrics]: robot_time_s and picks_per_hour of the records
 };
 
 }  // namespace deepbin::agent

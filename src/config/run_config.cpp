@@ -235,6 +235,29 @@ void writeCatalog(TableWriter& t, const ImportOptions& o) {
   t.write("allow_non_manifold", o.allow_non_manifold);
 }
 
+void readMetrics(TableReader& t, RobotTimeModel& m) {
+  t.read("sense_plan_s", m.sense_plan_s);
+  t.read("approach_s", m.approach_s);
+  t.read("close_s", m.close_s);
+  t.read("lift_s", m.lift_s);
+  t.read("place_s", m.place_s);
+  t.read("return_s", m.return_s);
+  t.read("push_s", m.push_s);
+  t.read("retreat_s", m.retreat_s);
+  t.finish();
+  t.validate([&] { m.validate(); });
+}
+void writeMetrics(TableWriter& t, const RobotTimeModel& m) {
+  t.write("sense_plan_s", m.sense_plan_s);
+  t.write("approach_s", m.approach_s);
+  t.write("close_s", m.close_s);
+  t.write("lift_s", m.lift_s);
+  t.write("place_s", m.place_s);
+  t.write("return_s", m.return_s);
+  t.write("push_s", m.push_s);
+  t.write("retreat_s", m.retreat_s);
+}
+
 /// The top-level table `name` of `root` (a reader of an absent table when it is not in the file).
 TableReader topTable(TableReader& root_reader, const char* name) {
   return root_reader.subtable(name, /*share_key_records=*/false);
@@ -250,6 +273,7 @@ void readAllTables(TableReader& root, RunConfig& config) {
   { TableReader t = topTable(root, "planner"); readPlanner(t, config.planner); }
   { TableReader t = topTable(root, "catalog"); readCatalog(t, config.catalog); }
   { TableReader t = topTable(root, "learner"); readLearner(t, config.learner); }
+  { TableReader t = topTable(root, "metrics"); readMetrics(t, config.metrics); }
 }
 std::string writeAllTables(const RunConfig& config) {
   std::string out;
@@ -264,6 +288,7 @@ std::string writeAllTables(const RunConfig& config) {
   table("planner", writePlanner, config.planner);
   table("catalog", writeCatalog, config.catalog);
   table("learner", writeLearner, config.learner);
+  table("metrics", writeMetrics, config.metrics);
   return out;
 }
 

@@ -6,6 +6,7 @@
 #include "graspdb/grasp_database.hpp"
 #include "gripper/gripper.hpp"
 #include "learner/dqn_agent.hpp"
+#include "learner/robot_time_model.hpp"
 #include "planner/candidate_planner.hpp"
 #include "sim/sim_config.hpp"
 
@@ -32,6 +33,8 @@ class ConfigError : public std::runtime_error {
 /// run_config.cpp (see the comment above readAllTables there) using config/toml_table.hpp.
 /// [learner]: the DQN's settings (seed Table 1 defaults) and the learning curve's window.
 /// DqnConfig::gamma is not read here: the agent takes [sim] gamma.
+/// [metrics] (RobotTimeModel): the simulated robot time per action phase behind robot_time_s
+/// and picks_per_hour of the evaluations.
 struct LearnerSettings {
   DqnConfig dqn;
   int running_average_episodes = 250;  // Table 1: running average over 250 episodes
@@ -44,6 +47,7 @@ struct RunConfig {
   PlannerConfig planner;
   ImportOptions catalog;
   LearnerSettings learner;
+  RobotTimeModel metrics;
 };
 
 /// Config files larger than this are refused before parsing.

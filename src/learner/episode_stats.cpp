@@ -1,7 +1,9 @@
-// Episode records, evaluation summary with a Student-t interval, atomic JSON/CSV writers.
+// Episode records, evaluation summary with Student-t intervals, atomic JSON/CSV writers and
+// the episodes.csv row parser.
 #include "learner/episode_stats.hpp"
 
 #include <algorithm>
+#include <charconv>
 #include <cmath>
 #include <cerrno>
 #include <cstring>
@@ -110,8 +112,14 @@ double discountedReturn(const std::vector<double>& rewards, double gamma) {
   return total;
 }
 
-EpisodeAccumulator::EpisodeAccumulator(std::int64_t episode_id, double gamma) : episode_id_(episode_id), gamma_(gamma) {
+EpisodeAccumulator::EpisodeAccumulator(std::int64_t episode_id, double gamma, int items_at_start,
+                                       const RobotTimeModel& time_model)
+    : episode_id_(episode_id), gamma_(gamma), items_at_start_(items_at_start), time_model_(time_model) {
   if (!(gamma >= 0.0 && gamma <= 1.0)) throw std::invalid_argument(fmt::format("EpisodeAccumulator: gamma = {} not in [0, 1]", gamma));
+  if (items_at_start < 0) {
+    throw std::invalid_argument(fmt::format("EpisodeAccumulator: items_at_start = {} is negative", items_at_start));
+  }
+  time_model_.validate();
 }
 
 void EpisodeAccumulator::addStep(const StepResult& result) {
@@ -122,7 +130,19 @@ void EpisodeAccumulator::addStep(const StepResult& result) {
   rewards_.push_back(result.reward);
   removed_ += static_cast<int>(result.removed_ids.size());
   fell_out_ += static_cast<int>(result.fell_out_ids.size());
-  if (result.action_kind != GraspAction::Kind::NoCandidate) ++grasp_attempts_;
+  switch (result.action_kind) {
+    case GraspAction::Kind::Grasp:
+    case GraspAction::Kind::OracleRemove:
+      ++grasp_attempts_;
+      if (!result.removed_ids.empty()) ++grasp_successes_;
+      break;
+    case GraspAction::Kind::Push:
+      ++pushes_;
+      break;
+    case GraspAction::Kind::NoCandidate:
+      break;
+  }
+  robot_time_s_ += time_model_.stepTime_s(result);
   if (result.done) termination_ = result.termination;
 }
 
@@ -137,6 +157,12 @@ EpisodeRecord EpisodeAccumulator::record(double wall_s) const {
   r.grasp_attempts = grasp_attempts_;
   r.termination = termination_;
   r.wall_s = wall_s;
+  r.items_at_start = items_at_start_;
+  r.grasp_successes = grasp_successes_;
+  r.pushes = pushes_;
+  r.actions = grasp_attempts_ + pushes_;
+  r.clearance = items_at_start_ > 0 ? static_cast<double>(removed_) / items_at_start_ : 1.0;
+  r.robot_time_s = robot_time_s_;
   return r;
 }
 
@@ -187,6 +213,24 @@ void writeSummaryJson(const std::filesystem::path& path, const EvaluationSummary
   j["steps"] = s.steps;
   j["wall_s"] = s.wall_s;
   j["steps_per_s"] = s.steps_per_s;
+  j["mean_clearance"] = s.mean_clearance;
+  j["ci95_clearance"] = s.ci95_clearance;
+  j["sd_clearance"] = s.sd_clearance;
+  j["cleared_fraction"] = s.cleared_fraction;
+  j["grasp_successes"] = s.grasp_successes;
+  j["grasp_success_rate"] = s.grasp_success_rate;
+  j["actions"] = s.actions;
+  j["actions_per_episode"] = s.actions_per_episode;
+  j["action_efficiency"] = s.action_efficiency;
+  j["pushes"] = s.pushes;
+  j["pushes_per_episode"] = s.pushes_per_episode;
+  j["fell_out_per_episode"] = s.fell_out_per_episode;
+  j["robot_time_s"] = s.robot_time_s;
+  j["picks_per_hour"] = s.picks_per_hour;
+  const RobotTimeModel& m = info.time_model;
+  j["robot_time_model"] = {{"sense_plan_s", m.sense_plan_s}, {"approach_s", m.approach_s}, {"close_s", m.close_s},
+                           {"lift_s", m.lift_s},             {"place_s", m.place_s},       {"return_s", m.return_s},
+                           {"push_s", m.push_s},             {"retreat_s", m.retreat_s}};
   j["seed"] = info.seed;
   j["worker_id"] = info.worker_id;
   j["lcm_url"] = info.lcm_url;
@@ -196,13 +240,74 @@ void writeSummaryJson(const std::filesystem::path& path, const EvaluationSummary
 
 const std::string& episodesCsvHeader() {
   static const std::string header =
-      "episode_id,steps,discounted_return,undiscounted_return,removed,fell_out,grasp_attempts,termination,wall_s\n";
+      "episode_id,steps,discounted_return,undiscounted_return,removed,fell_out,grasp_attempts,termination,wall_s,"
+      "items_at_start,grasp_successes,pushes,actions,clearance,robot_time_s,picks_per_hour\n";
   return header;
 }
 
 std::string episodesCsvRow(const EpisodeRecord& e) {
-  return fmt::format("{},{},{},{},{},{},{},{},{}\n", e.episode_id, e.steps, e.discounted_return, e.undiscounted_return,
-                     e.removed, e.fell_out, e.grasp_attempts, toString(e.termination), e.wall_s);
+  // {} of a double is its shortest round-trip decimal: the parser gets the same bits back.
+  return fmt::format("{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}\n", e.episode_id, e.steps, e.discounted_return,
+                     e.undiscounted_return, e.removed, e.fell_out, e.grasp_attempts, toString(e.termination), e.wall_s,
+                     e.items_at_start, e.grasp_successes, e.pushes, e.actions, e.clearance, e.robot_time_s,
+                     e.picksPerHour());
+}
+
+namespace {
+
+template <typename T>
+T parseCsvField(const std::string& field, const char* column) {
+  T value{};
+  const char* end = field.data() + field.size();
+  const auto [ptr, ec] = std::from_chars(field.data(), end, value);
+  if (ec != std::errc() || ptr != end || field.empty()) {
+    throw std::invalid_argument(fmt::format("episodes.csv row: {} = '{}' is not a number", column, field));
+  }
+  return value;
+}
+
+Termination parseTermination(const std::string& text) {
+  if (text == "failed_grasps") return Termination::NoRemovalStreak;  // the name before pushes
+  for (int code = static_cast<int>(Termination::NotDone); code <= static_cast<int>(Termination::StepLimit); ++code) {
+    if (text == toString(static_cast<Termination>(code))) return static_cast<Termination>(code);
+  }
+  throw std::invalid_argument(fmt::format("episodes.csv row: termination = '{}' is not a known termination", text));
+}
+
+}  // namespace
+
+EpisodeRecord parseEpisodesCsvRow(const std::string& line) {
+  std::string text = line;
+  if (!text.empty() && text.back() == '\n') text.pop_back();
+  std::vector<std::string> cells;
+  std::size_t start = 0;
+  while (true) {
+    const std::size_t comma = text.find(',', start);
+    cells.push_back(text.substr(start, comma == std::string::npos ? std::string::npos : comma - start));
+    if (comma == std::string::npos) break;
+    start = comma + 1;
+  }
+  constexpr std::size_t kColumns = 16;
+  if (cells.size() != kColumns) {
+    throw std::invalid_argument(fmt::format("episodes.csv row '{}': {} fields, expected {}", text, cells.size(), kColumns));
+  }
+  EpisodeRecord e;
+  e.episode_id = parseCsvField<std::int64_t>(cells[0], "episode_id");
+  e.steps = parseCsvField<int>(cells[1], "steps");
+  e.discounted_return = parseCsvField<double>(cells[2], "discounted_return");
+  e.undiscounted_return = parseCsvField<double>(cells[3], "undiscounted_return");
+  e.removed = parseCsvField<int>(cells[4], "removed");
+  e.fell_out = parseCsvField<int>(cells[5], "fell_out");
+  e.grasp_attempts = parseCsvField<int>(cells[6], "grasp_attempts");
+  e.termination = parseTermination(cells[7]);
+  e.wall_s = parseCsvField<double>(cells[8], "wall_s");
+  e.items_at_start = parseCsvField<int>(cells[9], "items_at_start");
+  e.grasp_successes = parseCsvField<int>(cells[10], "grasp_successes");
+  e.pushes = parseCsvField<int>(cells[11], "pushes");
+  e.actions = parseCsvField<int>(cells[12], "actions");
+  e.clearance = parseCsvField<double>(cells[13], "clearance");
+  e.robot_time_s = parseCsvField<double>(cells[14], "robot_time_s");
+  return e;
 }
 
 void writeEpisodesCsv(const std::filesystem::path& path, const std::vector<EpisodeRecord>& episodes) {
@@ -220,9 +325,18 @@ void EpisodeTotals::add(const EpisodeRecord& e) {
   sum_fell_ += e.fell_out;
   grasp_attempts_ += e.grasp_attempts;
   steps_ += e.steps;
+  sum_clearance_ += e.clearance;
+  sum_robot_time_s_ += e.robot_time_s;
+  grasp_successes_ += e.grasp_successes;
+  actions_ += e.actions;
+  pushes_ += e.pushes;
+  if (e.removed >= e.items_at_start) ++cleared_episodes_;
   const double delta = e.discounted_return - welford_mean_;
   welford_mean_ += delta / episodes_;
   welford_m2_ += delta * (e.discounted_return - welford_mean_);
+  const double clearance_delta = e.clearance - clearance_mean_;
+  clearance_mean_ += clearance_delta / episodes_;
+  clearance_m2_ += clearance_delta * (e.clearance - clearance_mean_);
   ++terminations_[toString(e.termination)];
 }
 
@@ -233,7 +347,9 @@ EvaluationSummary EpisodeTotals::summary(double wall_s) const {
   const double nan = std::numeric_limits<double>::quiet_NaN();
   if (episodes_ == 0) {
     s.mean_return = s.sd_return = s.ci95 = s.mean_undiscounted = nan;
-    s.removed_per_episode = s.extraneous_per_episode = s.grasp_attempts_per_episode = nan;
+    s.removed_per_episode = s.extraneous_per_episode = s.fell_out_per_episode = s.grasp_attempts_per_episode = nan;
+    s.mean_clearance = s.sd_clearance = s.ci95_clearance = s.cleared_fraction = nan;
+    s.grasp_success_rate = s.actions_per_episode = s.action_efficiency = s.pushes_per_episode = s.picks_per_hour = nan;
     return s;
   }
   const double n = static_cast<double>(episodes_);
@@ -244,12 +360,26 @@ EvaluationSummary EpisodeTotals::summary(double wall_s) const {
   s.removed_per_episode = sum_removed_ / n;
   s.extraneous_per_episode = sum_fell_ / n;
   s.grasp_attempts_per_episode = s.grasp_attempts / n;
+  s.fell_out_per_episode = s.extraneous_per_episode;
+  s.mean_clearance = sum_clearance_ / n;
+  s.cleared_fraction = cleared_episodes_ / n;
+  s.grasp_successes = grasp_successes_;
+  s.grasp_success_rate = grasp_attempts_ > 0 ? static_cast<double>(grasp_successes_) / grasp_attempts_ : nan;
+  s.actions = actions_;
+  s.actions_per_episode = actions_ / n;
+  s.action_efficiency = actions_ > 0 ? sum_removed_ / actions_ : nan;
+  s.pushes = pushes_;
+  s.pushes_per_episode = pushes_ / n;
+  s.robot_time_s = sum_robot_time_s_;
+  s.picks_per_hour = picksPerHour(sum_removed_, sum_robot_time_s_);
   if (episodes_ >= 2) {
+    const double t = studentTQuantile(0.975, n - 1.0);
     s.sd_return = std::sqrt(std::max(0.0, welford_m2_) / (n - 1.0));
-    s.ci95 = studentTQuantile(0.975, n - 1.0) * s.sd_return / std::sqrt(n);
+    s.ci95 = t * s.sd_return / std::sqrt(n);
+    s.sd_clearance = std::sqrt(std::max(0.0, clearance_m2_) / (n - 1.0));
+    s.ci95_clearance = t * s.sd_clearance / std::sqrt(n);
   } else {
-    s.sd_return = nan;
-    s.ci95 = nan;
+    s.sd_return = s.ci95 = s.sd_clearance = s.ci95_clearance = nan;
   }
   s.steps_per_s = wall_s > 0.0 ? s.steps / wall_s : nan;
   return s;

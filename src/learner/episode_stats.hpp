@@ -1,7 +1,9 @@
-// Per-episode records of an evaluation, their summary (mean discounted return with a
-// Student-t 95% interval, removals, extraneous items, speed), and atomic JSON/CSV output.
+// Per-episode records of an evaluation, their summary (mean discounted return and clearance
+// with Student-t 95% intervals, removals, extraneous items, grasp success rate, action
+// efficiency, picks per hour in simulated robot time, speed), and atomic JSON/CSV output.
 #pragma once
 
+#include "learner/robot_time_model.hpp"
 #include "sim/pile_sim.hpp"
 
 #include <cstdint>
@@ -65,12 +67,23 @@ struct EpisodeRecord {
   int grasp_attempts = 0;            // steps that tried to remove an item (Grasp or OracleRemove)
   Termination termination = Termination::NotDone;
   double wall_s = 0.0;
+  int items_at_start = 0;            // items in the crate after the reset
+  int grasp_successes = 0;           // grasp attempts that removed their target
+  int pushes = 0;                    // Push steps
+  int actions = 0;                   // Grasp, OracleRemove and Push steps (a NoCandidate step is none)
+  double clearance = 0.0;            // removed / items_at_start (1 when the crate started empty)
+  double robot_time_s = 0.0;         // simulated robot time of the episode (RobotTimeModel)
+  /// 3600 * removed / robot_time_s; NaN for no robot time.
+  double picksPerHour() const { return deepbin::picksPerHour(removed, robot_time_s); }
 };
 
 /// Builds one EpisodeRecord from the step results in order.
 class EpisodeAccumulator {
  public:
-  explicit EpisodeAccumulator(std::int64_t episode_id, double gamma = kDefaultGamma);
+  /// `items_at_start`: the items in the crate after the reset (the first state's), >= 0.
+  /// Throws std::invalid_argument for gamma outside [0, 1], a negative item count or a bad
+  /// time model.
+  EpisodeAccumulator(std::int64_t episode_id, double gamma, int items_at_start, const RobotTimeModel& time_model = {});
   void addStep(const StepResult& result);
   int steps() const { return static_cast<int>(rewards_.size()); }
   /// The record so far; `wall_s` is passed in by the caller's clock.
@@ -79,10 +92,15 @@ class EpisodeAccumulator {
  private:
   std::int64_t episode_id_;
   double gamma_;
+  int items_at_start_;
+  RobotTimeModel time_model_;
   std::vector<double> rewards_;
   int removed_ = 0;
   int fell_out_ = 0;
   int grasp_attempts_ = 0;
+  int grasp_successes_ = 0;
+  int pushes_ = 0;
+  double robot_time_s_ = 0.0;
   Termination termination_ = Termination::NotDone;
 };
 
@@ -93,12 +111,28 @@ struct EvaluationSummary {
   double ci95 = 0.0;               // t_{0.975, n-1} * sd / sqrt(n); NaN when n < 2
   double mean_undiscounted = 0.0;
   double removed_per_episode = 0.0;
-  double extraneous_per_episode = 0.0;
+  double extraneous_per_episode = 0.0;  // = fell_out_per_episode (the older name)
+  double fell_out_per_episode = 0.0;    // items that left the crate unintentionally, per episode
   int grasp_attempts = 0;          // total over all episodes
   double grasp_attempts_per_episode = 0.0;
   int steps = 0;                   // total
   double wall_s = 0.0;             // wall time of the whole evaluation
   double steps_per_s = 0.0;        // steps / wall_s
+  // Clearing the bin (VPG's and Dex-Net 4.0's metrics). Ratios are ratios of sums over all
+  // episodes; NaN when the denominator is 0.
+  double mean_clearance = 0.0;     // mean of removed / items_at_start
+  double sd_clearance = 0.0;       // sample standard deviation (n - 1); NaN when n < 2
+  double ci95_clearance = 0.0;     // t_{0.975, n-1} * sd / sqrt(n); NaN when n < 2
+  double cleared_fraction = 0.0;   // episodes that removed every item at reset / episodes
+  int grasp_successes = 0;         // total
+  double grasp_success_rate = 0.0; // grasp_successes / grasp_attempts
+  int actions = 0;                 // total (grasps, oracle removals, pushes)
+  double actions_per_episode = 0.0;
+  double action_efficiency = 0.0;  // removed / actions
+  int pushes = 0;                  // total
+  double pushes_per_episode = 0.0;
+  double robot_time_s = 0.0;       // total simulated robot time (RobotTimeModel)
+  double picks_per_hour = 0.0;     // 3600 * total removed / robot_time_s
 };
 
 /// Summary of `episodes`; `wall_s` is the evaluation's total wall time (not the sum of
@@ -120,14 +154,23 @@ class EpisodeTotals {
  private:
   int episodes_ = 0;
   double sum_return_ = 0.0, sum_undiscounted_ = 0.0, sum_removed_ = 0.0, sum_fell_ = 0.0;
-  int grasp_attempts_ = 0, steps_ = 0;
+  double sum_clearance_ = 0.0, sum_robot_time_s_ = 0.0;
+  int grasp_attempts_ = 0, steps_ = 0, grasp_successes_ = 0, actions_ = 0, pushes_ = 0, cleared_episodes_ = 0;
   double welford_mean_ = 0.0, welford_m2_ = 0.0;  // of the discounted return
+  double clearance_mean_ = 0.0, clearance_m2_ = 0.0;  // Welford's, of the clearance
   std::map<std::string, std::int64_t> terminations_;
 };
 
 /// The header line of episodes.csv (with its newline) and one row of it (with its newline).
+/// Columns: episode_id, steps, discounted_return, undiscounted_return, removed, fell_out,
+/// grasp_attempts, termination, wall_s, then (appended, so older readers still work)
+/// items_at_start, grasp_successes, pushes, actions, clearance, robot_time_s, picks_per_hour.
 const std::string& episodesCsvHeader();
 std::string episodesCsvRow(const EpisodeRecord& e);
+/// One data line of episodes.csv (with or without its newline) back into a record (picks_per_hour
+/// is derived, not stored). Throws std::invalid_argument naming the column for a short line, a
+/// field that is not a number or an unknown termination.
+EpisodeRecord parseEpisodesCsvRow(const std::string& line);
 
 /// A CSV file written row by row as the rows happen, into a temporary beside `path`
 /// (`path`.partial.<pid>), renamed to `path` by commit(): the file appears whole or not at all,
@@ -168,6 +211,7 @@ struct EvaluationInfo {
   std::uint64_t catalog_hash = 0;  // written as a hex string
   int worker_id = 0;
   double gamma = kDefaultGamma;
+  RobotTimeModel time_model;       // the one robot_time_s and picks_per_hour were computed with
 };
 
 /// Writes the summary as one JSON object (keys as in EvaluationSummary plus the info),

@@ -9,6 +9,7 @@
 #include <cstring>
 #include <stdexcept>
 #include <thread>
+#include <type_traits>
 
 #include <sys/wait.h>
 #include <unistd.h>
@@ -49,7 +50,10 @@ const RolloutSetup& checked(const RolloutSetup& setup) {
 
 EpisodeRunner::EpisodeRunner(const RolloutSetup& setup)
     : sim_(*checked(setup).catalog, setup.sim, setup.gripper),
-      planner_(*setup.catalog, *setup.database, setup.gripper, setup.sim.crate, setup.planner) {}
+      planner_(*setup.catalog, *setup.database, setup.gripper, setup.sim.crate, setup.planner),
+      time_model_(setup.time_model) {
+  time_model_.validate();
+}
 
 DqnAgent& EpisodeRunner::agentFor(const std::string& checkpoint) {
   if (!agent_ || agent_checkpoint_ != checkpoint) {
@@ -66,7 +70,7 @@ RolloutEpisode EpisodeRunner::run(const RolloutPolicy& policy, std::uint64_t see
   std::mt19937_64 policy_rng(splitmix64(splitmix64(seed ^ 0x706f6c696379ULL) + static_cast<std::uint64_t>(episode_id)));
   sim_.reset(seed, episode_id);
   out.items_at_start = static_cast<int>(sim_.state().items.size());
-  EpisodeAccumulator accumulator(episode_id, sim_.config().gamma);
+  EpisodeAccumulator accumulator(episode_id, sim_.config().gamma, out.items_at_start, time_model_);
   std::vector<GraspAction> actions;
   while (!sim_.done()) {
     const PileState& state = sim_.state();
@@ -96,10 +100,11 @@ namespace {
 // A child's results travel through a pipe as plain fields (the child is a fork of this
 // process, so the layout is the same on both ends).
 struct WireRecord {
-  std::int64_t index, episode_id;
-  int steps, removed, fell_out, grasp_attempts, termination, items_at_start, candidate_steps;
-  double discounted_return, undiscounted_return, wall_s;
+  std::int64_t index;
+  int items_at_start, candidate_steps;
+  EpisodeRecord record;
 };
+static_assert(std::is_trivially_copyable_v<WireRecord>, "WireRecord is sent as bytes");
 
 bool writeAll(int fd, const void* data, std::size_t size) {
   const char* p = static_cast<const char*>(data);
@@ -131,10 +136,7 @@ bool readAll(int fd, void* data, std::size_t size) {
     EpisodeRunner runner(setup);
     for (int i = offset; i < count; i += stride) {
       const RolloutEpisode e = runner.run(policy, seed, first_episode + i);
-      const WireRecord w{i, e.record.episode_id, e.record.steps, e.record.removed, e.record.fell_out,
-                         e.record.grasp_attempts, static_cast<int>(e.record.termination), e.items_at_start,
-                         static_cast<int>(e.candidates_per_step.size()), e.record.discounted_return,
-                         e.record.undiscounted_return, e.record.wall_s};
+      const WireRecord w{i, e.items_at_start, static_cast<int>(e.candidates_per_step.size()), e.record};
       if (!writeAll(fd, &w, sizeof w) ||
           !writeAll(fd, e.candidates_per_step.data(), e.candidates_per_step.size() * sizeof(int)))
         ::_exit(3);
@@ -183,15 +185,7 @@ std::vector<RolloutEpisode> runEpisodes(const RolloutSetup& setup, const Rollout
     while (readAll(fd, &w, sizeof w)) {
       if (w.index < 0 || w.index >= count || w.candidate_steps < 0 || w.candidate_steps > 100000) break;
       RolloutEpisode& e = results[static_cast<std::size_t>(w.index)];
-      e.record.episode_id = w.episode_id;
-      e.record.steps = w.steps;
-      e.record.removed = w.removed;
-      e.record.fell_out = w.fell_out;
-      e.record.grasp_attempts = w.grasp_attempts;
-      e.record.termination = static_cast<Termination>(w.termination);
-      e.record.discounted_return = w.discounted_return;
-      e.record.undiscounted_return = w.undiscounted_return;
-      e.record.wall_s = w.wall_s;
+      e.record = w.record;
       e.items_at_start = w.items_at_start;
       e.candidates_per_step.resize(static_cast<std::size_t>(w.candidate_steps));
       if (!readAll(fd, e.candidates_per_step.data(), e.candidates_per_step.size() * sizeof(int))) break;

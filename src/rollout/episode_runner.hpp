@@ -49,6 +49,7 @@ struct RolloutSetup {
   ParallelJawGripper gripper;
   PlannerConfig planner;
   SearchMode search = SearchMode::Heuristic;
+  RobotTimeModel time_model;  // [metrics]: the records' robot_time_s
 };
 
 class EpisodeRunner {
@@ -68,6 +69,7 @@ class EpisodeRunner {
 
   PileSim sim_;
   CandidatePlanner planner_;
+  RobotTimeModel time_model_;
   std::unique_ptr<DqnAgent> agent_;
   std::string agent_checkpoint_;
 };

@@ -426,18 +426,12 @@ TEST(AgentCoordinator, LongEvaluationHoldsBoundedRecordsAndItsSummaryMatchesTheS
   ASSERT_EQ(rows.size(), static_cast<std::size_t>(episodes));
   std::vector<EpisodeRecord> from_file;
   for (const std::string& row : rows) {
-    std::vector<std::string> cells;
-    std::stringstream ls(row);
-    for (std::string cell; std::getline(ls, cell, ',');) cells.push_back(cell);
-    ASSERT_EQ(cells.size(), 9u) << row;
-    EpisodeRecord r;
-    r.episode_id = std::stoll(cells[0]);
-    r.steps = std::stoi(cells[1]);
-    r.discounted_return = std::stod(cells[2]);
-    r.undiscounted_return = std::stod(cells[3]);
-    r.removed = std::stoi(cells[4]);
-    r.fell_out = std::stoi(cells[5]);
-    r.grasp_attempts = std::stoi(cells[6]);
+    const EpisodeRecord r = parseEpisodesCsvRow(row);
+    // Episode e has 1 + e % 3 steps and starts with as many items; the harness's oracle
+    // removals remove nothing, so each step costs a failed grasp's robot time.
+    ASSERT_EQ(r.items_at_start, 1 + r.episode_id % 3) << row;
+    ASSERT_EQ(r.actions, r.steps) << row;
+    ASSERT_NEAR(r.robot_time_s, r.steps * RobotTimeModel{}.failedGrasp_s(), 1e-9) << row;
     from_file.push_back(r);
   }
   EXPECT_EQ(from_file.front().episode_id, 0);
@@ -449,6 +443,11 @@ TEST(AgentCoordinator, LongEvaluationHoldsBoundedRecordsAndItsSummaryMatchesTheS
   EXPECT_NEAR(summary.at("sd_return").get<double>(), expected.sd_return, 1e-12);
   EXPECT_NEAR(summary.at("ci95").get<double>(), expected.ci95, 1e-12);
   EXPECT_EQ(summary.at("steps").get<int>(), expected.steps);
+  EXPECT_EQ(summary.at("actions").get<int>(), expected.actions);
+  EXPECT_EQ(summary.at("mean_clearance").get<double>(), expected.mean_clearance);
+  EXPECT_NEAR(summary.at("robot_time_s").get<double>(), expected.robot_time_s, 1e-6);
+  EXPECT_GT(expected.robot_time_s, 0.0);
+  EXPECT_EQ(summary.at("picks_per_hour").get<double>(), 0.0);  // nothing removed
   EXPECT_EQ(summary.at("terminations").at("crate_empty").get<int>(), episodes);
   EXPECT_EQ(dataLines(dir / "episode_workers.csv").size(), static_cast<std::size_t>(episodes));
   for (const auto& entry : std::filesystem::directory_iterator(dir)) {

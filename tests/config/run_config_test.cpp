@@ -68,9 +68,11 @@ void expectSame(const RunConfig& a, const RunConfig& b) {
   SAME(learner.dqn.priority_beta_end); SAME(learner.dqn.priority_beta_steps); SAME(learner.dqn.priority_epsilon);
   SAME(learner.dqn.tied_slot_init); SAME(learner.dqn.ensemble_size);
   SAME(learner.running_average_episodes);
+  SAME(metrics.sense_plan_s); SAME(metrics.approach_s); SAME(metrics.close_s); SAME(metrics.lift_s);
+  SAME(metrics.place_s); SAME(metrics.return_s); SAME(metrics.push_s); SAME(metrics.retreat_s);
 #undef SAME
 }
-constexpr int kFieldCount = 2 + 31 + 7 + 3 + 7 + 6 + 6 + 4 + 27;
+constexpr int kFieldCount = 2 + 31 + 7 + 3 + 7 + 6 + 6 + 4 + 27 + 8;
 
 /// Every field moved off its default to another valid value (awkward decimals on purpose).
 RunConfig everyFieldChanged() {
@@ -108,6 +110,9 @@ RunConfig everyFieldChanged() {
   d.prioritized_replay = true; d.priority_alpha = 0.7; d.priority_beta_start = 0.5; d.priority_beta_end = 0.9;
   d.priority_beta_steps = 12345; d.priority_epsilon = 0.02; d.tied_slot_init = true; d.ensemble_size = 3;
   c.learner.running_average_episodes = 100;
+  RobotTimeModel& m = c.metrics;
+  m.sense_plan_s = 0.7; m.approach_s = 1.9; m.close_s = 0.35; m.lift_s = 1.1; m.place_s = 2.3; m.return_s = 1.7;
+  m.push_s = 0.8; m.retreat_s = 0.0;
   return c;
 }
 
@@ -189,13 +194,14 @@ TEST(RunConfigErrors, UnknownKeysAndTablesAreNamedWithTheirPlace) {
   const std::string nested = parseError("[sim.crate]\ninner_size_m = 0.2\n  depth_m = 1\n");
   EXPECT_CONTAINS(nested, "run.toml:3:3: [sim.crate] depth_m = 1: unknown key (known keys: inner_size_m, wall_m)");
   EXPECT_CONTAINS(parseError("[learners]\nbatch = 50\n"),
-                  "run.toml:1:2: learners = {...}: unknown table (known tables: catalog, grasps, gripper, learner, planner, "
-                  "sim)");
+                  "run.toml:1:2: learners = {...}: unknown table (known tables: catalog, grasps, gripper, learner, metrics, "
+                  "planner, sim)");
   EXPECT_CONTAINS(parseError("[learner]\nbatch = 50\n"), "run.toml:2:1: [learner] batch = 50: unknown key");
   EXPECT_CONTAINS(parseError("[learner]\nloss = \"l1\"\n"), "run.toml:2:1: [learner] loss = 'l1'");
   EXPECT_CONTAINS(parseError("[learner]\nloss = \"l1\"\n"), "expected 'huber' or 'mse'");
   EXPECT_CONTAINS(parseError("[learner]\nbatch_size = 0\n"), "run.toml:2:1: [learner] batch_size = 0");
   EXPECT_CONTAINS(parseError("seed = 3\n"), "run.toml:1:1: seed = 3: unknown table");
+  EXPECT_CONTAINS(parseError("[metrics]\nlift = 1.0\n"), "run.toml:2:1: [metrics] lift = 1.0: unknown key");
   EXPECT_CONTAINS(parseError("[planner.check]\nclearance = 0.1\n"), "[planner.check] clearance = 0.1: unknown key");
 }
 
@@ -240,6 +246,9 @@ TEST(RunConfigErrors, OutOfRangeValuesAreLocatedAtTheKeyTheStructNames) {
   EXPECT_EQ(parseError("[catalog]\nmax_triangles = 3\n"),
             "run.toml:2:1: [catalog] max_triangles = 3: out of range: ImportOptions.max_triangles must be >= 4 (a "
             "tetrahedron), got 3");
+  EXPECT_EQ(parseError("[metrics]\nlift_s = 1.0\nplace_s = -2\n"),
+            "run.toml:3:1: [metrics] place_s = -2.0: out of range: robot time model: place_s = -2 must be finite and "
+            ">= 0");
   // A default made invalid by another key: named as the default, at its table.
   EXPECT_EQ(parseError("[sim]\nerp = 0.2\n[sim.crate]\ninner_size_m = 0.3\n"),
             "run.toml:1:1: [sim] lift_height_m = 0.26 (default): out of range: sim config: lift_height_m = 0.26 is out "

@@ -1,5 +1,6 @@
 // Tests of episode records and the evaluation summary: discounted return of a known reward
-// sequence, Student-t quantiles against known values, a summary of known episodes, CSV/JSON.
+// sequence, Student-t quantiles against known values, a summary of known episodes, clearance
+// and picks-per-hour accounting on constructed episodes, CSV/JSON (and the CSV row round trip).
 #include "learner/episode_stats.hpp"
 
 #include <gtest/gtest.h>
@@ -8,7 +9,9 @@
 #include <algorithm>
 #include <cmath>
 #include <fstream>
+#include <limits>
 #include <random>
+#include <tuple>
 #include <sstream>
 #include <unistd.h>
 
@@ -61,7 +64,7 @@ TEST(StudentT, QuantilesMatchTables) {
 }
 
 TEST(EpisodeAccumulator, CountsRewardsRemovalsAndAttempts) {
-  EpisodeAccumulator acc(12);
+  EpisodeAccumulator acc(12, kDefaultGamma, 4);
   acc.addStep(stepWithReward(1, 1, 0));
   acc.addStep(stepWithReward(0, 0, 0, false, GraspAction::Kind::Grasp));  // failed grasp
   acc.addStep(stepWithReward(1 - 10, 1, 1));
@@ -77,6 +80,142 @@ TEST(EpisodeAccumulator, CountsRewardsRemovalsAndAttempts) {
   EXPECT_DOUBLE_EQ(r.undiscounted_return, -8.0);
   EXPECT_DOUBLE_EQ(r.wall_s, 2.5);
   EXPECT_THROW(acc.addStep(stepWithReward(1, 1, 0)), std::logic_error);  // after the end
+}
+
+// A non-default time model whose cycles are round numbers: successful grasp 0.25 + 1.5 + 0.5 +
+// 0.75 + 2 + 1 = 6 s, failed grasp 0.25 + 1.5 + 0.5 + 0.75 = 3 s, push 0.25 + 1.5 + 1.25 + 0.5 =
+// 3.5 s, no candidate 0.25 s.
+RobotTimeModel roundTimeModel() {
+  RobotTimeModel m;
+  m.sense_plan_s = 0.25;
+  m.approach_s = 1.5;
+  m.close_s = 0.5;
+  m.lift_s = 0.75;
+  m.place_s = 2.0;
+  m.return_s = 1.0;
+  m.push_s = 1.25;
+  m.retreat_s = 0.5;
+  return m;
+}
+
+TEST(RobotTimeModel, DefaultCyclesAndValidation) {
+  const RobotTimeModel m;
+  EXPECT_DOUBLE_EQ(m.successfulGrasp_s(), 1.0 + 2.0 + 0.5 + 1.0 + 2.0 + 1.5);  // 8 s: 450 picks/h at 100 %
+  EXPECT_DOUBLE_EQ(m.failedGrasp_s(), 1.0 + 2.0 + 0.5 + 1.0);
+  EXPECT_DOUBLE_EQ(m.pushCycle_s(), 1.0 + 2.0 + 1.0 + 1.0);
+  EXPECT_DOUBLE_EQ(picksPerHour(1, m.successfulGrasp_s()), 450.0);
+  EXPECT_TRUE(std::isnan(picksPerHour(3, 0.0)));
+  StepResult push;
+  push.action_kind = GraspAction::Kind::Push;
+  EXPECT_DOUBLE_EQ(roundTimeModel().stepTime_s(push), 3.5);
+  StepResult stuck_deleted;  // a removal is a successful grasp's time whether lifted or deleted as stuck
+  stuck_deleted.action_kind = GraspAction::Kind::OracleRemove;
+  stuck_deleted.removed_ids = {3};
+  stuck_deleted.target_was_stuck = true;
+  EXPECT_DOUBLE_EQ(roundTimeModel().stepTime_s(stuck_deleted), 6.0);
+  RobotTimeModel bad;
+  bad.place_s = -1.0;
+  try {
+    bad.validate();
+    ADD_FAILURE() << "a negative phase time was accepted";
+  } catch (const std::invalid_argument& e) {
+    EXPECT_NE(std::string(e.what()).find("place_s = -1"), std::string::npos) << e.what();
+  }
+  bad = RobotTimeModel{};
+  bad.push_s = std::numeric_limits<double>::infinity();
+  EXPECT_THROW(bad.validate(), std::invalid_argument);
+  EXPECT_THROW(EpisodeAccumulator(0, 0.9, 10, bad), std::invalid_argument);
+  EXPECT_THROW(EpisodeAccumulator(0, 0.9, -1), std::invalid_argument);
+}
+
+// 10 items at reset; grasp (removes 1), failed grasp, push (1 item falls out), grasp (removes 1),
+// no candidate: 3 grasp attempts of which 2 succeed, 1 push, 4 actions, 5 steps.
+EpisodeRecord constructedEpisode(std::int64_t id) {
+  EpisodeAccumulator acc(id, 0.9, 10, roundTimeModel());
+  acc.addStep(stepWithReward(1, 1, 0, false, GraspAction::Kind::Grasp));
+  acc.addStep(stepWithReward(0, 0, 0, false, GraspAction::Kind::Grasp));
+  acc.addStep(stepWithReward(-10, 0, 1, false, GraspAction::Kind::Push));
+  acc.addStep(stepWithReward(1, 1, 0, false, GraspAction::Kind::Grasp));
+  acc.addStep(stepWithReward(0, 0, 0, true, GraspAction::Kind::NoCandidate));
+  return acc.record(0.5);
+}
+
+TEST(EpisodeAccumulator, ClearanceSuccessEfficiencyAndRobotTimeOfAConstructedEpisode) {
+  const EpisodeRecord r = constructedEpisode(3);
+  EXPECT_EQ(r.items_at_start, 10);
+  EXPECT_EQ(r.steps, 5);
+  EXPECT_EQ(r.removed, 2);
+  EXPECT_EQ(r.fell_out, 1);
+  EXPECT_EQ(r.grasp_attempts, 3);
+  EXPECT_EQ(r.grasp_successes, 2);
+  EXPECT_EQ(r.pushes, 1);
+  EXPECT_EQ(r.actions, 4);  // the no-candidate step is not an action
+  EXPECT_DOUBLE_EQ(r.clearance, 0.2);
+  // success 6 + failed 3 + push 3.5 + success 6 + no candidate 0.25
+  EXPECT_DOUBLE_EQ(r.robot_time_s, 18.75);
+  EXPECT_DOUBLE_EQ(r.picksPerHour(), 3600.0 * 2 / 18.75);  // 384
+  EXPECT_DOUBLE_EQ(r.undiscounted_return, -8.0);
+  // With the default model: 8 + 4.5 + 5 + 8 + 1.
+  EpisodeAccumulator with_defaults(0, 0.9, 10);
+  for (const auto& [reward, removed, fell, kind] :
+       std::vector<std::tuple<double, int, int, GraspAction::Kind>>{{1, 1, 0, GraspAction::Kind::Grasp},
+                                                                    {0, 0, 0, GraspAction::Kind::Grasp},
+                                                                    {-10, 0, 1, GraspAction::Kind::Push},
+                                                                    {1, 1, 0, GraspAction::Kind::Grasp}}) {
+    with_defaults.addStep(stepWithReward(reward, removed, fell, false, kind));
+  }
+  with_defaults.addStep(stepWithReward(0, 0, 0, true, GraspAction::Kind::NoCandidate));
+  EXPECT_DOUBLE_EQ(with_defaults.record(0).robot_time_s, 26.5);
+  // An episode whose crate started empty is clear.
+  EpisodeAccumulator empty(1, 0.9, 0);
+  empty.addStep(stepWithReward(0, 0, 0, true, GraspAction::Kind::NoCandidate));
+  EXPECT_DOUBLE_EQ(empty.record(0).clearance, 1.0);
+  EXPECT_EQ(empty.record(0).actions, 0);
+}
+
+TEST(Summary, ClearingMetricsAreMeansWithIntervalsAndRatiosOfSums) {
+  // A: the constructed episode (clearance 0.2, 2 of 3 grasps, 4 actions, 18.75 s).
+  // B: 5 items, all removed by 5 of 6 grasps, no push, 36 s.
+  EpisodeRecord b;
+  b.episode_id = 4;
+  b.steps = 6;
+  b.items_at_start = 5;
+  b.removed = 5;
+  b.grasp_attempts = 6;
+  b.grasp_successes = 5;
+  b.actions = 6;
+  b.clearance = 1.0;
+  b.robot_time_s = 36.0;
+  b.termination = Termination::CrateEmpty;
+  const std::vector<EpisodeRecord> episodes = {constructedEpisode(3), b};
+  const EvaluationSummary s = summarize(episodes, 2.0);
+  EXPECT_DOUBLE_EQ(s.mean_clearance, 0.6);
+  EXPECT_NEAR(s.sd_clearance, std::sqrt(2 * 0.4 * 0.4), 1e-12);
+  EXPECT_NEAR(s.ci95_clearance, 12.706204736174707 * std::sqrt(2 * 0.4 * 0.4) / std::sqrt(2.0), 1e-9);
+  EXPECT_DOUBLE_EQ(s.cleared_fraction, 0.5);
+  EXPECT_EQ(s.grasp_attempts, 9);
+  EXPECT_EQ(s.grasp_successes, 7);
+  EXPECT_DOUBLE_EQ(s.grasp_success_rate, 7.0 / 9.0);
+  EXPECT_EQ(s.actions, 10);
+  EXPECT_DOUBLE_EQ(s.actions_per_episode, 5.0);
+  EXPECT_DOUBLE_EQ(s.action_efficiency, 7.0 / 10.0);
+  EXPECT_EQ(s.pushes, 1);
+  EXPECT_DOUBLE_EQ(s.pushes_per_episode, 0.5);
+  EXPECT_DOUBLE_EQ(s.fell_out_per_episode, 0.5);
+  EXPECT_DOUBLE_EQ(s.extraneous_per_episode, 0.5);  // the older name, kept
+  EXPECT_DOUBLE_EQ(s.robot_time_s, 54.75);
+  // A ratio of sums (460.3), not the mean of the episodes' 384 and 500.
+  EXPECT_DOUBLE_EQ(s.picks_per_hour, 3600.0 * 7 / 54.75);
+  EXPECT_NE(s.picks_per_hour, (384.0 + 500.0) / 2);
+  // No attempts, no actions, no robot time: NaN, not 0 or a division by zero.
+  EpisodeRecord idle;
+  idle.items_at_start = 3;
+  const EvaluationSummary none = summarize({idle}, 1.0);
+  EXPECT_TRUE(std::isnan(none.grasp_success_rate));
+  EXPECT_TRUE(std::isnan(none.action_efficiency));
+  EXPECT_TRUE(std::isnan(none.picks_per_hour));
+  EXPECT_TRUE(std::isnan(none.ci95_clearance));
+  EXPECT_DOUBLE_EQ(none.cleared_fraction, 0.0);
 }
 
 TEST(Summary, KnownEpisodes) {
@@ -129,9 +268,13 @@ TEST(Writers, JsonAndCsvAreWrittenAtomicallyWithAllFields) {
   const nlohmann::json j = nlohmann::json::parse(readFile(dir / "summary.json"));
   for (const char* key : {"policy", "episodes", "mean_return", "ci95", "mean_undiscounted", "removed_per_episode",
                           "extraneous_per_episode", "grasp_attempts", "wall_s", "steps_per_s", "seed", "lcm_url",
-                          "catalog_hash"}) {
+                          "catalog_hash", "mean_clearance", "ci95_clearance", "sd_clearance", "cleared_fraction",
+                          "grasp_successes", "grasp_success_rate", "actions", "actions_per_episode",
+                          "action_efficiency", "pushes", "pushes_per_episode", "fell_out_per_episode", "robot_time_s",
+                          "picks_per_hour", "robot_time_model"}) {
     EXPECT_TRUE(j.contains(key)) << key;
   }
+  EXPECT_EQ(j["robot_time_model"]["place_s"].get<double>(), RobotTimeModel{}.place_s);
   EXPECT_EQ(j["policy"], "lowest");
   EXPECT_EQ(j["episodes"], 2);
   EXPECT_DOUBLE_EQ(j["mean_return"].get<double>(), 0.5);
@@ -139,7 +282,12 @@ TEST(Writers, JsonAndCsvAreWrittenAtomicallyWithAllFields) {
 
   const std::string csv = readFile(dir / "episodes.csv");
   EXPECT_EQ(std::count(csv.begin(), csv.end(), '\n'), 3);  // header + 2 rows
-  EXPECT_EQ(csv.rfind("episode_id,steps,discounted_return", 0), 0u);
+  // The columns of before, in their order, then the new ones appended (older readers still work).
+  EXPECT_EQ(csv.rfind("episode_id,steps,discounted_return,undiscounted_return,removed,fell_out,grasp_attempts,"
+                      "termination,wall_s,items_at_start,grasp_successes,pushes,actions,clearance,robot_time_s,"
+                      "picks_per_hour\n",
+                      0),
+            0u);
   EXPECT_NE(csv.find("\n1,0,-0.5,"), std::string::npos) << csv;
   // Nothing left behind but the two files.
   EXPECT_EQ(std::distance(std::filesystem::directory_iterator(dir), std::filesystem::directory_iterator()), 2);
@@ -171,6 +319,12 @@ std::vector<EpisodeRecord> syntheticEpisodes(int n, std::uint64_t seed) {
     e.grasp_attempts = small(rng);
     e.termination = i % 7 == 0 ? Termination::StepLimit : Termination::CrateEmpty;
     e.wall_s = 0.01 * small(rng);
+    e.items_at_start = 9;
+    e.clearance = e.removed / 9.0;
+    e.grasp_successes = std::min(e.removed, e.grasp_attempts);
+    e.pushes = small(rng) / 3;
+    e.actions = e.grasp_attempts + e.pushes;
+    e.robot_time_s = 0.37 * e.steps + 2.9 * e.actions;
     episodes.push_back(e);
   }
   return episodes;
@@ -183,7 +337,8 @@ TEST(EpisodeTotals, StreamedSummaryEqualsTheOneOfAllRecords) {
     for (const EpisodeRecord& e : episodes) totals.add(e);
     // The reference, computed here from all records: sums in order, two-pass sd.
     EvaluationSummary all;
-    double sum = 0, sum_u = 0, sum_removed = 0, sum_fell = 0;
+    double sum = 0, sum_u = 0, sum_removed = 0, sum_fell = 0, sum_clearance = 0, robot_time = 0;
+    int cleared = 0;
     for (const EpisodeRecord& e : episodes) {
       sum += e.discounted_return;
       sum_u += e.undiscounted_return;
@@ -191,7 +346,21 @@ TEST(EpisodeTotals, StreamedSummaryEqualsTheOneOfAllRecords) {
       sum_fell += e.fell_out;
       all.grasp_attempts += e.grasp_attempts;
       all.steps += e.steps;
+      sum_clearance += e.clearance;
+      robot_time += e.robot_time_s;
+      all.grasp_successes += e.grasp_successes;
+      all.actions += e.actions;
+      all.pushes += e.pushes;
+      cleared += e.removed == e.items_at_start ? 1 : 0;
     }
+    all.mean_clearance = sum_clearance / n;
+    all.cleared_fraction = static_cast<double>(cleared) / n;
+    all.grasp_success_rate = static_cast<double>(all.grasp_successes) / all.grasp_attempts;
+    all.action_efficiency = sum_removed / all.actions;
+    all.pushes_per_episode = static_cast<double>(all.pushes) / n;
+    all.actions_per_episode = static_cast<double>(all.actions) / n;
+    all.robot_time_s = robot_time;
+    all.picks_per_hour = 3600.0 * sum_removed / robot_time;
     all.mean_return = sum / n;
     all.mean_undiscounted = sum_u / n;
     all.removed_per_episode = sum_removed / n;
@@ -203,6 +372,10 @@ TEST(EpisodeTotals, StreamedSummaryEqualsTheOneOfAllRecords) {
       for (const EpisodeRecord& e : episodes) sq += (e.discounted_return - all.mean_return) * (e.discounted_return - all.mean_return);
       all.sd_return = std::sqrt(sq / (n - 1.0));
       all.ci95 = studentTQuantile(0.975, n - 1.0) * all.sd_return / std::sqrt(static_cast<double>(n));
+      double sq_c = 0;
+      for (const EpisodeRecord& e : episodes) sq_c += (e.clearance - all.mean_clearance) * (e.clearance - all.mean_clearance);
+      all.sd_clearance = std::sqrt(sq_c / (n - 1.0));
+      all.ci95_clearance = studentTQuantile(0.975, n - 1.0) * all.sd_clearance / std::sqrt(static_cast<double>(n));
     }
     const EvaluationSummary streamed = totals.summary(12.5);
     EXPECT_EQ(summarize(episodes, 12.5).mean_return, streamed.mean_return);  // summarize() is the same totals
@@ -215,13 +388,35 @@ TEST(EpisodeTotals, StreamedSummaryEqualsTheOneOfAllRecords) {
     EXPECT_EQ(streamed.grasp_attempts_per_episode, all.grasp_attempts_per_episode);
     EXPECT_EQ(streamed.steps, all.steps);
     EXPECT_EQ(streamed.steps_per_s, all.steps_per_s);
+    EXPECT_EQ(streamed.mean_clearance, all.mean_clearance);
+    EXPECT_EQ(streamed.cleared_fraction, all.cleared_fraction);
+    EXPECT_EQ(streamed.grasp_successes, all.grasp_successes);
+    EXPECT_EQ(streamed.actions, all.actions);
+    EXPECT_EQ(streamed.pushes, all.pushes);
+    EXPECT_EQ(streamed.pushes_per_episode, all.pushes_per_episode);
+    EXPECT_EQ(streamed.actions_per_episode, all.actions_per_episode);
+    EXPECT_EQ(streamed.fell_out_per_episode, all.extraneous_per_episode);
+    EXPECT_EQ(streamed.robot_time_s, all.robot_time_s);
+    EXPECT_EQ(streamed.picks_per_hour, all.picks_per_hour);
+    if (all.grasp_attempts > 0) {
+      EXPECT_EQ(streamed.grasp_success_rate, all.grasp_success_rate);
+    }
+    if (all.actions > 0) {
+      EXPECT_EQ(streamed.action_efficiency, all.action_efficiency);
+    }
+    const EvaluationSummary batch = summarize(episodes, 12.5);
+    EXPECT_EQ(batch.mean_clearance, streamed.mean_clearance);
+    EXPECT_EQ(batch.picks_per_hour, streamed.picks_per_hour);
     if (n < 2) {
       EXPECT_TRUE(std::isnan(streamed.sd_return));
       EXPECT_TRUE(std::isnan(streamed.ci95));
+      EXPECT_TRUE(std::isnan(streamed.ci95_clearance));
     } else {
       EXPECT_NEAR(streamed.sd_return, all.sd_return, 1e-12);
       EXPECT_NEAR(streamed.ci95, all.ci95, 1e-12);
       EXPECT_GT(streamed.sd_return, 0.0);
+      EXPECT_NEAR(streamed.sd_clearance, all.sd_clearance, 1e-12);
+      EXPECT_NEAR(streamed.ci95_clearance, all.ci95_clearance, 1e-12);
     }
     std::int64_t step_limit = 0;
     for (const EpisodeRecord& e : episodes) step_limit += e.termination == Termination::StepLimit ? 1 : 0;
@@ -230,6 +425,43 @@ TEST(EpisodeTotals, StreamedSummaryEqualsTheOneOfAllRecords) {
   const EvaluationSummary none = EpisodeTotals().summary(1.0);
   EXPECT_EQ(none.episodes, 0);
   EXPECT_TRUE(std::isnan(none.mean_return));
+}
+
+TEST(EpisodesCsv, RowsParseBackToTheSameRecord) {
+  std::vector<EpisodeRecord> episodes = syntheticEpisodes(50, 3);
+  episodes.push_back(constructedEpisode(77));
+  episodes.back().termination = Termination::NoRemovalStreak;
+  episodes.back().discounted_return = 0.1 + 0.2;  // not a short decimal
+  for (const EpisodeRecord& e : episodes) {
+    const std::string row = episodesCsvRow(e);
+    const EpisodeRecord r = parseEpisodesCsvRow(row);
+    EXPECT_EQ(r.episode_id, e.episode_id);
+    EXPECT_EQ(r.steps, e.steps);
+    EXPECT_EQ(r.discounted_return, e.discounted_return) << row;  // bit for bit
+    EXPECT_EQ(r.undiscounted_return, e.undiscounted_return);
+    EXPECT_EQ(r.removed, e.removed);
+    EXPECT_EQ(r.fell_out, e.fell_out);
+    EXPECT_EQ(r.grasp_attempts, e.grasp_attempts);
+    EXPECT_EQ(r.termination, e.termination);
+    EXPECT_EQ(r.wall_s, e.wall_s);
+    EXPECT_EQ(r.items_at_start, e.items_at_start);
+    EXPECT_EQ(r.grasp_successes, e.grasp_successes);
+    EXPECT_EQ(r.pushes, e.pushes);
+    EXPECT_EQ(r.actions, e.actions);
+    EXPECT_EQ(r.clearance, e.clearance);
+    EXPECT_EQ(r.robot_time_s, e.robot_time_s);
+    EXPECT_EQ(episodesCsvRow(r), row);
+  }
+  const std::string row = episodesCsvRow(constructedEpisode(5));
+  EXPECT_NE(row.find(",10,2,1,4,0.2,18.75,384\n"), std::string::npos) << row;  // the hand-computed figures
+  try {
+    parseEpisodesCsvRow("1,2,0.5,0.5,1,0,1,crate_empty,0.1,10,1,0,x,0.1,8,450");
+    ADD_FAILURE() << "a row with a non-number was accepted";
+  } catch (const std::invalid_argument& e) {
+    EXPECT_NE(std::string(e.what()).find("actions = 'x'"), std::string::npos) << e.what();
+  }
+  EXPECT_THROW(parseEpisodesCsvRow("1,2,0.5,0.5,1,0,1,crate_empty,0.1"), std::invalid_argument);  // old, short row
+  EXPECT_THROW(parseEpisodesCsvRow("1,2,0.5,0.5,1,0,1,crate_full,0.1,10,1,0,1,0.1,8,450"), std::invalid_argument);
 }
 
 TEST(StreamedCsvFile, AppearsWholeOnCommitWithTheContentOfTheAtomicWriter) {

@@ -43,6 +43,13 @@ void expectSameEpisode(const RolloutEpisode& a, const RolloutEpisode& b) {
   EXPECT_EQ(a.record.discounted_return, b.record.discounted_return);  // bit for bit
   EXPECT_EQ(a.candidates_per_step, b.candidates_per_step);
   EXPECT_EQ(a.items_at_start, b.items_at_start);
+  EXPECT_EQ(a.record.items_at_start, b.record.items_at_start);
+  EXPECT_EQ(a.record.grasp_attempts, b.record.grasp_attempts);
+  EXPECT_EQ(a.record.grasp_successes, b.record.grasp_successes);
+  EXPECT_EQ(a.record.pushes, b.record.pushes);
+  EXPECT_EQ(a.record.actions, b.record.actions);
+  EXPECT_EQ(a.record.clearance, b.record.clearance);
+  EXPECT_EQ(a.record.robot_time_s, b.record.robot_time_s);
 }
 
 TEST(EpisodeRunner, SameSeedSameEpisodeDifferentSeedOtherPile) {
@@ -65,6 +72,12 @@ TEST(EpisodeRunner, OracleHighestRemovesEveryItemWithoutPlanning) {
   EXPECT_TRUE(e.candidates_per_step.empty());
   EXPECT_EQ(e.record.removed + e.record.fell_out, e.items_at_start);
   EXPECT_EQ(e.record.termination, Termination::CrateEmpty);
+  // The record knows the pile it started from; every oracle removal is a successful grasp.
+  EXPECT_EQ(e.record.items_at_start, e.items_at_start);
+  EXPECT_DOUBLE_EQ(e.record.clearance, static_cast<double>(e.record.removed) / e.items_at_start);
+  EXPECT_EQ(e.record.grasp_successes, e.record.removed);
+  EXPECT_EQ(e.record.actions, e.record.steps);
+  EXPECT_NEAR(e.record.robot_time_s, e.record.removed * RobotTimeModel{}.successfulGrasp_s(), 1e-9);
 }
 
 TEST(RunEpisodes, ForkedWorkersGiveTheSameEpisodesInOrder) {
