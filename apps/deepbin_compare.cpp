@@ -1,8 +1,9 @@
 // deepbin_compare: the Table-2-style comparison of evaluations. Reads DIR/summary.json and
 // DIR/episodes.csv of each evaluation, prints policy, mean return, ci95 and n beside the
 // paper's value, the bin-clearing metrics (clearance with its ci95, grasp success rate, action
-// efficiency, fell out and pushes per episode, picks per hour in robot time), Welch t-tests between every pair (one- and two-tailed), paired t-tests where
-// two evaluations ran the same piles (same seed, catalog and config: episodes matched by
+// efficiency, fell out and pushes per episode, picks per hour in robot time), Welch t-tests
+// between every pair (one- and two-tailed), paired t-tests where two evaluations ran the
+// same piles (same seed, catalog and config but [learner] and [metrics]: episodes matched by
 // worker and episode id from episode_workers.csv), the check of the paper's baseline
 // ordering, and writes compare.md, compare.json and a gnuplot bar chart
 // script (compare.gp + compare.dat; `gnuplot compare.gp` renders compare.png, like Fig. 6).

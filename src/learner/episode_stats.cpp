@@ -240,17 +240,17 @@ void writeSummaryJson(const std::filesystem::path& path, const EvaluationSummary
 
 const std::string& episodesCsvHeader() {
   static const std::string header =
-      "episode_id,steps,discounted_return,undiscounted_return,removed,fell_out,grasp_attempts,termination,wall_s,"
-      "items_at_start,grasp_successes,pushes,actions,clearance,robot_time_s,picks_per_hour\n";
+      "episode_id,steps,discounted_return,undiscounted_return,removed,fell_out,grasp_attempts,termination,"
+      "items_at_start,grasp_successes,pushes,actions,clearance,robot_time_s,picks_per_hour,wall_s\n";
   return header;
 }
 
 std::string episodesCsvRow(const EpisodeRecord& e) {
   // {} of a double is its shortest round-trip decimal: the parser gets the same bits back.
   return fmt::format("{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}\n", e.episode_id, e.steps, e.discounted_return,
-                     e.undiscounted_return, e.removed, e.fell_out, e.grasp_attempts, toString(e.termination), e.wall_s,
+                     e.undiscounted_return, e.removed, e.fell_out, e.grasp_attempts, toString(e.termination),
                      e.items_at_start, e.grasp_successes, e.pushes, e.actions, e.clearance, e.robot_time_s,
-                     e.picksPerHour());
+                     e.picksPerHour(), e.wall_s);
 }
 
 namespace {
@@ -300,13 +300,14 @@ EpisodeRecord parseEpisodesCsvRow(const std::string& line) {
   e.fell_out = parseCsvField<int>(cells[5], "fell_out");
   e.grasp_attempts = parseCsvField<int>(cells[6], "grasp_attempts");
   e.termination = parseTermination(cells[7]);
-  e.wall_s = parseCsvField<double>(cells[8], "wall_s");
-  e.items_at_start = parseCsvField<int>(cells[9], "items_at_start");
-  e.grasp_successes = parseCsvField<int>(cells[10], "grasp_successes");
-  e.pushes = parseCsvField<int>(cells[11], "pushes");
-  e.actions = parseCsvField<int>(cells[12], "actions");
-  e.clearance = parseCsvField<double>(cells[13], "clearance");
-  e.robot_time_s = parseCsvField<double>(cells[14], "robot_time_s");
+  e.items_at_start = parseCsvField<int>(cells[8], "items_at_start");
+  e.grasp_successes = parseCsvField<int>(cells[9], "grasp_successes");
+  e.pushes = parseCsvField<int>(cells[10], "pushes");
+  e.actions = parseCsvField<int>(cells[11], "actions");
+  e.clearance = parseCsvField<double>(cells[12], "clearance");
+  e.robot_time_s = parseCsvField<double>(cells[13], "robot_time_s");
+  // cells[14], picks_per_hour, is derived from removed and robot_time_s.
+  e.wall_s = parseCsvField<double>(cells[15], "wall_s");
   return e;
 }
 

@@ -163,8 +163,10 @@ class EpisodeTotals {
 
 /// The header line of episodes.csv (with its newline) and one row of it (with its newline).
 /// Columns: episode_id, steps, discounted_return, undiscounted_return, removed, fell_out,
-/// grasp_attempts, termination, wall_s, then (appended, so older readers still work)
-/// items_at_start, grasp_successes, pushes, actions, clearance, robot_time_s, picks_per_hour.
+/// grasp_attempts, termination (the first eight of before, in their places), items_at_start,
+/// grasp_successes, pushes, actions, clearance, robot_time_s, picks_per_hour, and wall_s last
+/// as before: the one column that differs between two runs of the same episodes, so readers
+/// that compare rows without their last column keep working.
 const std::string& episodesCsvHeader();
 std::string episodesCsvRow(const EpisodeRecord& e);
 /// One data line of episodes.csv (with or without its newline) back into a record (picks_per_hour

@@ -68,6 +68,17 @@ TEST(PolicyProcess, GreedyWithPlannerRunsTwoEpisodes) {
   // A greedy grasp never exceeds p = 0.9, so removals <= attempts.
   EXPECT_LE(removed * 2, attempts + 1e-9);
   EXPECT_LE(s["mean_return"].get<double>(), (1 - std::pow(0.9, 6)) / 0.1 + 1e-9);
+  // Clearing the bin: at most 6 items at reset, so clearance >= removed / 6; the grasps are the
+  // actions (the greedy policy never pushes); picks per hour from the default time model.
+  EXPECT_GE(s["mean_clearance"].get<double>(), removed / 6.0 - 1e-12);
+  EXPECT_LE(s["mean_clearance"].get<double>(), 1.0);
+  EXPECT_EQ(s["actions"].get<int>(), attempts + s["pushes"].get<int>());
+  EXPECT_NEAR(s["fell_out_per_episode"].get<double>(), extraneous, 1e-12);
+  const double robot_time_s = s["robot_time_s"];
+  EXPECT_GT(robot_time_s, 0.0);
+  if (removed > 0) {
+    EXPECT_NEAR(s["picks_per_hour"].get<double>(), 3600.0 * removed * 2 / robot_time_s, 1e-6);
+  }
 }
 
 // Two folders whose returns give Welch's test with 2 degrees of freedom, where Student's t
@@ -175,6 +186,58 @@ TEST(CompareProcess, PairedTestOverTheSamePilesOnly) {
   EXPECT_NE(waitExitCode(q), 0);
   const std::string log = readFile(dir.path / "compare2.log");
   EXPECT_NE(log.find("episode_workers.csv' line 2: return 0.5 differs from episodes.csv"), std::string::npos) << log;
+}
+
+// The bin-clearing columns of episodes.csv: clearance mean with its Student-t interval, ratios of
+// sums for grasp success, action efficiency and picks per hour; a folder with the old columns
+// only is still compared (its cells "–"), and a summary that disagrees with its rows is refused.
+TEST(CompareProcess, ClearingMetricsFromTheEpisodeColumns) {
+  ASSERT_TRUE(fs::exists(kApps + "deepbin_compare"));
+  TempDir dir;
+  const std::string header =
+      "episode_id,steps,discounted_return,undiscounted_return,removed,fell_out,grasp_attempts,termination,"
+      "items_at_start,grasp_successes,pushes,actions,clearance,robot_time_s,picks_per_hour,wall_s\n";
+  // Episode 0: 10 items, 2 removed by 3 grasps, 1 push, 1 fell out, 18.75 s; episode 1: 5 items,
+  // all removed by 6 grasps, 36 s. Clearance 0.2 and 1: mean 0.6, ci95 = t_{.975,1} * 0.5657 / sqrt 2.
+  writeFile(dir.path / "new" / "episodes.csv",
+            header + "0,5,1.5,-8,2,1,3,no_candidate,10,2,1,4,0.2,18.75,384,0.1\n"
+                     "1,6,3.5,5,5,0,6,crate_empty,5,5,0,6,1,36,500,0.1\n");
+  const std::string summary_keys = ", \"mean_clearance\": 0.6, \"picks_per_hour\": " + std::to_string(3600.0 * 7 / 54.75);
+  writeFile(dir.path / "new" / "summary.json", "{\"policy\": \"greedy\", \"mean_return\": 2.5" + summary_keys + "}\n");
+  writeFile(dir.path / "old" / "episodes.csv",
+            "episode_id,steps,discounted_return,undiscounted_return,removed,fell_out,grasp_attempts,termination,wall_s\n"
+            "0,1,0.5,0,0,0,1,crate_empty,0.1\n1,1,1.5,0,0,0,1,crate_empty,0.1\n");
+  writeFile(dir.path / "old" / "summary.json", "{\"policy\": \"random\", \"mean_return\": 1.0}\n");
+  const fs::path out = dir.path / "cmp";
+  const pid_t p = spawn({kApps + "deepbin_compare", (dir.path / "new").string(), (dir.path / "old").string(), "--out",
+                         out.string()},
+                        (dir.path / "compare.log").string());
+  ASSERT_EQ(waitExitCode(p), 0) << readFile(dir.path / "compare.log");
+  const nlohmann::json j = nlohmann::json::parse(readFile(out / "compare.json"));
+  ASSERT_EQ(j["evaluations"].size(), 2u);
+  const nlohmann::json& e = j["evaluations"][0];
+  ASSERT_EQ(e["policy"], "greedy");
+  EXPECT_NEAR(e["mean_clearance"].get<double>(), 0.6, 1e-12);
+  EXPECT_NEAR(e["ci95_clearance"].get<double>(), 12.706204736174707 * std::sqrt(2 * 0.4 * 0.4) / std::sqrt(2.0), 1e-6);
+  EXPECT_NEAR(e["grasp_success_rate"].get<double>(), 7.0 / 9.0, 1e-12);
+  EXPECT_NEAR(e["action_efficiency"].get<double>(), 7.0 / 10.0, 1e-12);
+  EXPECT_NEAR(e["fell_out_per_episode"].get<double>(), 0.5, 1e-12);
+  EXPECT_NEAR(e["pushes_per_episode"].get<double>(), 0.5, 1e-12);
+  EXPECT_NEAR(e["picks_per_hour"].get<double>(), 3600.0 * 7 / 54.75, 1e-9);  // not the mean of 384 and 500
+  EXPECT_FALSE(j["evaluations"][1].contains("mean_clearance")) << "the old file has no clearing columns";
+  const std::string md = readFile(out / "compare.md");
+  EXPECT_NE(md.find("| clearance (± ci95) | grasp success | action efficiency | fell out/ep | pushes/ep | picks/h |"),
+            std::string::npos) << md;
+  EXPECT_NE(md.find("| 0.600 ± 5.082 | 0.778 | 0.700 | 0.50 | 0.50 | 460 |"), std::string::npos) << md;
+  EXPECT_NE(md.find("| – | – | – | – | – | – |"), std::string::npos) << md;
+  // A summary whose clearance is not that of its rows is refused, naming the key.
+  writeFile(dir.path / "new" / "summary.json", "{\"policy\": \"greedy\", \"mean_return\": 2.5, \"mean_clearance\": 0.7}\n");
+  const pid_t q = spawn({kApps + "deepbin_compare", (dir.path / "new").string(), (dir.path / "old").string(), "--out",
+                         out.string()},
+                        (dir.path / "compare2.log").string());
+  EXPECT_NE(waitExitCode(q), 0);
+  EXPECT_NE(readFile(dir.path / "compare2.log").find("mean_clearance 0.7 differs"), std::string::npos)
+      << readFile(dir.path / "compare2.log");
 }
 
 TEST(CompareProcess, SummaryThatDisagreesWithItsCsvIsRejected) {

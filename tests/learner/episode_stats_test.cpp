@@ -282,10 +282,11 @@ TEST(Writers, JsonAndCsvAreWrittenAtomicallyWithAllFields) {
 
   const std::string csv = readFile(dir / "episodes.csv");
   EXPECT_EQ(std::count(csv.begin(), csv.end(), '\n'), 3);  // header + 2 rows
-  // The columns of before, in their order, then the new ones appended (older readers still work).
+  // The first eight columns of before in their places, the new ones, and wall_s last as before
+  // (readers that compare rows without their last column, the wall time, keep working).
   EXPECT_EQ(csv.rfind("episode_id,steps,discounted_return,undiscounted_return,removed,fell_out,grasp_attempts,"
-                      "termination,wall_s,items_at_start,grasp_successes,pushes,actions,clearance,robot_time_s,"
-                      "picks_per_hour\n",
+                      "termination,items_at_start,grasp_successes,pushes,actions,clearance,robot_time_s,"
+                      "picks_per_hour,wall_s\n",
                       0),
             0u);
   EXPECT_NE(csv.find("\n1,0,-0.5,"), std::string::npos) << csv;
@@ -453,15 +454,15 @@ TEST(EpisodesCsv, RowsParseBackToTheSameRecord) {
     EXPECT_EQ(episodesCsvRow(r), row);
   }
   const std::string row = episodesCsvRow(constructedEpisode(5));
-  EXPECT_NE(row.find(",10,2,1,4,0.2,18.75,384\n"), std::string::npos) << row;  // the hand-computed figures
+  EXPECT_NE(row.find(",10,2,1,4,0.2,18.75,384,0.5\n"), std::string::npos) << row;  // the hand-computed figures
   try {
-    parseEpisodesCsvRow("1,2,0.5,0.5,1,0,1,crate_empty,0.1,10,1,0,x,0.1,8,450");
+    parseEpisodesCsvRow("1,2,0.5,0.5,1,0,1,crate_empty,10,1,0,x,0.1,8,450,0.1");
     ADD_FAILURE() << "a row with a non-number was accepted";
   } catch (const std::invalid_argument& e) {
     EXPECT_NE(std::string(e.what()).find("actions = 'x'"), std::string::npos) << e.what();
   }
   EXPECT_THROW(parseEpisodesCsvRow("1,2,0.5,0.5,1,0,1,crate_empty,0.1"), std::invalid_argument);  // old, short row
-  EXPECT_THROW(parseEpisodesCsvRow("1,2,0.5,0.5,1,0,1,crate_full,0.1,10,1,0,1,0.1,8,450"), std::invalid_argument);
+  EXPECT_THROW(parseEpisodesCsvRow("1,2,0.5,0.5,1,0,1,crate_full,10,1,0,1,0.1,8,450,0.1"), std::invalid_argument);
 }
 
 TEST(StreamedCsvFile, AppearsWholeOnCommitWithTheContentOfTheAtomicWriter) {
