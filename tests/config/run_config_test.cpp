@@ -43,11 +43,11 @@ void expectSame(const RunConfig& a, const RunConfig& b) {
   SAME(sim.gravity_m_s2); SAME(sim.linear_damping); SAME(sim.angular_damping); SAME(sim.settle_interval_s);
   SAME(sim.settle_position_tolerance_m); SAME(sim.settle_angle_tolerance_rad); SAME(sim.settle_min_s);
   SAME(sim.settle_cap_s); SAME(sim.lift_speed_m_s); SAME(sim.lift_height_m); SAME(sim.stuck_penetration_m);
-  SAME(sim.gone_z_min_m); SAME(sim.gone_z_max_m); SAME(sim.reward_removed); SAME(sim.reward_fell_out);
+  SAME(sim.push_speed_m_s); SAME(sim.gone_z_min_m); SAME(sim.gone_z_max_m); SAME(sim.reward_removed); SAME(sim.reward_fell_out);
   SAME(sim.max_actions_without_removal); SAME(sim.max_steps); SAME(sim.gamma); SAME(sim.explosion_speed_m_s);
   SAME(gripper.max_opening_m); SAME(gripper.finger_width_m); SAME(gripper.finger_length_m);
   SAME(gripper.finger_thickness_m); SAME(gripper.palm_width_m); SAME(gripper.palm_depth_m);
-  SAME(gripper.palm_height_m);
+  SAME(gripper.palm_height_m); SAME(gripper.wrist_diameter_m); SAME(gripper.wrist_length_m);
   SAME(grasps.quality.friction_coefficient); SAME(grasps.quality.cone_facets); SAME(grasps.quality.soft_contact_radius_m);
   SAME(grasps.max_grasps_per_item); SAME(grasps.max_contact_draws_per_item); SAME(grasps.min_width_m);
   SAME(grasps.duplicate_distance_m); SAME(grasps.duplicate_axis_weight_m_per_rad); SAME(grasps.min_ferrari_canny);
@@ -68,9 +68,11 @@ void expectSame(const RunConfig& a, const RunConfig& b) {
   SAME(learner.dqn.priority_beta_end); SAME(learner.dqn.priority_beta_steps); SAME(learner.dqn.priority_epsilon);
   SAME(learner.dqn.tied_slot_init); SAME(learner.dqn.ensemble_size);
   SAME(learner.running_average_episodes);
+  SAME(metrics.sense_plan_s); SAME(metrics.approach_s); SAME(metrics.close_s); SAME(metrics.lift_s);
+  SAME(metrics.place_s); SAME(metrics.return_s); SAME(metrics.push_s); SAME(metrics.retreat_s);
 #undef SAME
 }
-constexpr int kFieldCount = 2 + 31 + 7 + 3 + 7 + 6 + 6 + 4 + 27;
+constexpr int kFieldCount = 2 + 32 + 9 + 3 + 7 + 6 + 6 + 4 + 27 + 8;
 
 /// Every field moved off its default to another valid value (awkward decimals on purpose).
 RunConfig everyFieldChanged() {
@@ -83,11 +85,13 @@ RunConfig everyFieldChanged() {
   s.gravity_m_s2 = 9.80665; s.linear_damping = 0.0007; s.angular_damping = 0.0021; s.settle_interval_s = 0.03;
   s.settle_position_tolerance_m = 0.0033; s.settle_angle_tolerance_rad = 0.1 / 3.0; s.settle_min_s = 0.07;
   s.settle_cap_s = 2.5; s.lift_speed_m_s = 0.45; s.lift_height_m = 0.29; s.stuck_penetration_m = 0.0045;
+  s.push_speed_m_s = 0.07;
   s.gone_z_min_m = -0.12; s.gone_z_max_m = 0.27; s.reward_removed = 2.0; s.reward_fell_out = -7.5;
   s.max_actions_without_removal = 12; s.max_steps = 80; s.gamma = 0.95; s.explosion_speed_m_s = 25.0;
   ParallelJawGripper& g = c.gripper;
   g.max_opening_m = 0.06; g.finger_width_m = 0.013; g.finger_length_m = 0.025; g.finger_thickness_m = 0.007;
   g.palm_width_m = 0.08; g.palm_depth_m = 0.021; g.palm_height_m = 0.016;
+  g.wrist_diameter_m = 0.035; g.wrist_length_m = 0.12;
   GraspSamplingParams& p = c.grasps;
   p.quality.friction_coefficient = 0.55; p.quality.cone_facets = 12; p.quality.soft_contact_radius_m = 0.004;
   p.max_grasps_per_item = 50; p.max_contact_draws_per_item = 3000; p.min_width_m = 0.0025;
@@ -108,6 +112,9 @@ RunConfig everyFieldChanged() {
   d.prioritized_replay = true; d.priority_alpha = 0.7; d.priority_beta_start = 0.5; d.priority_beta_end = 0.9;
   d.priority_beta_steps = 12345; d.priority_epsilon = 0.02; d.tied_slot_init = true; d.ensemble_size = 3;
   c.learner.running_average_episodes = 100;
+  RobotTimeModel& m = c.metrics;
+  m.sense_plan_s = 0.7; m.approach_s = 1.9; m.close_s = 0.35; m.lift_s = 1.1; m.place_s = 2.3; m.return_s = 1.7;
+  m.push_s = 0.8; m.retreat_s = 0.0;
   return c;
 }
 
@@ -183,19 +190,21 @@ TEST(RunConfigErrors, UnknownKeysAndTablesAreNamedWithTheirPlace) {
             "run.toml:3:1: [sim] stepsize = 0.1: unknown key (known keys: angular_damping, cfm, crate, drop_height_m, "
             "drop_jitter_m, erp, explosion_speed_m_s, friction_max, friction_min, gamma, gone_z_max_m, gone_z_min_m, "
             "gravity_m_s2, items_per_episode, lift_height_m, lift_speed_m_s, linear_damping, max_actions_without_removal, "
-            "max_contacts_per_pair, max_correcting_velocity_m_s, max_steps, reward_fell_out, reward_removed, "
+            "max_consecutive_failures, max_contacts_per_pair, max_correcting_velocity_m_s, max_steps, push_speed_m_s, "
+            "reward_fell_out, reward_removed, "
             "settle_angle_tolerance_rad, settle_cap_s, settle_interval_s, settle_min_s, settle_position_tolerance_m, "
             "solver_iterations, step_s, stuck_penetration_m, surface_layer_m)");
   const std::string nested = parseError("[sim.crate]\ninner_size_m = 0.2\n  depth_m = 1\n");
   EXPECT_CONTAINS(nested, "run.toml:3:3: [sim.crate] depth_m = 1: unknown key (known keys: inner_size_m, wall_m)");
   EXPECT_CONTAINS(parseError("[learners]\nbatch = 50\n"),
-                  "run.toml:1:2: learners = {...}: unknown table (known tables: catalog, grasps, gripper, learner, planner, "
-                  "sim)");
+                  "run.toml:1:2: learners = {...}: unknown table (known tables: catalog, grasps, gripper, learner, metrics, "
+                  "planner, sim)");
   EXPECT_CONTAINS(parseError("[learner]\nbatch = 50\n"), "run.toml:2:1: [learner] batch = 50: unknown key");
   EXPECT_CONTAINS(parseError("[learner]\nloss = \"l1\"\n"), "run.toml:2:1: [learner] loss = 'l1'");
   EXPECT_CONTAINS(parseError("[learner]\nloss = \"l1\"\n"), "expected 'huber' or 'mse'");
   EXPECT_CONTAINS(parseError("[learner]\nbatch_size = 0\n"), "run.toml:2:1: [learner] batch_size = 0");
   EXPECT_CONTAINS(parseError("seed = 3\n"), "run.toml:1:1: seed = 3: unknown table");
+  EXPECT_CONTAINS(parseError("[metrics]\nlift = 1.0\n"), "run.toml:2:1: [metrics] lift = 1.0: unknown key");
   EXPECT_CONTAINS(parseError("[planner.check]\nclearance = 0.1\n"), "[planner.check] clearance = 0.1: unknown key");
 }
 
@@ -240,6 +249,9 @@ TEST(RunConfigErrors, OutOfRangeValuesAreLocatedAtTheKeyTheStructNames) {
   EXPECT_EQ(parseError("[catalog]\nmax_triangles = 3\n"),
             "run.toml:2:1: [catalog] max_triangles = 3: out of range: ImportOptions.max_triangles must be >= 4 (a "
             "tetrahedron), got 3");
+  EXPECT_EQ(parseError("[metrics]\nlift_s = 1.0\nplace_s = -2\n"),
+            "run.toml:3:1: [metrics] place_s = -2.0: out of range: robot time model: place_s = -2 must be finite and "
+            ">= 0");
   // A default made invalid by another key: named as the default, at its table.
   EXPECT_EQ(parseError("[sim]\nerp = 0.2\n[sim.crate]\ninner_size_m = 0.3\n"),
             "run.toml:1:1: [sim] lift_height_m = 0.26 (default): out of range: sim config: lift_height_m = 0.26 is out "
