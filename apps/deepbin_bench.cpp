@@ -67,8 +67,16 @@ nlohmann::json benchPhysics(const PhysicsOptions& opt) {
   const deepbin::SimConfig& config = opt.run.sim;
   deepbin::PileSim sim(catalog, config, opt.run.gripper);
   std::mt19937_64 choice_rng(opt.seed);
+  // Pushes as the planner proposes them (a database without grasps: pushes only, checked).
+  deepbin::GraspDatabase no_grasps;
+  no_grasps.items.resize(catalog.items.size());
+  deepbin::PlannerConfig push_config = opt.run.planner;
+  push_config.pushes = true;
+  push_config.push_items = config.items_per_episode;
+  deepbin::CandidatePlanner pusher(catalog, no_grasps, opt.run.gripper, config.crate, push_config);
 
-  std::vector<double> reset_s, removal_s, removal_sim_s;
+  std::vector<double> reset_s, removal_s, removal_sim_s, push_s;
+  int pushes = 0, push_fell_out = 0;
   int settles = 0, capped = 0, explosions = 0, items_lost = 0, drops = 0;
   double max_rest_penetration = 0.0, max_transient_penetration = 0.0;
   long steps = 0;
@@ -87,15 +95,26 @@ nlohmann::json benchPhysics(const PhysicsOptions& opt) {
     explosions += sim.lastResetStats().exploded ? 1 : 0;
     max_rest_penetration = std::max(max_rest_penetration, sim.currentMaxPenetration());
     while (!sim.done()) {
-      // Remove a random item unconditionally: every kind of removal gets timed.
+      // Every other step a push (a random one of the planner's, when there is one), else
+      // remove a random item unconditionally: every kind of removal and push gets timed.
       const auto& items = sim.state().items;
       deepbin::GraspAction action;
       action.kind = deepbin::GraspAction::Kind::OracleRemove;
       action.item_id = items[choice_rng() % items.size()].item_id;
+      if (steps % 2 == 0) {
+        const std::vector<deepbin::Candidate> candidates = pusher.plan(sim.state(), deepbin::SearchMode::Heuristic);
+        if (!candidates.empty()) action = candidates[choice_rng() % candidates.size()].action;
+      }
+      const bool is_push = action.kind == deepbin::GraspAction::Kind::Push;
       const auto t1 = Clock::now();
       const deepbin::StepResult r = sim.step(action);
-      removal_s.push_back(seconds(t1, Clock::now()));
-      removal_sim_s.push_back(r.settle.sim_s);
+      (is_push ? push_s : removal_s).push_back(seconds(t1, Clock::now()));
+      if (is_push) {
+        ++pushes;
+        push_fell_out += static_cast<int>(r.fell_out_ids.size());
+      } else {
+        removal_sim_s.push_back(r.settle.sim_s);
+      }
       ++steps;
       ++settles;
       capped += r.settle.hit_cap ? 1 : 0;
@@ -118,13 +137,17 @@ nlohmann::json benchPhysics(const PhysicsOptions& opt) {
       {"removal_s_median", percentile(removal_s, 0.5)},
       {"removal_s_p95", percentile(removal_s, 0.95)},
       {"removal_sim_s_median", percentile(removal_sim_s, 0.5)},
+      {"pushes", pushes},
+      {"push_s_median", push_s.empty() ? nlohmann::json(nullptr) : nlohmann::json(percentile(push_s, 0.5))},
+      {"push_s_p95", push_s.empty() ? nlohmann::json(nullptr) : nlohmann::json(percentile(push_s, 0.95))},
+      {"push_fell_out_per_push", pushes ? static_cast<double>(push_fell_out) / pushes : 0.0},
       {"settles", settles},
       {"settle_cap_fraction", settles ? static_cast<double>(capped) / settles : 0.0},
       {"max_penetration_m", max_rest_penetration},
       {"max_transient_penetration_m", max_transient_penetration},
       {"explosions", explosions},
       {"items_lost_at_reset_fraction", drops ? static_cast<double>(items_lost) / drops : 0.0},
-      {"removals", steps},
+      {"removals", removal_s.size()},
       {"wall_s", wall},
       {"step_s", config.step_s},
   };
