@@ -63,8 +63,37 @@ int main(int argc, char** argv) {
   saveMessage(dir, "grasp_candidates", "none", transport::toMessage(std::vector<transport::PlannedGrasp>{}, header));
   saveMessage(dir, "grasp_candidates", "three", transport::toMessage(candidates, header));
 
+  // A grasp approached 0.5 rad off vertical (jaw axis along y, leaning towards +x) and a push
+  // of the closed gripper 8 cm along a horizontal direction.
+  GraspAction tilted;
+  tilted.item_id = 6;
+  tilted.x_m = 0.015;
+  tilted.y_m = -0.01;
+  tilted.theta_rad = 1.5707963267948966;
+  tilted.depth_m = 0.03;
+  tilted.p_grasp = 0.55;
+  tilted.gripper_orientation = Eigen::Quaterniond(Eigen::AngleAxisd(0.5, Eigen::Vector3d::UnitY()) *
+                                                  Eigen::AngleAxisd(tilted.theta_rad, Eigen::Vector3d::UnitZ()));
+  tilted.opening_m = 0.028;
+  GraspAction push;
+  push.kind = GraspAction::Kind::Push;
+  push.item_id = 4;
+  push.x_m = -0.05;
+  push.y_m = 0.02;
+  push.theta_rad = 0.3;
+  push.depth_m = 0.012;
+  push.gripper_orientation = Eigen::Quaterniond(Eigen::AngleAxisd(push.theta_rad, Eigen::Vector3d::UnitZ()));
+  push.push_direction = Eigen::Vector3d(0.8, -0.6, 0.0);
+  push.push_length_m = 0.08;
+  std::vector<transport::PlannedGrasp> mixed = candidates;
+  mixed.push_back({tilted, 9});
+  mixed.push_back({push, -1});
+  saveMessage(dir, "grasp_candidates", "tilted_and_push", transport::toMessage(mixed, header));
+
   GraspAction grasp = candidates[1].grasp;
   saveMessage(dir, "grasp_action", "grasp", transport::toMessage(grasp, header, 5));
+  saveMessage(dir, "grasp_action", "tilted_grasp", transport::toMessage(tilted, header, 9));
+  saveMessage(dir, "grasp_action", "push", transport::toMessage(push, header));
   GraspAction oracle;
   oracle.kind = GraspAction::Kind::OracleRemove;
   oracle.item_id = 4;
@@ -92,6 +121,11 @@ int main(int argc, char** argv) {
   StepResult failed;
   failed.target_item_id = 3;
   saveMessage(dir, "step_result", "failed", transport::toMessage(failed, header, 0.0));
+  StepResult pushed;
+  pushed.action_kind = GraspAction::Kind::Push;
+  pushed.target_item_id = 4;
+  pushed.settle.sim_s = 0.9;
+  saveMessage(dir, "step_result", "push", transport::toMessage(pushed, header, 0.03));
 
   const std::string cube = fuzz::cubeObj();
   save(dir, "mesh_obj", "cube.obj", cube);

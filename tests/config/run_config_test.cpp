@@ -43,11 +43,11 @@ void expectSame(const RunConfig& a, const RunConfig& b) {
   SAME(sim.gravity_m_s2); SAME(sim.linear_damping); SAME(sim.angular_damping); SAME(sim.settle_interval_s);
   SAME(sim.settle_position_tolerance_m); SAME(sim.settle_angle_tolerance_rad); SAME(sim.settle_min_s);
   SAME(sim.settle_cap_s); SAME(sim.lift_speed_m_s); SAME(sim.lift_height_m); SAME(sim.stuck_penetration_m);
-  SAME(sim.gone_z_min_m); SAME(sim.gone_z_max_m); SAME(sim.reward_removed); SAME(sim.reward_fell_out);
+  SAME(sim.push_speed_m_s); SAME(sim.gone_z_min_m); SAME(sim.gone_z_max_m); SAME(sim.reward_removed); SAME(sim.reward_fell_out);
   SAME(sim.max_actions_without_removal); SAME(sim.max_steps); SAME(sim.gamma); SAME(sim.explosion_speed_m_s);
   SAME(gripper.max_opening_m); SAME(gripper.finger_width_m); SAME(gripper.finger_length_m);
   SAME(gripper.finger_thickness_m); SAME(gripper.palm_width_m); SAME(gripper.palm_depth_m);
-  SAME(gripper.palm_height_m);
+  SAME(gripper.palm_height_m); SAME(gripper.wrist_diameter_m); SAME(gripper.wrist_length_m);
   SAME(grasps.quality.friction_coefficient); SAME(grasps.quality.cone_facets); SAME(grasps.quality.soft_contact_radius_m);
   SAME(grasps.max_grasps_per_item); SAME(grasps.max_contact_draws_per_item); SAME(grasps.min_width_m);
   SAME(grasps.duplicate_distance_m); SAME(grasps.duplicate_axis_weight_m_per_rad); SAME(grasps.min_ferrari_canny);
@@ -70,7 +70,7 @@ void expectSame(const RunConfig& a, const RunConfig& b) {
   SAME(learner.running_average_episodes);
 #undef SAME
 }
-constexpr int kFieldCount = 2 + 31 + 7 + 3 + 7 + 6 + 6 + 4 + 27;
+constexpr int kFieldCount = 2 + 32 + 9 + 3 + 7 + 6 + 6 + 4 + 27;
 
 /// Every field moved off its default to another valid value (awkward decimals on purpose).
 RunConfig everyFieldChanged() {
@@ -83,11 +83,13 @@ RunConfig everyFieldChanged() {
   s.gravity_m_s2 = 9.80665; s.linear_damping = 0.0007; s.angular_damping = 0.0021; s.settle_interval_s = 0.03;
   s.settle_position_tolerance_m = 0.0033; s.settle_angle_tolerance_rad = 0.1 / 3.0; s.settle_min_s = 0.07;
   s.settle_cap_s = 2.5; s.lift_speed_m_s = 0.45; s.lift_height_m = 0.29; s.stuck_penetration_m = 0.0045;
+  s.push_speed_m_s = 0.085;
   s.gone_z_min_m = -0.12; s.gone_z_max_m = 0.27; s.reward_removed = 2.0; s.reward_fell_out = -7.5;
   s.max_actions_without_removal = 12; s.max_steps = 80; s.gamma = 0.95; s.explosion_speed_m_s = 25.0;
   ParallelJawGripper& g = c.gripper;
   g.max_opening_m = 0.06; g.finger_width_m = 0.013; g.finger_length_m = 0.025; g.finger_thickness_m = 0.007;
   g.palm_width_m = 0.08; g.palm_depth_m = 0.021; g.palm_height_m = 0.016;
+  g.wrist_diameter_m = 0.043; g.wrist_length_m = 0.135;
   GraspSamplingParams& p = c.grasps;
   p.quality.friction_coefficient = 0.55; p.quality.cone_facets = 12; p.quality.soft_contact_radius_m = 0.004;
   p.max_grasps_per_item = 50; p.max_contact_draws_per_item = 3000; p.min_width_m = 0.0025;
@@ -178,12 +180,26 @@ TEST(RunConfigFile, PartialFileChangesOnlyItsKeysAndAcceptsIntegersForFloats) {
   EXPECT_EQ(parseRunConfig("sim.crate.inner_size_m = 0.2\n", "dotted.toml").sim.crate.inner_size_m, 0.2);
 }
 
+TEST(RunConfigFile, OldKeyMaxConsecutiveFailuresIsAnAliasAndIsNotWrittenBack) {
+  const RunConfig c = parseRunConfig("[sim]\nmax_consecutive_failures = 7\n", "old.toml");
+  RunConfig expected;
+  expected.sim.max_actions_without_removal = 7;
+  expectSame(c, expected);
+  const std::string dumped = dumpRunConfig(c);
+  EXPECT_NE(dumped.find("max_actions_without_removal = 7"), std::string::npos) << dumped;
+  EXPECT_EQ(dumped.find("max_consecutive_failures"), std::string::npos) << dumped;
+  // Its value is checked like the new key's, at its own place.
+  EXPECT_CONTAINS(parseError("[sim]\nmax_consecutive_failures = \"ten\"\n"),
+                  "run.toml:2:1: [sim] max_consecutive_failures = 'ten': wrong type");
+}
+
 TEST(RunConfigErrors, UnknownKeysAndTablesAreNamedWithTheirPlace) {
   EXPECT_EQ(parseError("[sim]\nerp = 0.2\nstepsize = 0.1\n"),
             "run.toml:3:1: [sim] stepsize = 0.1: unknown key (known keys: angular_damping, cfm, crate, drop_height_m, "
             "drop_jitter_m, erp, explosion_speed_m_s, friction_max, friction_min, gamma, gone_z_max_m, gone_z_min_m, "
             "gravity_m_s2, items_per_episode, lift_height_m, lift_speed_m_s, linear_damping, max_actions_without_removal, "
-            "max_contacts_per_pair, max_correcting_velocity_m_s, max_steps, reward_fell_out, reward_removed, "
+            "max_consecutive_failures, max_contacts_per_pair, max_correcting_velocity_m_s, max_steps, push_speed_m_s, "
+            "reward_fell_out, reward_removed, "
             "settle_angle_tolerance_rad, settle_cap_s, settle_interval_s, settle_min_s, settle_position_tolerance_m, "
             "solver_iterations, step_s, stuck_penetration_m, surface_layer_m)");
   const std::string nested = parseError("[sim.crate]\ninner_size_m = 0.2\n  depth_m = 1\n");

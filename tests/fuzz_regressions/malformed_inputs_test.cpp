@@ -302,8 +302,11 @@ TEST(MalformedMessage, CandidateCountsThatLieEitherWayAreRefused) {
   const std::size_t count_at = 8 + 8 + 4 + 8 + 4;  // fingerprint, utime, worker, episode, step
   std::vector<std::uint8_t> fewer = good;
   putBigEndian32(fewer, count_at, 2);
+  // One candidate is 121 bytes (kind int8, two int32, 14 doubles); the header before the
+  // list 36: claiming 2 of the 3 leaves the third as trailing bytes.
+  ASSERT_EQ(good.size(), 36u + 3u * 121u);
   EXPECT_EQ(decodeMessage<grasp_candidates_t>(fewer.data(), fewer.size()).error,
-            "grasp_candidates_t: 48 trailing bytes after the 132-byte message");
+            "grasp_candidates_t: 121 trailing bytes after the 278-byte message");
   std::vector<std::uint8_t> more = good;
   putBigEndian32(more, count_at, 4);
   EXPECT_CONTAINS(decodeMessage<grasp_candidates_t>(more.data(), more.size()).error, "grasp_candidates_t");

@@ -8,6 +8,8 @@
 #include <cmath>
 #include <limits>
 #include <random>
+#include <string>
+#include <utility>
 
 namespace deepbin::transport {
 namespace {
@@ -136,6 +138,223 @@ TEST(Messages, CandidatesRoundTrip) {
     EXPECT_EQ(out[i].grasp_index, 10 + i);
     EXPECT_EQ(out[i].grasp.kind, GraspAction::Kind::Grasp);
   }
+}
+
+// A grasp approached 35 degrees off vertical (jaw axis along y, approach tilted towards +x).
+GraspAction tiltedGrasp() {
+  GraspAction a;
+  a.kind = GraspAction::Kind::Grasp;
+  a.item_id = 3;
+  a.x_m = 0.012;
+  a.y_m = -0.021;
+  a.theta_rad = 0.5 * EIGEN_PI;
+  a.depth_m = 0.037;
+  a.p_grasp = 0.61;
+  a.gripper_orientation = Eigen::Quaterniond(Eigen::AngleAxisd(0.61, Eigen::Vector3d::UnitY()) *
+                                             Eigen::AngleAxisd(0.5 * EIGEN_PI, Eigen::Vector3d::UnitZ()));
+  a.opening_m = 0.0317;
+  return a;
+}
+
+// The closed gripper pushing an item 7 cm along a horizontal direction.
+GraspAction somePush() {
+  GraspAction a;
+  a.kind = GraspAction::Kind::Push;
+  a.item_id = 2;
+  a.x_m = -0.04;
+  a.y_m = 0.013;
+  a.theta_rad = 0.3;
+  a.depth_m = 0.011;
+  a.p_grasp = 0.0;
+  a.gripper_orientation = Eigen::Quaterniond(Eigen::AngleAxisd(0.3, Eigen::Vector3d::UnitZ()));
+  a.opening_m = 0.0;
+  a.push_direction = Eigen::Vector3d(0.6, -0.8, 0.0);
+  a.push_length_m = 0.07;
+  return a;
+}
+
+void expectSameAction(const GraspAction& out, const GraspAction& in) {
+  EXPECT_EQ(out.kind, in.kind);
+  EXPECT_EQ(out.item_id, in.item_id);
+  EXPECT_EQ(out.x_m, in.x_m);
+  EXPECT_EQ(out.y_m, in.y_m);
+  EXPECT_EQ(out.theta_rad, in.theta_rad);
+  EXPECT_EQ(out.depth_m, in.depth_m);
+  EXPECT_EQ(out.p_grasp, in.p_grasp);
+  EXPECT_EQ(out.gripper_orientation.coeffs(), in.gripper_orientation.coeffs());  // bit-exact
+  EXPECT_EQ(out.opening_m, in.opening_m);
+  if (in.kind == GraspAction::Kind::Push) {
+    EXPECT_EQ(out.push_direction, in.push_direction);
+    EXPECT_EQ(out.push_length_m, in.push_length_m);
+  } else {
+    EXPECT_EQ(out.push_length_m, 0.0);
+  }
+}
+
+TEST(Messages, TiltedGraspAndPushActionsRoundTripExactly) {
+  const GraspAction tilted = tiltedGrasp();
+  const grasp_action_t tilted_msg = reencode(toMessage(tilted, {5, 1, 9, 2}, 23), {4});
+  EXPECT_EQ(int{tilted_msg.kind}, int{grasp_action_t::GRASP});
+  EXPECT_EQ(int{tilted_msg.grasp.kind}, int{grasp_candidate_t::GRASP});
+  EXPECT_EQ(tilted_msg.grasp.orientation[0], tilted.gripper_orientation.w());  // w x y z order
+  EXPECT_EQ(tilted_msg.grasp.orientation[2], tilted.gripper_orientation.y());
+  EXPECT_EQ(tilted_msg.grasp.push_direction[0], 0.0);  // a grasp carries no push
+  EXPECT_EQ(tilted_msg.grasp.push_length_m, 0.0);
+  expectSameAction(fromMessage(tilted_msg, {4}), tilted);
+
+  const GraspAction push = somePush();
+  const grasp_action_t push_msg = reencode(toMessage(push, {5, 1, 9, 3}), {4});
+  EXPECT_EQ(int{push_msg.kind}, int{grasp_action_t::PUSH});
+  EXPECT_EQ(int{push_msg.grasp.kind}, int{grasp_candidate_t::PUSH});
+  EXPECT_EQ(push_msg.grasp.push_direction[1], -0.8);
+  EXPECT_EQ(push_msg.grasp.push_length_m, 0.07);
+  expectSameAction(fromMessage(push_msg, {4}), push);
+}
+
+TEST(Messages, TiltedGraspAndPushCandidatesRoundTripExactly) {
+  std::vector<PlannedGrasp> in(3);
+  in[0].grasp = tiltedGrasp();
+  in[0].grasp_index = 7;
+  in[1].grasp = somePush();
+  in[1].grasp_index = -1;
+  in[2].grasp.item_id = 0;  // a plain top-down grasp with the defaults
+  in[2].grasp.p_grasp = 0.25;
+  in[2].grasp_index = 0;
+  const grasp_candidates_t msg = reencode(toMessage(in, {1, 0, 2, 5}), {4});
+  EXPECT_EQ(int{msg.candidates[0].kind}, int{grasp_candidate_t::GRASP});
+  EXPECT_EQ(int{msg.candidates[1].kind}, int{grasp_candidate_t::PUSH});
+  const std::vector<PlannedGrasp> out = fromMessage(msg, {4});
+  ASSERT_EQ(out.size(), 3u);
+  for (std::size_t i = 0; i < 3; ++i) {
+    SCOPED_TRACE(i);
+    expectSameAction(out[i].grasp, in[i].grasp);
+    EXPECT_EQ(out[i].grasp_index, in[i].grasp_index);
+  }
+}
+
+TEST(Validation, MalformedPushesAndTiltedGraspsAreRejectedNamingTheField) {
+  const grasp_action_t push = toMessage(somePush(), {1, 0, 2, 1});
+  const grasp_action_t grasp = toMessage(tiltedGrasp(), {1, 0, 2, 1});
+  ASSERT_EQ(validationError(push, {4}), "");
+  ASSERT_EQ(validationError(grasp, {4}), "");
+
+  grasp_action_t m = push;
+  m.grasp.push_direction[1] = kNaN;
+  expectReason(validationError(m), "grasp_action_t.grasp.push_direction[1] = nan is not finite");
+  m = push;
+  m.grasp.push_direction[0] = 0.6;
+  m.grasp.push_direction[1] = 0.0;
+  m.grasp.push_direction[2] = -0.8;  // unit, but not horizontal
+  expectReason(validationError(m), "grasp_action_t.grasp.push_direction = (0.6, 0, -0.8) is not a horizontal unit vector");
+  m = push;
+  m.grasp.push_direction[0] = 1.2;  // horizontal, not unit
+  expectReason(validationError(m), "grasp_action_t.grasp.push_direction = (1.2, -0.8, 0) is not a horizontal unit vector");
+  m = push;
+  m.grasp.push_direction[0] = m.grasp.push_direction[1] = 0.0;
+  expectReason(validationError(m), "push_direction = (0, 0, 0) is not a horizontal unit vector");
+
+  for (const auto& [length, shown] : {std::pair{0.0, "0"}, std::pair{-0.05, "-0.05"}, std::pair{0.51, "0.51"}}) {
+    m = push;
+    m.grasp.push_length_m = length;
+    expectReason(validationError(m), std::string("grasp_action_t.grasp.push_length_m = ") + shown + " is outside (0, 0.5]");
+  }
+  m = push;
+  m.grasp.push_length_m = kNaN;
+  expectReason(validationError(m), "grasp_action_t.grasp.push_length_m = nan is not finite");
+  m = push;
+  m.grasp.p_grasp = 0.4;
+  expectReason(validationError(m), "grasp_action_t.grasp.p_grasp = 0.4 must be 0 for a push");
+
+  m = grasp;
+  m.grasp.kind = 2;
+  expectReason(validationError(m), "grasp_action_t.grasp.kind = 2 is not a known candidate kind (GRASP 0, PUSH 1)");
+  m = grasp;
+  m.kind = 4;
+  expectReason(validationError(m), "grasp_action_t.kind = 4 is not a known action kind");
+  m = push;
+  m.grasp.kind = grasp_candidate_t::GRASP;  // PUSH action carrying a grasp
+  expectReason(validationError(m), "grasp_action_t.kind = 3 does not match grasp.kind = 0");
+  m = grasp;
+  m.kind = grasp_action_t::PUSH;  // PUSH action carrying a grasp candidate
+  expectReason(validationError(m), "grasp_action_t.kind = 3 does not match grasp.kind = 0");
+  m = grasp;
+  m.grasp.kind = grasp_candidate_t::PUSH;  // GRASP action carrying a push
+  expectReason(validationError(m), "grasp_action_t.kind = 0 does not match grasp.kind = 1");
+
+  m = grasp;
+  m.grasp.orientation[0] *= 1.0001;
+  expectReason(validationError(m), "grasp_action_t.grasp.orientation has norm");
+  m = grasp;
+  for (double& c : m.grasp.orientation) c = 0.0;
+  expectReason(validationError(m), "grasp_action_t.grasp.orientation has norm 0, not a unit quaternion");
+  m = grasp;
+  m.grasp.orientation[3] = kNaN;
+  expectReason(validationError(m), "grasp_action_t.grasp.orientation[3] = nan is not finite");
+  m = push;
+  m.grasp.orientation[1] = std::numeric_limits<double>::infinity();
+  expectReason(validationError(m), "grasp_action_t.grasp.orientation[1] = inf is not finite");
+
+  m = grasp;
+  m.grasp.opening_m = -0.001;
+  expectReason(validationError(m), "grasp_action_t.grasp.opening_m = -0.001 is outside [0, 1]");
+  m = grasp;
+  m.grasp.opening_m = kNaN;
+  expectReason(validationError(m), "grasp_action_t.grasp.opening_m = nan is not finite");
+
+  m = grasp;
+  m.grasp.push_direction[0] = 1.0;  // a grasp carrying a push direction
+  expectReason(validationError(m), "grasp_action_t.grasp: a grasp carries push_direction (1, 0, 0)");
+  m = grasp;
+  m.grasp.push_length_m = 0.05;  // or a push length
+  expectReason(validationError(m), "push_length_m 0.05; both must be 0");
+
+  // The same checks guard the candidate list, naming the candidate.
+  std::vector<PlannedGrasp> planned(2);
+  planned[0].grasp = tiltedGrasp();
+  planned[1].grasp = somePush();
+  const grasp_candidates_t good = toMessage(planned, {1, 0, 0, 0});
+  grasp_candidates_t c = good;
+  c.candidates[1].push_direction[2] = 0.5;
+  expectReason(validationError(c), "grasp_candidates_t.candidates[1].push_direction = (0.6, -0.8, 0.5) is not a horizontal");
+  c = good;
+  c.candidates[0].kind = -1;
+  expectReason(validationError(c), "grasp_candidates_t.candidates[0].kind = -1 is not a known candidate kind");
+  c = good;
+  c.candidates[0].orientation[2] += 0.01;
+  expectReason(validationError(c), "grasp_candidates_t.candidates[0].orientation has norm");
+  c = good;
+  c.candidates[1].push_length_m = 0.0;
+  expectReason(validationError(c), "grasp_candidates_t.candidates[1].push_length_m = 0 is outside (0, 0.5]");
+
+  // Conversion refuses to build a malformed push, and decoding refuses one from the wire.
+  GraspAction bad = somePush();
+  bad.push_length_m = -0.01;
+  EXPECT_THROW(toMessage(bad, {1, 0, 0, 0}), MessageError);
+  bad = somePush();
+  bad.push_direction = Eigen::Vector3d(0.0, 0.0, 1.0);
+  EXPECT_THROW(toMessage(bad, {1, 0, 0, 0}), MessageError);
+  m = push;
+  m.grasp.push_direction[0] = kNaN;
+  EXPECT_THROW(fromMessage(m), MessageError);
+}
+
+TEST(Validation, StepResultOfAPushValidatesAndRoundTrips) {
+  StepResult r;
+  r.action_kind = GraspAction::Kind::Push;
+  r.target_item_id = 2;
+  r.grasp_succeeded = false;
+  r.reward = 0.0;
+  const step_result_t msg = reencode(toMessage(r, {1, 0, 4, 6}, 0.02), {4});
+  EXPECT_EQ(int{msg.action_kind}, int{grasp_action_t::PUSH});
+  EXPECT_EQ(validationError(msg, {4}), "");
+  EXPECT_EQ(fromMessage(msg, {4}).action_kind, GraspAction::Kind::Push);
+  EXPECT_EQ(actionKindFromCode(grasp_action_t::PUSH), GraspAction::Kind::Push);
+  step_result_t m = msg;
+  m.target_item_id = 4;  // a push names its item like a grasp does
+  expectReason(validationError(m, {4}), "step_result_t.target_item_id = 4 is out of range");
+  m = msg;
+  m.action_kind = grasp_action_t::PUSH + 1;
+  expectReason(validationError(m), "step_result_t.action_kind = 4 is not a known action kind");
 }
 
 TEST(Messages, EnumCodesMatchTheMessageConstants) {
