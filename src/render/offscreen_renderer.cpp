@@ -118,8 +118,18 @@ Image OffscreenRenderer::render(const Scene& scene) {
   glMatrixMode(GL_MODELVIEW);
   glLoadMatrixd(view.data());
 
+  // Depth-tested items first, then the always-on-top ones over them.
+  std::vector<const DrawItem*> order;
   for (const DrawItem& item : scene.items) {
+    if (!item.always_on_top) order.push_back(&item);
+  }
+  for (const DrawItem& item : scene.items) {
+    if (item.always_on_top) order.push_back(&item);
+  }
+  for (const DrawItem* item_ptr : order) {
+    const DrawItem& item = *item_ptr;
     if (!item.mesh) throw RenderError("Scene: a DrawItem has no mesh");
+    if (item.always_on_top) glDisable(GL_DEPTH_TEST);
     const TriangleMesh& mesh = *item.mesh;
     const int n_vertices = static_cast<int>(mesh.vertices.size());
     std::vector<Eigen::Vector3d> world(mesh.vertices.size());
@@ -160,6 +170,7 @@ Image OffscreenRenderer::render(const Scene& scene) {
       glPolygonMode(GL_FRONT_AND_BACK, GL_FILL);
       glDisable(GL_POLYGON_OFFSET_LINE);
     }
+    glEnable(GL_DEPTH_TEST);
   }
   glFinish();
   const GLenum error = glGetError();

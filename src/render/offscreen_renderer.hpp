@@ -36,6 +36,9 @@ struct DrawItem {
   Eigen::Vector3f color_rgb{0.5f, 0.5f, 0.5f};  // 0..1
   bool wireframe_overlay = false;                // also draw its edges (highlight)
   Eigen::Vector3f wire_rgb{1.0f, 1.0f, 1.0f};
+  /// Drawn after every other item without depth test, so nothing hides it (marks such as a
+  /// push arrow that runs through the items it pushes).
+  bool always_on_top = false;
 };
 
 struct Scene {
@@ -43,6 +46,9 @@ struct Scene {
   Lighting lighting;
   Eigen::Vector3f background_rgb{0.95f, 0.95f, 0.95f};
   std::vector<DrawItem> items;
+  /// Meshes made for this scene only (e.g. jaws at an opening, a push arrow) that its items
+  /// point to; shared so that a copy of the scene keeps them alive.
+  std::vector<std::shared_ptr<const TriangleMesh>> owned_meshes;
 };
 
 class RenderError : public std::runtime_error {

@@ -1,8 +1,10 @@
-// Scene building for pile snapshots: crate boxes, item meshes at their poses, jaw boxes.
+// Scene building for pile snapshots: crate boxes, item meshes at their poses, the gripper
+// (finger and palm boxes, wrist cylinder) at the action's pose, a push's arrow.
 #include "render/pile_scene.hpp"
 
 #include <algorithm>
 #include <cmath>
+#include <memory>
 #include <stdexcept>
 
 #include <fmt/format.h>
@@ -48,6 +50,81 @@ TriangleMesh boxMesh(const Eigen::Vector3d& size_m, const Eigen::Vector3d& cente
   return mesh;
 }
 
+TriangleMesh cylinderMesh(double radius_m, double length_m, const Eigen::Vector3d& center_m, int segments) {
+  if (!(radius_m > 0.0) || !(length_m > 0.0) || segments < 3) {
+    throw std::invalid_argument(fmt::format("cylinderMesh: radius_m {} and length_m {} must be positive, segments {} >= 3",
+                                            radius_m, length_m, segments));
+  }
+  TriangleMesh mesh;
+  const double h = length_m / 2.0;
+  for (int i = 0; i < segments; ++i) {
+    const double a = 2.0 * EIGEN_PI * i / segments;
+    const Eigen::Vector3d rim(radius_m * std::cos(a), radius_m * std::sin(a), 0.0);
+    mesh.vertices.push_back(center_m + rim - Eigen::Vector3d(0, 0, h));  // 2i: bottom
+    mesh.vertices.push_back(center_m + rim + Eigen::Vector3d(0, 0, h));  // 2i + 1: top
+  }
+  const int bottom = static_cast<int>(mesh.vertices.size());
+  mesh.vertices.push_back(center_m - Eigen::Vector3d(0, 0, h));
+  mesh.vertices.push_back(center_m + Eigen::Vector3d(0, 0, h));
+  for (int i = 0; i < segments; ++i) {
+    const int j = (i + 1) % segments;
+    mesh.triangles.emplace_back(2 * i, 2 * j, 2 * j + 1);  // side, counter-clockwise from outside
+    mesh.triangles.emplace_back(2 * i, 2 * j + 1, 2 * i + 1);
+    mesh.triangles.emplace_back(bottom, 2 * j, 2 * i);
+    mesh.triangles.emplace_back(bottom + 1, 2 * i + 1, 2 * j + 1);
+  }
+  return mesh;
+}
+
+TriangleMesh flatArrowMesh(double length_m, double shaft_width_m, double head_length_m, double head_width_m) {
+  if (!(length_m > 0.0) || !std::isfinite(length_m) || !(shaft_width_m > 0.0) || !(head_length_m > 0.0) ||
+      !(head_width_m > 0.0)) {
+    throw std::invalid_argument(fmt::format("flatArrowMesh: length_m {}, shaft_width_m {}, head_length_m {} and "
+                                            "head_width_m {} must be positive and finite",
+                                            length_m, shaft_width_m, head_length_m, head_width_m));
+  }
+  TriangleMesh mesh;
+  const double head = std::min(head_length_m, length_m);
+  const double neck = length_m - head;
+  if (neck > 0.0) {
+    const double w = shaft_width_m / 2.0;
+    mesh.vertices = {{0, -w, 0}, {neck, -w, 0}, {neck, w, 0}, {0, w, 0}};
+    mesh.triangles = {{0, 1, 2}, {0, 2, 3}};
+  }
+  const int base = static_cast<int>(mesh.vertices.size());
+  mesh.vertices.push_back({neck, -head_width_m / 2.0, 0});
+  mesh.vertices.push_back({length_m, 0, 0});
+  mesh.vertices.push_back({neck, head_width_m / 2.0, 0});
+  mesh.triangles.emplace_back(base, base + 1, base + 2);
+  return mesh;
+}
+
+Eigen::Isometry3d gripperPose(const GraspAction& action) {
+  const Eigen::Vector3d tip(action.x_m, action.y_m, action.depth_m);
+  const Eigen::Quaterniond& q = action.gripper_orientation;
+  if (!tip.allFinite() || !q.coeffs().allFinite() || !(q.norm() > 1e-9)) {
+    throw std::invalid_argument(fmt::format(
+        "gripperPose: action on item {} has fingertip centre ({}, {}, {}) and gripper_orientation (w {}, x {}, y {}, "
+        "z {}); both must be finite and the quaternion non-zero",
+        action.item_id, tip.x(), tip.y(), tip.z(), q.w(), q.x(), q.y(), q.z()));
+  }
+  Eigen::Isometry3d pose = Eigen::Isometry3d::Identity();
+  pose.translation() = tip;
+  const bool default_orientation = q.w() == 1.0 && q.x() == 0.0 && q.y() == 0.0 && q.z() == 0.0;
+  if (default_orientation && action.theta_rad != 0.0 && std::isfinite(action.theta_rad)) {
+    pose.linear() = Eigen::AngleAxisd(action.theta_rad, Eigen::Vector3d::UnitZ()).toRotationMatrix();
+  } else {
+    pose.linear() = q.normalized().toRotationMatrix();
+  }
+  return pose;
+}
+
+double drawnOpening(const GraspAction& action, const ParallelJawGripper& gripper) {
+  if (action.kind == GraspAction::Kind::Push) return 0.0;
+  if (!(action.opening_m > 0.0)) return gripper.max_opening_m;
+  return std::min(action.opening_m, gripper.max_opening_m);
+}
+
 Eigen::Vector3f itemColor(int item_id) {
   const double golden = 0.6180339887498949;
   const double frac = std::fmod(static_cast<double>(std::max(item_id, 0)) * golden, 1.0);
@@ -79,8 +156,8 @@ PileRenderer::PileRenderer(const Catalog& catalog, const CrateConfig& crate, con
   crate_meshes_.push_back(boxMesh({w, outer, s + w}, {-(s + w) / 2, 0, (s - w) / 2}));       // -x wall
   crate_meshes_.push_back(boxMesh({s, w, s + w}, {0, (s + w) / 2, (s - w) / 2}));            // +y wall
   crate_meshes_.push_back(boxMesh({s, w, s + w}, {0, -(s + w) / 2, (s - w) / 2}));           // -y wall
-  for (const GripperBox& box : gripper_.collisionBoxes(gripper_.max_opening_m)) {
-    jaw_meshes_.push_back(boxMesh(box.size_m, box.center_m));
+  if (gripper_.hasWrist()) {
+    wrist_mesh_ = cylinderMesh(gripper_.wrist_diameter_m / 2.0, gripper_.wrist_length_m, gripper_.wristCenter());
   }
 }
 
@@ -122,16 +199,40 @@ Scene PileRenderer::buildScene(const PileState& pile, const SnapshotMarks& marks
     item.color_rgb = colors::kFellOut;
     scene.items.push_back(item);
   }
-  if (marks.grasp && marks.grasp->kind == GraspAction::Kind::Grasp) {
-    Eigen::Isometry3d gripper_pose = Eigen::Isometry3d::Identity();
-    gripper_pose.translation() = Eigen::Vector3d(marks.grasp->x_m, marks.grasp->y_m, marks.grasp->depth_m);
-    gripper_pose.linear() = Eigen::AngleAxisd(marks.grasp->theta_rad, Eigen::Vector3d::UnitZ()).toRotationMatrix();
-    for (const TriangleMesh& jaw : jaw_meshes_) {
+  const bool draws_gripper =
+      marks.grasp && (marks.grasp->kind == GraspAction::Kind::Grasp || marks.grasp->kind == GraspAction::Kind::Push);
+  if (draws_gripper) {
+    const GraspAction& action = *marks.grasp;
+    const Eigen::Isometry3d gripper_pose = gripperPose(action);
+    const Eigen::Vector3f color = marks.grasp_failed ? colors::kFailedJaws : colors::kJaws;
+    auto add = [&](const TriangleMesh* mesh, const Eigen::Isometry3d& pose, const Eigen::Vector3f& rgb) {
       DrawItem item;
-      item.mesh = &jaw;
-      item.pose = gripper_pose;
-      item.color_rgb = marks.grasp_failed ? colors::kFailedJaws : colors::kJaws;
+      item.mesh = mesh;
+      item.pose = pose;
+      item.color_rgb = rgb;
       scene.items.push_back(item);
+    };
+    for (const GripperBox& box : gripper_.collisionBoxes(drawnOpening(action, gripper_))) {
+      scene.owned_meshes.push_back(std::make_shared<const TriangleMesh>(boxMesh(box.size_m, box.center_m)));
+      add(scene.owned_meshes.back().get(), gripper_pose, color);
+    }
+    if (!wrist_mesh_.triangles.empty()) add(&wrist_mesh_, gripper_pose, color);
+    if (action.kind == GraspAction::Kind::Push) {
+      const Eigen::Vector3d& d = action.push_direction;
+      if (!d.allFinite() || !(d.head<2>().norm() > 1e-9) || !(action.push_length_m > 0.0) ||
+          !std::isfinite(action.push_length_m)) {
+        throw std::invalid_argument(fmt::format(
+            "PileRenderer: push of item {} has direction ({}, {}, {}) and push_length_m {}; need a finite horizontal "
+            "direction and a positive length",
+            action.item_id, d.x(), d.y(), d.z(), action.push_length_m));
+      }
+      // The fingertip centre's path: from the start, push_length_m along the direction.
+      Eigen::Isometry3d arrow_pose = Eigen::Isometry3d::Identity();
+      arrow_pose.translation() = gripper_pose.translation();
+      arrow_pose.linear() = Eigen::AngleAxisd(std::atan2(d.y(), d.x()), Eigen::Vector3d::UnitZ()).toRotationMatrix();
+      scene.owned_meshes.push_back(std::make_shared<const TriangleMesh>(flatArrowMesh(action.push_length_m)));
+      add(scene.owned_meshes.back().get(), arrow_pose, colors::kPushArrow);
+      scene.items.back().always_on_top = true;
     }
   }
   return scene;

@@ -1,6 +1,8 @@
 // What a pile snapshot shows: the crate (floor and walls), the items with their visual
-// meshes in distinct colours, the chosen grasp's jaws, the target highlighted, and items
-// that fell out in red; camera presets (oblique as in the seed's Figures 3-4, top view).
+// meshes in distinct colours, the chosen action's gripper at its full pose (fingers at the
+// grasp opening, palm, wrist stub; a push: the closed gripper at the start and an arrow of
+// the push), the target highlighted, and items that fell out in red; camera presets
+// (oblique as in the seed's Figures 3-4, top view).
 #pragma once
 
 #include "catalog/catalog.hpp"
@@ -23,6 +25,24 @@ Camera cameraFor(CameraView view, const CrateConfig& crate);
 
 /// An axis-aligned box mesh with full edge lengths `size_m`, centred at `center_m`.
 TriangleMesh boxMesh(const Eigen::Vector3d& size_m, const Eigen::Vector3d& center_m = Eigen::Vector3d::Zero());
+/// A closed cylinder along z (radius, full length), centred at `center_m`, `segments` sides.
+TriangleMesh cylinderMesh(double radius_m, double length_m, const Eigen::Vector3d& center_m = Eigen::Vector3d::Zero(),
+                          int segments = 24);
+/// A flat arrow in the z = 0 plane from the origin along +x, `length_m` long (tip at
+/// x = length_m): a shaft of `shaft_width_m` and a triangular head.
+TriangleMesh flatArrowMesh(double length_m, double shaft_width_m = 0.004, double head_length_m = 0.015,
+                           double head_width_m = 0.012);
+
+/// The gripper frame of an action in the crate frame: origin at the fingertip centre
+/// (x_m, y_m, depth_m), rotation gripper_orientation (normalised). An action whose
+/// orientation was left at its default (identity) while theta_rad is not 0 is a 4-DOF
+/// top-down action and is posed by theta_rad about z. Throws std::invalid_argument naming
+/// the item and the values for a non-finite position or an orientation that is not
+/// finite or has norm ~0.
+Eigen::Isometry3d gripperPose(const GraspAction& action);
+/// The jaw opening a snapshot draws: opening_m clamped to [0, max_opening_m] for a grasp
+/// (0, i.e. not given, draws the fully open jaws), 0 (closed) for a push.
+double drawnOpening(const GraspAction& action, const ParallelJawGripper& gripper);
 
 /// Distinct, stable colour per catalog item id (golden-ratio hues, avoiding red, which
 /// marks items that fell out and failed grasps).
@@ -31,7 +51,8 @@ Eigen::Vector3f itemColor(int item_id);
 namespace colors {
 inline const Eigen::Vector3f kFloor{0.62f, 0.55f, 0.45f};
 inline const Eigen::Vector3f kWall{0.78f, 0.72f, 0.62f};
-inline const Eigen::Vector3f kJaws{0.22f, 0.24f, 0.30f};
+inline const Eigen::Vector3f kJaws{0.22f, 0.24f, 0.30f};      // fingers, palm and wrist stub
+inline const Eigen::Vector3f kPushArrow{1.0f, 0.0f, 1.0f};    // fully saturated magenta: no item colour is
 inline const Eigen::Vector3f kFailedJaws{0.90f, 0.08f, 0.08f};
 inline const Eigen::Vector3f kFellOut{0.90f, 0.08f, 0.08f};
 inline const Eigen::Vector3f kHighlightWire{1.0f, 1.0f, 1.0f};
@@ -41,7 +62,7 @@ inline const Rgb8 kFailedBorder{220, 20, 20};
 /// Marks on top of a pile.
 struct SnapshotMarks {
   int target_item_id = -1;                // drawn with a white wireframe on top
-  std::optional<GraspAction> grasp;       // jaws drawn when kind == Grasp
+  std::optional<GraspAction> grasp;       // gripper drawn when kind == Grasp or Push (+ arrow)
   bool grasp_failed = false;              // jaws in red and a red frame around the image
   std::vector<ItemPose> fell_out;         // drawn in red at these (last known) poses
 };
@@ -61,7 +82,7 @@ class PileRenderer {
   CrateConfig crate_;
   ParallelJawGripper gripper_;
   std::vector<TriangleMesh> crate_meshes_;  // floor, 4 walls
-  std::vector<TriangleMesh> jaw_meshes_;    // fingers and palm at full opening, gripper frame
+  TriangleMesh wrist_mesh_;                 // the wrist stub in the gripper frame (empty: none)
   OffscreenRenderer renderer_;
 };
 

@@ -29,6 +29,7 @@ const char* kindName(GraspAction::Kind kind) {
     case GraspAction::Kind::Grasp: return "grasp";
     case GraspAction::Kind::OracleRemove: return "oracle remove";
     case GraspAction::Kind::NoCandidate: return "no candidate";
+    case GraspAction::Kind::Push: return "push";
   }
   return "?";
 }
@@ -298,9 +299,10 @@ void SnapshotRecorder::finalizeEpisode(int worker_id, std::int64_t episode_id) {
 void SnapshotRecorder::writeIndex() {
   std::ofstream md(options_.out_dir / "index.md");
   md << "# Snapshots\n\n"
-     << "Each removal: `*_before.png` (target item outlined in white, gripper jaws at the grasp pose) and "
-     << "`*_after.png` (items that fell out drawn in red at their last pose). A failed grasp has red jaws and "
-     << "a red frame. Per episode: a contact sheet (`*_sheet.png`, before/after pairs in order) and an "
+     << "Each removal or push: `*_before.png` (target item outlined in white; the gripper at the grasp pose "
+     << "with fingers at the grasp opening, palm and wrist stub, tilted with the approach; a push: the closed "
+     << "gripper at its start and a magenta arrow of the push) and `*_after.png` (items that fell out drawn in "
+     << "red at their last pose). A failed grasp has red jaws and a red frame. Per episode: a contact sheet (`*_sheet.png`, before/after pairs in order) and an "
      << "animation (`*_animation.html`, the frames in sequence).\n";
   for (const auto& [key, record] : episodes_) {
     const std::string stem = episodeStem(key.first, key.second);
@@ -314,7 +316,7 @@ void SnapshotRecorder::writeIndex() {
     for (const auto& step : record.steps) {
       const StepResult& r = step.removal.result;
       const bool failed = r.action_kind == GraspAction::Kind::Grasp && !r.grasp_succeeded;
-      std::string outcome = failed ? "**failed**" : "succeeded";
+      std::string outcome = failed ? "**failed**" : r.action_kind == GraspAction::Kind::Push ? "pushed" : "succeeded";
       if (r.done) outcome += std::string(", episode ends: ") + toString(r.termination);
       md << fmt::format("| {} | {} ({}) | {} | {} | {} | {} | {:g} | [before]({}) | [after]({}){} |\n",
                         step.removal.before.step_index, r.target_item_id,

@@ -1,6 +1,6 @@
 // Properties of rendered pile images on small inline scenes: size, background, crate and
-// item colours where they must be, orientation of the top view, jaws, failure and fell-out
-// marks; PNG round trip and contact sheet layout.
+// item colours where they must be, orientation of the top view, jaws, a tilted gripper and
+// a push with its arrow, failure and fell-out marks; PNG round trip and contact sheet layout.
 #include "catalog/primitive_parts.hpp"
 #include "render/pile_scene.hpp"
 
@@ -119,6 +119,130 @@ TEST_F(RenderImageTest, JawsAreDrawnAtTheGraspAndFailedGraspsAreMarkedRed) {
                    toRgb8(litColor(lighting_, colors::kFailedJaws, Eigen::Vector3d::UnitZ()))));
   EXPECT_TRUE(near(failed.at(1, 1), colors::kFailedBorder, 0));
   EXPECT_TRUE(near(failed.at(638, 240), colors::kFailedBorder, 0));
+}
+
+// Whether `pixel` is `color` under some lighting of a flat face (ambient .. ambient +
+// diffuse): how a gripper face looks whatever its tilt.
+bool isShadeOf(Rgb8 pixel, const Eigen::Vector3f& color, const Lighting& lighting = {}) {
+  const Eigen::Vector3f p(pixel[0] / 255.0f, pixel[1] / 255.0f, pixel[2] / 255.0f);
+  const float shade = p.dot(color) / color.squaredNorm();
+  if (shade < lighting.ambient - 0.02f || shade > lighting.ambient + lighting.diffuse + 0.02f) return false;
+  return ((p - shade * color).cwiseAbs().maxCoeff()) <= 3.0f / 255.0f;
+}
+
+TEST_F(RenderImageTest, TiltedGraspDrawsTheGripperAlongItsApproachNotStraightAbove) {
+  const ParallelJawGripper gripper;
+  const double tilt_rad = 0.6;  // ~34 degrees from vertical, the approach leaning towards +x
+  GraspAction grasp;
+  grasp.kind = GraspAction::Kind::Grasp;
+  grasp.item_id = 1;
+  grasp.x_m = 0.0;
+  grasp.y_m = 0.0;
+  grasp.depth_m = 0.02;
+  grasp.theta_rad = 0.5 * EIGEN_PI;
+  grasp.opening_m = 0.03;  // the 3 cm cube's width: fingers at y = +-(0.03 + 0.006) / 2
+  // Jaw axis (gripper x) along world y; approach axis (gripper z) tilted from +z towards +x.
+  const Eigen::Quaterniond top_down(Eigen::AngleAxisd(0.5 * EIGEN_PI, Eigen::Vector3d::UnitZ()));
+  grasp.gripper_orientation = Eigen::AngleAxisd(tilt_rad, Eigen::Vector3d::UnitY()) * top_down;
+  SnapshotMarks marks;  // no target highlight: its white edges cross the cube's centre
+  marks.grasp = grasp;
+  const PileState pile = pileWith(1, {0.0, 0.0, 0.015});
+  const Image tilted = renderer_.render(pile, marks, CameraView::Top);
+
+  const Eigen::Isometry3d pose = gripperPose(grasp);
+  const Eigen::Vector3d axis = pose.linear() * Eigen::Vector3d::UnitZ();
+  ASSERT_GT(axis.x(), 0.5);  // the wrist leans towards +x
+  // Along the tilted approach axis above the palm (the wrist stub), the gripper colour.
+  const double wrist_bottom = gripper.finger_length_m + gripper.palm_height_m;
+  int on_axis = 0, mirrored = 0, samples = 0;
+  for (double t = wrist_bottom + 0.01; t < wrist_bottom + gripper.wrist_length_m - 0.01; t += 0.01) {
+    ++samples;
+    on_axis += isShadeOf(pixelAt(tilted, top_, pose * Eigen::Vector3d(0, 0, t)), colors::kJaws);
+    // The mirror image of the axis (tilted towards -x) stays free of the gripper.
+    const Eigen::Vector3d mirror(-axis.x() * t, axis.y() * t, axis.z() * t);
+    mirrored += isShadeOf(pixelAt(tilted, top_, pose.translation() + mirror), colors::kJaws);
+  }
+  EXPECT_EQ(on_axis, samples) << "wrist pixels along the tilted approach";
+  EXPECT_EQ(mirrored, 0) << "gripper pixels on the side the approach does not tilt to";
+  // The fingers are at the given opening, on either side of the cube.
+  const double finger_y = (grasp.opening_m + gripper.finger_thickness_m) / 2;
+  for (double side : {-1.0, 1.0}) {
+    EXPECT_TRUE(isShadeOf(pixelAt(tilted, top_, pose * Eigen::Vector3d(side * finger_y, 0, 0.002)), colors::kJaws))
+        << "finger at " << side;
+  }
+  // Straight above the grasp the cube's top shows: nothing of the gripper is there.
+  EXPECT_TRUE(near(pixelAt(tilted, top_, {0.0, 0.0, 0.03}), itemTop(1)));
+
+  // The same grasp top-down covers that spot with the palm and wrist: the test can tell.
+  marks.grasp->gripper_orientation = top_down;
+  const Image vertical = renderer_.render(pile, marks, CameraView::Top);
+  EXPECT_TRUE(isShadeOf(pixelAt(vertical, top_, {0.0, 0.0, 0.03}), colors::kJaws));
+  EXPECT_FALSE(isShadeOf(pixelAt(vertical, top_, pose * Eigen::Vector3d(0, 0, wrist_bottom + 0.1)), colors::kJaws));
+}
+
+TEST_F(RenderImageTest, PushDrawsTheClosedGripperAtTheStartAndAnArrowOfThePush) {
+  const ParallelJawGripper gripper;
+  GraspAction push;
+  push.kind = GraspAction::Kind::Push;
+  push.item_id = 0;
+  push.x_m = -0.03;  // beside the cube (x 0.0 .. 0.04), fingertips 1 cm above the floor
+  push.y_m = 0.0;
+  push.depth_m = 0.01;
+  push.gripper_orientation = Eigen::Quaterniond(Eigen::AngleAxisd(0.5 * EIGEN_PI, Eigen::Vector3d::UnitZ()));
+  push.push_direction = Eigen::Vector3d(1.0, 0.0, 0.0);
+  push.push_length_m = 0.06;
+  SnapshotMarks marks;
+  marks.target_item_id = 0;
+  marks.grasp = push;
+  const PileState pile = pileWith(0, {0.02, 0.0, 0.02});
+  const Image image = renderer_.render(pile, marks, CameraView::Top);
+  const Rgb8 arrow = toRgb8(litColor(lighting_, colors::kPushArrow, Eigen::Vector3d::UnitZ()));
+  const Rgb8 jaws_top = toRgb8(litColor(lighting_, colors::kJaws, Eigen::Vector3d::UnitZ()));
+  const Eigen::Vector3d start(push.x_m, push.y_m, push.depth_m);
+  const Eigen::Vector3d d = push.push_direction;
+  // The arrow runs from the start over the cube to the end of the push, drawn over it.
+  EXPECT_TRUE(near(pixelAt(image, top_, start + 0.5 * push.push_length_m * d), arrow));
+  EXPECT_TRUE(near(pixelAt(image, top_, start + 0.9 * push.push_length_m * d), arrow));  // the head
+  EXPECT_FALSE(near(pixelAt(image, top_, start + (push.push_length_m + 0.01) * d), arrow));  // ends there
+  EXPECT_FALSE(near(pixelAt(image, top_, start - 0.03 * d), arrow));                         // one way
+  EXPECT_TRUE(near(pixelAt(image, top_, start + 0.75 * push.push_length_m * d), arrow));
+  EXPECT_TRUE(near(pixelAt(image, top_, start + 0.75 * push.push_length_m * d + Eigen::Vector3d(0, 0.01, 0.03)),
+                   itemTop(0)));  // a thin arrow: the cube's top beside it
+  // The closed gripper at the start: the palm (7 cm along the jaw axis, world y) over it.
+  const double palm_top = push.depth_m + gripper.finger_length_m + gripper.palm_height_m;
+  EXPECT_TRUE(near(pixelAt(image, top_, start + Eigen::Vector3d(0, 0.03, palm_top)), jaws_top));
+  // Closed, as the simulator's pusher (collisionBoxes(0)); the palm hides the fingers from above.
+  EXPECT_EQ(drawnOpening(push, gripper), 0.0);
+  // A grasp draws no arrow.
+  marks.grasp->kind = GraspAction::Kind::Grasp;
+  marks.grasp->push_length_m = 0.0;
+  const Image grasp_image = renderer_.render(pile, marks, CameraView::Top);
+  EXPECT_FALSE(near(pixelAt(grasp_image, top_, start + 0.5 * 0.06 * d), arrow));
+}
+
+TEST(GripperPoseTest, OrientationIsUsedAndFourDofActionsFallBackToTheta) {
+  GraspAction a;
+  a.x_m = 0.01;
+  a.y_m = 0.02;
+  a.depth_m = 0.03;
+  a.theta_rad = 0.4;  // orientation left at identity: a 4-DOF action, posed by theta
+  EXPECT_TRUE(gripperPose(a).linear().isApprox(Eigen::AngleAxisd(0.4, Eigen::Vector3d::UnitZ()).toRotationMatrix()));
+  EXPECT_EQ(gripperPose(a).translation(), Eigen::Vector3d(0.01, 0.02, 0.03));
+  a.gripper_orientation = Eigen::Quaterniond(Eigen::AngleAxisd(0.5, Eigen::Vector3d::UnitX()));
+  EXPECT_TRUE(gripperPose(a).linear().isApprox(a.gripper_orientation.toRotationMatrix()));
+  a.gripper_orientation.coeffs() *= 2.0;  // not unit: normalised
+  EXPECT_TRUE(gripperPose(a).linear().isApprox(Eigen::AngleAxisd(0.5, Eigen::Vector3d::UnitX()).toRotationMatrix()));
+  a.gripper_orientation = Eigen::Quaterniond(0, 0, 0, 0);
+  EXPECT_THROW(gripperPose(a), std::invalid_argument);
+  a.gripper_orientation = Eigen::Quaterniond(std::nan(""), 0, 0, 0);
+  EXPECT_THROW(gripperPose(a), std::invalid_argument);
+  const ParallelJawGripper gripper;
+  a.opening_m = 0.02;
+  EXPECT_EQ(drawnOpening(a, gripper), 0.02);
+  a.opening_m = 0.0;  // not given: fully open
+  EXPECT_EQ(drawnOpening(a, gripper), gripper.max_opening_m);
+  a.opening_m = 0.2;
+  EXPECT_EQ(drawnOpening(a, gripper), gripper.max_opening_m);
 }
 
 TEST_F(RenderImageTest, ItemsThatFellOutAreRedAndRemovedItemsAreGone) {
