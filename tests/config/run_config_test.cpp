@@ -54,6 +54,9 @@ void expectSame(const RunConfig& a, const RunConfig& b) {
   SAME(grasps.seed);
   SAME(planner.max_axis_tilt_rad); SAME(planner.min_candidates); SAME(planner.fully_searched_items);
   SAME(planner.sampled_ranks); SAME(planner.unlikely_rounds); SAME(planner.seed_salt);
+  SAME(planner.max_approach_tilt_deg); SAME(planner.approach_tilt_levels); SAME(planner.pushes);
+  SAME(planner.push_items); SAME(planner.pushes_per_item); SAME(planner.push_compass_directions);
+  SAME(planner.push_length_m); SAME(planner.push_gap_m); SAME(planner.push_height_fraction);
   SAME(planner.check.fingertip_below_center_m); SAME(planner.check.approach_clearance_m);
   SAME(planner.check.approach_distance_m); SAME(planner.check.pregrasp_clearance_m);
   SAME(planner.check.retry_fully_open); SAME(planner.check.check_crate);
@@ -72,7 +75,7 @@ void expectSame(const RunConfig& a, const RunConfig& b) {
   SAME(metrics.place_s); SAME(metrics.return_s); SAME(metrics.push_s); SAME(metrics.retreat_s);
 #undef SAME
 }
-constexpr int kFieldCount = 2 + 32 + 9 + 3 + 7 + 6 + 6 + 4 + 27 + 8;
+constexpr int kFieldCount = 2 + 32 + 9 + 3 + 7 + 6 + 9 + 6 + 4 + 27 + 8;
 
 /// Every field moved off its default to another valid value (awkward decimals on purpose).
 RunConfig everyFieldChanged() {
@@ -100,6 +103,9 @@ RunConfig everyFieldChanged() {
   PlannerConfig& q = c.planner;
   q.max_axis_tilt_rad = 0.2; q.min_candidates = 4; q.fully_searched_items = 3; q.sampled_ranks = {1, 5, 30, 2};
   q.unlikely_rounds = 6; q.seed_salt = 99; q.check.fingertip_below_center_m = 0.004;
+  q.max_approach_tilt_deg = 22.5; q.approach_tilt_levels = 3; q.pushes = !PlannerConfig{}.pushes; q.push_items = 4;
+  q.pushes_per_item = 3; q.push_compass_directions = 12; q.push_length_m = 0.045; q.push_gap_m = 0.0035;
+  q.push_height_fraction = 0.45;
   q.check.approach_clearance_m = 0.015; q.check.approach_distance_m = 0.1; q.check.pregrasp_clearance_m = 0.02;
   q.check.retry_fully_open = false; q.check.check_crate = false;
   c.catalog.scale = 0.015; c.catalog.density_kg_m3 = 650.0; c.catalog.max_triangles = 12345;
@@ -183,6 +189,19 @@ TEST(RunConfigFile, PartialFileChangesOnlyItsKeysAndAcceptsIntegersForFloats) {
   expectSame(c, expected);
   // Dotted keys at the top level are the same tables.
   EXPECT_EQ(parseRunConfig("sim.crate.inner_size_m = 0.2\n", "dotted.toml").sim.crate.inner_size_m, 0.2);
+}
+
+TEST(RunConfigFile, OldKeyMaxConsecutiveFailuresIsAnAliasAndIsNotWrittenBack) {
+  const RunConfig c = parseRunConfig("[sim]\nmax_consecutive_failures = 7\n", "old.toml");
+  RunConfig expected;
+  expected.sim.max_actions_without_removal = 7;
+  expectSame(c, expected);
+  const std::string dumped = dumpRunConfig(c);
+  EXPECT_NE(dumped.find("max_actions_without_removal = 7"), std::string::npos) << dumped;
+  EXPECT_EQ(dumped.find("max_consecutive_failures"), std::string::npos) << dumped;
+  // Its value is checked like the new key's, at its own place.
+  EXPECT_CONTAINS(parseError("[sim]\nmax_consecutive_failures = \"ten\"\n"),
+                  "run.toml:2:1: [sim] max_consecutive_failures = 'ten': wrong type");
 }
 
 TEST(RunConfigErrors, UnknownKeysAndTablesAreNamedWithTheirPlace) {
