@@ -31,10 +31,18 @@ struct ItemPart {
 struct ItemModel {
   std::string name;       // unique in its catalog, e.g. "mug_03" or "random_objects/042"
   std::string category;   // "box", "can", "bottle", "mug", "hammer", ... or "imported"
-  std::string source;     // "builtin" or the mesh file it was imported from
-  std::vector<ItemPart> parts;
-  TriangleMesh visual_mesh;   // item frame, for rendering
+  std::string source;     // "builtin" or the mesh or URDF file it was imported from
+  std::vector<ItemPart> parts;  // what physics (ODE) and collision checking (FCL) use
+  /// Item frame, what the renderer draws: a URDF's <visual> geometry (its <collision>
+  /// geometry when it gives no visual), else the imported mesh or the parts' surfaces.
+  TriangleMesh visual_mesh;
   MassProperties mass;        // centre_of_mass == 0 in the item frame (by construction)
+  /// Where the mass came from: "density" (volume x density), "urdf" (the URDF's
+  /// <inertial> elements), or "density (fallback)" when the URDF's mass was implausible.
+  std::string mass_source = "density";
+  /// Problems the import worked around (an implausible URDF mass or inertia, ...), each
+  /// naming the item, the link and the value. Not part of the catalog hash.
+  std::vector<std::string> warnings;
   double friction = -1.0;     // nominal Coulomb friction; < 0: draw at random per episode
   Eigen::Vector3f color_rgb{0.6f, 0.6f, 0.6f};
 

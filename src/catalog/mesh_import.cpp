@@ -1,156 +1,46 @@
-// Importing items from mesh files (assimp: OBJ, STL, PLY, ...) with an optional URDF beside
-// them (tinyxml2: mesh scale, mass, lateral friction, colour); convex parts via qhull.
+// Importing items from mesh files (assimp: OBJ, STL, PLY, ...) and folders of them: which
+// files are items (URDFs, Gazebo model folders, meshes no URDF references), their names,
+// and a plain mesh's item (convex parts via qhull, mass from density).
 #include "catalog/catalog.hpp"
 
-#include "geometry/convex_hull.hpp"
+#include "catalog/mesh_loading.hpp"
+#include "catalog/urdf_import.hpp"
 
-#include <assimp/Importer.hpp>
-#include <assimp/postprocess.h>
-#include <assimp/scene.h>
 #include <tinyxml2.h>
 
 #include <algorithm>
-#include <array>
-#include <cctype>
 #include <cmath>
 #include <fstream>
-#include <map>
+#include <iterator>
 #include <optional>
 #include <set>
 #include <sstream>
-#include <unordered_map>
 
 namespace fs = std::filesystem;
 
 namespace deepbin {
 namespace {
 
-const std::set<std::string>& meshExtensions() {
-  static const std::set<std::string> extensions = {".obj", ".stl", ".ply", ".off", ".dae",
-                                                   ".gltf", ".glb", ".fbx", ".3ds"};
-  return extensions;
+using detail::fail;
+using detail::lowercaseExtension;
+
+fs::path canonicalOrSelf(const fs::path& path) {
+  std::error_code ec;
+  const fs::path canonical = fs::weakly_canonical(path, ec);
+  return ec ? path.lexically_normal() : canonical;
 }
 
-std::string lowercaseExtension(const fs::path& path) {
-  std::string ext = path.extension().string();
-  std::transform(ext.begin(), ext.end(), ext.begin(), [](unsigned char c) { return std::tolower(c); });
-  return ext;
+bool robotReferences(const UrdfRobot& robot, const fs::path& mesh_file) {
+  const auto files = referencedMeshFiles(robot);
+  return std::find(files.begin(), files.end(), canonicalOrSelf(mesh_file)) != files.end();
 }
 
-[[noreturn]] void fail(const fs::path& file, const std::string& problem) {
-  throw CatalogError(file.string() + ": " + problem);
-}
-
-/// What a URDF says about the link that uses our mesh; every field optional.
-struct UrdfInfo {
-  fs::path file;
-  std::optional<Eigen::Vector3d> scale;
-  std::optional<double> mass_kg;
-  std::optional<double> lateral_friction;
-  std::optional<Eigen::Vector3f> color_rgb;
-};
-
-void collectElements(const tinyxml2::XMLElement* element, const char* name,
-                     std::vector<const tinyxml2::XMLElement*>& out) {
-  for (const auto* child = element->FirstChildElement(); child; child = child->NextSiblingElement()) {
-    if (std::string(child->Name()) == name) out.push_back(child);
-    collectElements(child, name, out);
-  }
-}
-
-std::vector<double> parseNumbers(const fs::path& urdf, const std::string& field, const char* text,
-                                 std::size_t min_count, std::size_t max_count) {
-  if (!text) fail(urdf, "field " + field + " has no value");
-  std::istringstream in(text);
-  std::vector<double> values;
-  std::string token;
-  while (in >> token) {
-    char* end = nullptr;
-    const double value = std::strtod(token.c_str(), &end);
-    if (end == token.c_str() || *end != '\0' || !std::isfinite(value)) {
-      fail(urdf, "field " + field + " has a value that is not a finite number: '" + token + "'");
-    }
-    values.push_back(value);
-  }
-  if (values.size() < min_count || values.size() > max_count) {
-    fail(urdf, "field " + field + " needs " + std::to_string(min_count) +
-                   (min_count == max_count ? "" : "-" + std::to_string(max_count)) + " numbers, got '" +
-                   text + "'");
-  }
-  return values;
-}
-
-bool meshElementNames(const tinyxml2::XMLElement* mesh, const fs::path& mesh_file) {
-  const char* filename = mesh->Attribute("filename");
-  return filename && fs::path(filename).filename() == mesh_file.filename();
-}
-
-UrdfInfo parseUrdf(const fs::path& urdf, const fs::path& mesh_file) {
-  tinyxml2::XMLDocument doc;
-  if (doc.LoadFile(urdf.string().c_str()) != tinyxml2::XML_SUCCESS) {
-    fail(urdf, std::string("cannot parse URDF: ") + doc.ErrorStr());
-  }
-  const tinyxml2::XMLElement* root = doc.RootElement();
-  if (!root) fail(urdf, "URDF has no root element");
-  UrdfInfo info;
-  info.file = urdf;
-
-  std::vector<const tinyxml2::XMLElement*> meshes, masses, frictions, colors;
-  collectElements(root, "mesh", meshes);
-  collectElements(root, "mass", masses);
-  collectElements(root, "lateral_friction", frictions);
-  collectElements(root, "color", colors);
-  // Prefer the collision geometry's scale, then any element naming our file.
-  const tinyxml2::XMLElement* chosen = nullptr;
-  for (const auto* mesh : meshes) {
-    if (!meshElementNames(mesh, mesh_file)) continue;
-    const auto* geometry = mesh->Parent() ? mesh->Parent()->ToElement() : nullptr;
-    const auto* owner = geometry && geometry->Parent() ? geometry->Parent()->ToElement() : nullptr;
-    if (!chosen || (owner && std::string(owner->Name()) == "collision")) chosen = mesh;
-  }
-  if (chosen && chosen->Attribute("scale")) {
-    const auto s = parseNumbers(urdf, "<mesh scale>", chosen->Attribute("scale"), 1, 3);
-    info.scale = s.size() == 3 ? Eigen::Vector3d(s[0], s[1], s[2]) : Eigen::Vector3d::Constant(s[0]);
-    if ((info.scale->array() <= 0.0).any()) {
-      fail(urdf, "field <mesh scale> must be positive, got '" + std::string(chosen->Attribute("scale")) + "'");
-    }
-  }
-  for (const auto* mass : masses) {
-    const auto* parent = mass->Parent() ? mass->Parent()->ToElement() : nullptr;
-    if (!parent || std::string(parent->Name()) != "inertial") continue;
-    const double value = parseNumbers(urdf, "<mass value>", mass->Attribute("value"), 1, 1)[0];
-    if (!(value > 0.0)) fail(urdf, "field <mass value> must be positive, got " + std::to_string(value));
-    info.mass_kg = value;
-    break;
-  }
-  if (!frictions.empty()) {
-    const double value =
-        parseNumbers(urdf, "<lateral_friction value>", frictions.front()->Attribute("value"), 1, 1)[0];
-    if (value < 0.0) fail(urdf, "field <lateral_friction value> must be >= 0, got " + std::to_string(value));
-    info.lateral_friction = value;
-  }
-  if (!colors.empty()) {
-    const auto rgba = parseNumbers(urdf, "<color rgba>", colors.front()->Attribute("rgba"), 3, 4);
-    info.color_rgb = Eigen::Vector3f(static_cast<float>(rgba[0]), static_cast<float>(rgba[1]),
-                                     static_cast<float>(rgba[2]));
-  }
-  return info;
-}
-
-bool urdfNamesMesh(const fs::path& urdf, const fs::path& mesh_file) {
-  tinyxml2::XMLDocument doc;
-  if (doc.LoadFile(urdf.string().c_str()) != tinyxml2::XML_SUCCESS || !doc.RootElement()) return false;
-  std::vector<const tinyxml2::XMLElement*> meshes;
-  collectElements(doc.RootElement(), "mesh", meshes);
-  return std::any_of(meshes.begin(), meshes.end(),
-                     [&](const tinyxml2::XMLElement* m) { return meshElementNames(m, mesh_file); });
-}
-
-/// The URDF beside `mesh_file`: same stem first, else any .urdf in the folder naming it.
-std::optional<UrdfInfo> findUrdf(const fs::path& mesh_file) {
+/// The URDF beside `mesh_file`: same stem first, else the first .urdf in the folder that
+/// references it. Unreadable URDFs other than the same-stem one are skipped.
+std::optional<UrdfRobot> findUrdfBeside(const fs::path& mesh_file) {
   fs::path same_stem = mesh_file;
   same_stem.replace_extension(".urdf");
-  if (fs::is_regular_file(same_stem)) return parseUrdf(same_stem, mesh_file);
+  if (fs::is_regular_file(same_stem)) return readUrdf(same_stem);
   std::vector<fs::path> candidates;
   std::error_code ec;
   for (const auto& entry : fs::directory_iterator(mesh_file.parent_path().empty() ? "." : mesh_file.parent_path(), ec)) {
@@ -158,230 +48,233 @@ std::optional<UrdfInfo> findUrdf(const fs::path& mesh_file) {
   }
   std::sort(candidates.begin(), candidates.end());
   for (const auto& urdf : candidates) {
-    if (urdfNamesMesh(urdf, mesh_file)) return parseUrdf(urdf, mesh_file);
+    try {
+      UrdfRobot robot = readUrdf(urdf);
+      if (robotReferences(robot, mesh_file)) return robot;
+    } catch (const CatalogError&) {
+      // not ours to report: it does not (readably) name this mesh
+    }
   }
   return std::nullopt;
 }
 
-/// One object of the file (an assimp node with meshes), in file units, with its triangles.
-struct MeshObject {
-  std::string name;
-  TriangleMesh mesh;
-};
-
-void collectObjects(const fs::path& file, const aiScene* scene, const aiNode* node, const aiMatrix4x4& parent_transform,
-                    std::vector<MeshObject>& out) {
-  const aiMatrix4x4 transform = parent_transform * node->mTransformation;
-  if (node->mNumMeshes > 0) {
-    MeshObject object;
-    object.name = node->mName.length > 0 ? node->mName.C_Str() : "object " + std::to_string(out.size());
-    for (unsigned m = 0; m < node->mNumMeshes; ++m) {
-      const aiMesh* mesh = scene->mMeshes[node->mMeshes[m]];
-      const int first = static_cast<int>(object.mesh.vertices.size());
-      for (unsigned v = 0; v < mesh->mNumVertices; ++v) {
-        const aiVector3D p = transform * mesh->mVertices[v];
-        object.mesh.vertices.emplace_back(p.x, p.y, p.z);
-      }
-      for (unsigned f = 0; f < mesh->mNumFaces; ++f) {
-        const aiFace& face = mesh->mFaces[f];
-        if (face.mNumIndices < 3 || !face.mIndices) continue;  // points and lines carry no surface
-        for (unsigned i = 0; i < face.mNumIndices; ++i) {
-          if (face.mIndices[i] >= mesh->mNumVertices) {
-            fail(file, "face " + std::to_string(f) + " refers to vertex " + std::to_string(face.mIndices[i]) +
-                           " of " + std::to_string(mesh->mNumVertices));
-          }
-        }
-        for (unsigned k = 1; k + 1 < face.mNumIndices; ++k) {  // a fan over the polygon
-          object.mesh.triangles.emplace_back(first + static_cast<int>(face.mIndices[0]),
-                                             first + static_cast<int>(face.mIndices[k]),
-                                             first + static_cast<int>(face.mIndices[k + 1]));
-        }
-      }
-    }
-    out.push_back(std::move(object));
-  }
-  for (unsigned c = 0; c < node->mNumChildren; ++c) collectObjects(file, scene, node->mChildren[c], transform, out);
-}
-
-/// Edges not shared by exactly two (non-degenerate) triangles. Vertices at the same position
-/// count as one: assimp keeps vertices with different normals apart (STL stores every
-/// facet's own three vertices and its normal), which would make every closed STL look open.
-std::size_t countNonManifoldEdges(const TriangleMesh& mesh) {
-  std::map<std::array<double, 3>, int> first_at_position;
-  std::vector<int> welded(mesh.vertices.size());
-  for (std::size_t v = 0; v < mesh.vertices.size(); ++v) {
-    const Eigen::Vector3d& p = mesh.vertices[v];
-    welded[v] = first_at_position.emplace(std::array<double, 3>{p.x(), p.y(), p.z()}, static_cast<int>(v)).first->second;
-  }
-  std::unordered_map<std::uint64_t, int> uses;
-  uses.reserve(mesh.triangles.size() * 3);
-  for (const auto& triangle : mesh.triangles) {
-    const Eigen::Vector3i t(welded[static_cast<std::size_t>(triangle[0])], welded[static_cast<std::size_t>(triangle[1])],
-                            welded[static_cast<std::size_t>(triangle[2])]);
-    if (t[0] == t[1] || t[1] == t[2] || t[0] == t[2]) continue;
-    for (int k = 0; k < 3; ++k) {
-      const auto a = static_cast<std::uint64_t>(std::min(t[k], t[(k + 1) % 3]));
-      const auto b = static_cast<std::uint64_t>(std::max(t[k], t[(k + 1) % 3]));
-      ++uses[(a << 32) | b];
-    }
-  }
-  return static_cast<std::size_t>(
-      std::count_if(uses.begin(), uses.end(), [](const auto& entry) { return entry.second != 2; }));
-}
-
-std::vector<Eigen::Vector3d> usedVertices(const TriangleMesh& mesh) {
-  std::vector<char> used(mesh.vertices.size(), 0);
-  for (const auto& t : mesh.triangles)
-    for (int k = 0; k < 3; ++k) used[static_cast<std::size_t>(t[k])] = 1;
-  std::vector<Eigen::Vector3d> points;
-  for (std::size_t i = 0; i < used.size(); ++i)
-    if (used[i]) points.push_back(mesh.vertices[i]);
-  return points;
-}
-
-Eigen::Vector3f colorFromName(const std::string& name) {
-  std::uint64_t h = 0xcbf29ce484222325ULL;
-  for (unsigned char c : name) h = (h ^ c) * 0x100000001b3ULL;
-  const auto channel = [&](int shift) { return 0.3f + 0.6f * static_cast<float>((h >> shift) & 0xff) / 255.0f; };
-  return Eigen::Vector3f(channel(0), channel(8), channel(16));
-}
-
-/// assimp 5.2 loops forever on a PLY file whose header never ends (found by fuzz_mesh_ply):
-/// true when an "end_header" line appears within the first 1 MiB.
-bool plyHeaderIsTerminated(const fs::path& file) {
-  std::ifstream in(file, std::ios::binary);
-  std::string head(1 << 20, '\0');
-  in.read(head.data(), static_cast<std::streamsize>(head.size()));
-  head.resize(static_cast<std::size_t>(in.gcount()));
-  for (std::size_t at = head.find("\nend_header"); at != std::string::npos; at = head.find("\nend_header", at + 1)) {
-    const std::size_t end = at + 11;
-    if (end == head.size() || head[end] == '\n' || head[end] == '\r' || head[end] == ' ') return true;
-  }
-  return false;
-}
-
-}  // namespace
-
-ItemModel importItem(const fs::path& mesh_file, const ImportOptions& options) {
-  if (!fs::exists(mesh_file)) fail(mesh_file, "mesh file does not exist");
-  if (!fs::is_regular_file(mesh_file)) fail(mesh_file, "not a regular file");
-  const std::string ext = lowercaseExtension(mesh_file);
-  if (!meshExtensions().count(ext)) {
-    fail(mesh_file, "unknown mesh format '" + ext + "' (use .obj, .stl, .ply, ...)");
-  }
-  if (fs::file_size(mesh_file) == 0) fail(mesh_file, "empty mesh (the file is empty, no triangles)");
-  if (!(options.scale > 0.0) || !std::isfinite(options.scale)) {
-    fail(mesh_file, "ImportOptions.scale must be positive, got " + std::to_string(options.scale));
-  }
-  if (!(options.density_kg_m3 > 0.0) || !std::isfinite(options.density_kg_m3)) {
-    fail(mesh_file, "ImportOptions.density_kg_m3 must be positive, got " + std::to_string(options.density_kg_m3));
-  }
-  if (ext == ".ply" && !plyHeaderIsTerminated(mesh_file)) {
-    fail(mesh_file,
-         "cannot read mesh: malformed PLY, no 'end_header' line in the first 1 MiB (not a PLY or a truncated header)");
-  }
-  const std::optional<UrdfInfo> urdf = findUrdf(mesh_file);
-
-  Assimp::Importer importer;
-  // No aiProcess_Triangulate: on malformed faces (a PLY found by fuzz_mesh_ply) it reaches an
-  // ai_assert that aborts the process; collectObjects fans polygons into triangles instead.
-  const aiScene* scene = importer.ReadFile(mesh_file.string(), aiProcess_JoinIdenticalVertices);
-  if (!scene) fail(mesh_file, std::string("cannot read mesh: ") + importer.GetErrorString());
-  std::vector<MeshObject> objects;
-  if (scene->mRootNode) collectObjects(mesh_file, scene, scene->mRootNode, aiMatrix4x4(), objects);
-  objects.erase(std::remove_if(objects.begin(), objects.end(),
-                               [](const MeshObject& o) { return o.mesh.triangles.empty(); }),
-                objects.end());
-  std::size_t triangle_count = 0;
-  for (const auto& object : objects) triangle_count += object.mesh.triangles.size();
-  if (triangle_count == 0) fail(mesh_file, "empty mesh (no triangles)");
-  if (triangle_count > options.max_triangles) {
-    fail(mesh_file, "too many triangles: " + std::to_string(triangle_count) + " > max_triangles " +
-                        std::to_string(options.max_triangles));
-  }
-
-  const Eigen::Vector3d scale = urdf && urdf->scale ? *urdf->scale : Eigen::Vector3d::Constant(options.scale);
-  for (auto& object : objects) {
-    for (std::size_t v = 0; v < object.mesh.vertices.size(); ++v) {
-      const Eigen::Vector3d& p = object.mesh.vertices[v];
-      if (!p.allFinite()) {
-        std::ostringstream problem;
-        problem << "vertex " << v << " of object '" << object.name << "' is not finite (" << p.transpose() << ")";
-        fail(mesh_file, problem.str());
-      }
-      object.mesh.vertices[v] = p.cwiseProduct(scale);
-    }
-  }
-  if (objects.size() == 1 && !options.allow_non_manifold) {
-    const std::size_t bad_edges = countNonManifoldEdges(objects.front().mesh);
-    if (bad_edges > 0) {
-      fail(mesh_file, "non-manifold mesh: " + std::to_string(bad_edges) +
-                          " edges are not shared by exactly 2 triangles (set allow_non_manifold to use its hull)");
-    }
-  }
-
+/// A plain mesh as an item: each object's hull a convex part, mass from the density, or
+/// `mass_kg` when given (the same-stem URDF that does not reference the mesh).
+ItemModel importMeshOnly(const fs::path& mesh_file, const ImportOptions& options, const std::optional<UrdfRobot>& urdf) {
+  const std::vector<detail::MeshObject> objects =
+      detail::loadMeshObjects(mesh_file, Eigen::Vector3d::Constant(options.scale), options);
+  detail::requireManifoldIfSingle(mesh_file, objects, options);
   ItemModel item;
   item.name = mesh_file.stem().string();
   item.category = "imported";
   item.source = mesh_file.string();
+  item.parts = detail::convexPartsOf(mesh_file, objects);
+  for (const auto& object : objects) item.visual_mesh.append(object.mesh);
   std::vector<MassProperties> part_masses;
-  for (const auto& object : objects) {
-    ItemPart part;
-    part.shape = ItemPart::Shape::Convex;
-    const std::string what = mesh_file.string() + " object '" + object.name + "'";
-    try {
-      part.hull = convexHull(usedVertices(object.mesh), what);
-      part_masses.push_back(massPropertiesOfClosedMesh(part.hull.surface(), options.density_kg_m3));
-    } catch (const GeometryError& error) {
-      fail(mesh_file, std::string("degenerate (flat) geometry: ") + error.what());
-    }
-    item.parts.push_back(std::move(part));
-    item.visual_mesh.append(object.mesh);
-  }
+  for (const auto& part : item.parts) part_masses.push_back(massPropertiesOfClosedMesh(part.hull.surface(), options.density_kg_m3));
   MassProperties mass = combined(part_masses);
-  if (urdf && urdf->mass_kg) mass = withMass(mass, *urdf->mass_kg);
+  item.mass_source = "density";
+  item.color_rgb = detail::colorFromName(item.name);
+  if (urdf) {
+    double urdf_mass = 0.0;
+    bool any = false;
+    for (const auto& link : urdf->links) {
+      if (!link.inertial) continue;
+      any = true;
+      const double m = link.inertial->mass_kg;
+      if (!(m > 0.0) || !std::isfinite(m)) {
+        fail(urdf->file, "link '" + link.name + "': field <mass value> must be positive, got " + std::to_string(m));
+      }
+      urdf_mass += m;
+    }
+    if (any && options.mass_from == MassFrom::Urdf) {
+      mass = withMass(mass, urdf_mass);
+      item.mass_source = "urdf";
+    }
+    for (const auto& link : urdf->links) {
+      if (link.lateral_friction && item.friction < 0.0) item.friction = *link.lateral_friction;
+    }
+    bool colored = false;
+    for (const auto& link : urdf->links) {
+      for (const auto& visual : link.visuals) {
+        if (!colored && visual.color_rgb) {
+          item.color_rgb = *visual.color_rgb;
+          colored = true;
+        }
+      }
+    }
+  }
   recenterOnCenterOfMass(item, mass);
-  item.friction = urdf && urdf->lateral_friction ? *urdf->lateral_friction : -1.0;
-  item.color_rgb = urdf && urdf->color_rgb ? *urdf->color_rgb : colorFromName(item.name);
   return item;
+}
+
+void validateOptions(const fs::path& file, const ImportOptions& options) {
+  if (!(options.scale > 0.0) || !std::isfinite(options.scale)) {
+    fail(file, "ImportOptions.scale must be positive, got " + std::to_string(options.scale));
+  }
+  if (!(options.density_kg_m3 > 0.0) || !std::isfinite(options.density_kg_m3)) {
+    fail(file, "ImportOptions.density_kg_m3 must be positive, got " + std::to_string(options.density_kg_m3));
+  }
+}
+
+/// The URDF a Gazebo model.config names (<sdf> elements; the first ending in .urdf), or the
+/// SDF when it names only SDF files, or empty when it names nothing usable.
+fs::path modelConfigTarget(const fs::path& config, bool& is_sdf) {
+  is_sdf = false;
+  tinyxml2::XMLDocument doc;
+  if (doc.LoadFile(config.string().c_str()) != tinyxml2::XML_SUCCESS || !doc.RootElement()) return {};
+  fs::path sdf;
+  for (const auto* e = doc.RootElement()->FirstChildElement("sdf"); e; e = e->NextSiblingElement("sdf")) {
+    if (!e->GetText()) continue;
+    std::string text = e->GetText();
+    text.erase(0, text.find_first_not_of(" \t\r\n"));
+    text.erase(text.find_last_not_of(" \t\r\n") + 1);
+    const fs::path target = config.parent_path() / text;
+    if (lowercaseExtension(target) == ".urdf") return target;
+    if (sdf.empty()) sdf = target;
+  }
+  is_sdf = !sdf.empty();
+  return sdf;
+}
+
+bool isInside(const fs::path& file, const fs::path& folder) {
+  const auto rel = file.lexically_relative(folder);
+  return !rel.empty() && *rel.begin() != "..";
+}
+
+/// One object of a catalog folder, before it is imported.
+struct Entry {
+  fs::path sort_key;       // the file (or model folder) whose path orders and names it
+  enum class Kind { Mesh, Urdf, Sdf } kind = Kind::Mesh;
+  fs::path file;           // the mesh, URDF or SDF
+  std::optional<UrdfRobot> robot;
+  std::string read_error;  // a URDF that could not be read
+};
+
+}  // namespace
+
+const char* toString(MassFrom from) { return from == MassFrom::Urdf ? "urdf" : "density"; }
+
+MassFrom parseMassFrom(const std::string& text) {
+  if (text == "urdf") return MassFrom::Urdf;
+  if (text == "density") return MassFrom::Density;
+  throw std::invalid_argument("mass_from must be \"urdf\" or \"density\", got \"" + text + "\"");
+}
+
+ItemModel importItem(const fs::path& mesh_file, const ImportOptions& options) {
+  if (!fs::exists(mesh_file)) fail(mesh_file, "mesh file does not exist");
+  validateOptions(mesh_file, options);
+  std::optional<UrdfRobot> urdf = findUrdfBeside(mesh_file);
+  if (urdf && robotReferences(*urdf, mesh_file)) {
+    return buildUrdfItem(*urdf, mesh_file.stem().string(), options);
+  }
+  return importMeshOnly(mesh_file, options, urdf);
 }
 
 Catalog importCatalogDir(const fs::path& dir, const ImportOptions& options) {
   if (!fs::exists(dir)) throw CatalogError("catalog folder " + dir.string() + " does not exist");
   if (!fs::is_directory(dir)) throw CatalogError("catalog folder " + dir.string() + " is not a folder");
-  std::vector<fs::path> mesh_files;
+  std::vector<fs::path> mesh_files, urdf_files, model_configs;
   for (const auto& entry : fs::recursive_directory_iterator(dir, fs::directory_options::follow_directory_symlink)) {
-    if (entry.is_regular_file() && meshExtensions().count(lowercaseExtension(entry.path()))) {
-      mesh_files.push_back(entry.path());
-    }
+    if (!entry.is_regular_file()) continue;
+    const std::string ext = lowercaseExtension(entry.path());
+    if (detail::meshExtensions().count(ext)) mesh_files.push_back(entry.path());
+    if (ext == ".urdf") urdf_files.push_back(entry.path());
+    if (entry.path().filename() == "model.config") model_configs.push_back(entry.path());
   }
-  if (mesh_files.empty()) {
-    throw CatalogError("catalog folder " + dir.string() + " holds no mesh file (.obj, .stl, .ply, ...)");
+  if (mesh_files.empty() && urdf_files.empty()) {
+    throw CatalogError("catalog folder " + dir.string() + " holds no mesh file (.obj, .stl, .ply, ...) and no URDF");
   }
   std::sort(mesh_files.begin(), mesh_files.end());
+  std::sort(urdf_files.begin(), urdf_files.end());
+  std::sort(model_configs.begin(), model_configs.end());
+
+  std::vector<Entry> entries;
+  std::vector<fs::path> model_folders;  // everything below one is that model's
+  for (const auto& config : model_configs) {
+    bool is_sdf = false;
+    const fs::path target = modelConfigTarget(config, is_sdf);
+    if (target.empty()) continue;  // names nothing: the folder's files import as usual
+    model_folders.push_back(config.parent_path());
+    Entry entry;
+    entry.sort_key = config.parent_path();
+    entry.file = target;
+    entry.kind = is_sdf ? Entry::Kind::Sdf : Entry::Kind::Urdf;
+    entries.push_back(std::move(entry));
+  }
+  const auto inModel = [&](const fs::path& file) {
+    return std::any_of(model_folders.begin(), model_folders.end(), [&](const fs::path& f) { return isInside(file, f); });
+  };
+  for (const auto& urdf : urdf_files) {
+    if (inModel(urdf)) continue;
+    Entry entry;
+    entry.sort_key = urdf;
+    entry.file = urdf;
+    entry.kind = Entry::Kind::Urdf;
+    entries.push_back(std::move(entry));
+  }
+  // Read every URDF; the meshes they reference (or, when unreadable, name in their text) are
+  // not items of their own.
+  std::set<fs::path> claimed;
+  for (auto& entry : entries) {
+    if (entry.kind != Entry::Kind::Urdf) continue;
+    try {
+      entry.robot = readUrdf(entry.file);
+      for (const auto& mesh : referencedMeshFiles(*entry.robot)) claimed.insert(mesh);
+    } catch (const CatalogError& error) {
+      entry.read_error = error.what();
+      std::ifstream in(entry.file);
+      const std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+      for (const auto& mesh : mesh_files) {
+        if (mesh.parent_path() == entry.file.parent_path() && text.find(mesh.filename().string()) != std::string::npos) {
+          claimed.insert(canonicalOrSelf(mesh));
+        }
+      }
+    }
+  }
+  for (const auto& mesh : mesh_files) {
+    if (inModel(mesh) || claimed.count(canonicalOrSelf(mesh))) continue;
+    Entry entry;
+    entry.sort_key = mesh;
+    entry.file = mesh;
+    entry.kind = Entry::Kind::Mesh;
+    entries.push_back(std::move(entry));
+  }
+  std::stable_sort(entries.begin(), entries.end(), [](const Entry& a, const Entry& b) { return a.sort_key < b.sort_key; });
+
   const fs::path normal_dir = dir.lexically_normal();
   std::string prefix = (normal_dir.has_filename() ? normal_dir : normal_dir.parent_path()).filename().string();
-
   Catalog catalog;
   std::set<std::string> used_names;
-  for (const auto& file : mesh_files) {
+  for (auto& entry : entries) {
     // Name: folder name + path inside it without extension, "NNN/NNN" collapsed to "NNN".
-    fs::path relative = file.lexically_relative(dir);
-    relative.replace_extension();
+    fs::path relative = entry.sort_key.lexically_relative(dir);
+    if (entry.kind == Entry::Kind::Mesh || entry.sort_key == entry.file) relative.replace_extension();
     if (relative.has_parent_path() && relative.parent_path().filename() == relative.filename()) {
       relative = relative.parent_path();
     }
     std::string name = prefix.empty() ? relative.generic_string() : prefix + "/" + relative.generic_string();
-    if (used_names.count(name)) name += lowercaseExtension(file);
+    if (used_names.count(name)) name += lowercaseExtension(entry.file);
     used_names.insert(name);
     try {
-      ItemModel item = importItem(file, options);
-      item.name = name;
-      catalog.items.push_back(std::move(item));
+      if (entry.kind == Entry::Kind::Sdf) {
+        throw CatalogError(entry.file.string() + ": SDF models are not imported yet (give the model a URDF and name "
+                                                 "it in model.config)");
+      }
+      if (entry.kind == Entry::Kind::Urdf) {
+        if (!entry.read_error.empty()) throw CatalogError(entry.read_error);
+        if (!entry.robot) entry.robot = readUrdf(entry.file);
+        catalog.items.push_back(buildUrdfItem(*entry.robot, name, options));
+      } else {
+        validateOptions(entry.file, options);
+        ItemModel item = importMeshOnly(entry.file, options, std::nullopt);
+        item.name = name;
+        catalog.items.push_back(std::move(item));
+      }
     } catch (const CatalogError& error) {
       catalog.rejected.push_back({name, error.what()});
     } catch (const GeometryError& error) {
-      catalog.rejected.push_back({name, file.string() + ": " + error.what()});
+      catalog.rejected.push_back({name, entry.file.string() + ": " + error.what()});
     }
   }
   return catalog;

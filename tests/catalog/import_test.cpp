@@ -1,6 +1,7 @@
 // Tests of mesh import (assimp + URDF): the 200 shared random objects, OBJ/STL/PLY single
 // meshes giving their hull, multi-object files giving parts, and clear errors on bad input.
 #include "catalog/catalog.hpp"
+#include "catalog/test_files.hpp"
 
 #include <gtest/gtest.h>
 
@@ -16,62 +17,9 @@ namespace fs = std::filesystem;
 namespace deepbin {
 namespace {
 
-/// A fresh folder under the system temp dir, removed at the end of the test.
-class TempDir {
- public:
-  TempDir() {
-    static std::atomic<int> counter{0};
-    const auto stamp = std::chrono::steady_clock::now().time_since_epoch().count();
-    path_ = fs::temp_directory_path() /
-            ("deepbin_import_test_" + std::to_string(stamp) + "_" + std::to_string(counter++));
-    fs::create_directories(path_);
-  }
-  ~TempDir() {
-    std::error_code ec;
-    fs::remove_all(path_, ec);
-  }
-  fs::path write(const std::string& name, const std::string& text) const {
-    const fs::path file = path_ / name;
-    fs::create_directories(file.parent_path());
-    std::ofstream(file) << text;
-    return file;
-  }
-  const fs::path& path() const { return path_; }
-
- private:
-  fs::path path_;
-};
-
-/// OBJ text of an axis-aligned cube (edge `edge`, centred at `center`), 12 triangles,
-/// as object `name`; `first_vertex` is the OBJ index (1-based) of its first vertex.
-std::string objCube(const std::string& name, double edge, const Eigen::Vector3d& center, int first_vertex = 1,
-                    bool drop_last_triangle = false) {
-  std::ostringstream out;
-  out << "o " << name << "\n";
-  for (int i = 0; i < 8; ++i) {
-    out << "v " << center.x() + (i & 1 ? 0.5 : -0.5) * edge << " " << center.y() + (i & 2 ? 0.5 : -0.5) * edge << " "
-        << center.z() + (i & 4 ? 0.5 : -0.5) * edge << "\n";
-  }
-  const int faces[12][3] = {{0, 2, 3}, {0, 3, 1}, {4, 5, 7}, {4, 7, 6}, {0, 1, 5}, {0, 5, 4},
-                            {2, 6, 7}, {2, 7, 3}, {0, 4, 6}, {0, 6, 2}, {1, 3, 7}, {1, 7, 5}};
-  for (int f = 0; f < (drop_last_triangle ? 11 : 12); ++f) {
-    out << "f " << faces[f][0] + first_vertex << " " << faces[f][1] + first_vertex << " " << faces[f][2] + first_vertex
-        << "\n";
-  }
-  return out.str();
-}
-
-std::string catchMessage(const std::function<void()>& action) {
-  try {
-    action();
-  } catch (const CatalogError& error) {
-    return error.what();
-  }
-  return "(no CatalogError thrown)";
-}
-
-#define EXPECT_CONTAINS(text, part) \
-  EXPECT_NE(std::string(text).find(part), std::string::npos) << "'" << (text) << "' lacks '" << (part) << "'"
+using test::TempDir;
+using test::catchMessage;
+using test::objCube;
 
 fs::path randomObjectsDir() { return fs::path(DEEPBIN_SHARED_DIR) / "meshes" / "random_objects"; }
 
@@ -95,11 +43,30 @@ TEST(ImportRandomObjects, AllTwoHundredImportWithUrdfMassFrictionAndScale) {
     EXPECT_CONTAINS(rejected.reason, "not finite");
   }
   EXPECT_GE(catalog.items.size(), 199u);
+  int density_fallbacks = 0;
   for (const auto& item : catalog.items) {
     const std::string stem = item.name.substr(item.name.rfind('/') + 1);
     EXPECT_EQ(item.name, "random_objects/" + stem);
     EXPECT_EQ(static_cast<int>(item.parts.size()), countObjGroups(dir / stem / (stem + ".obj"))) << item.name;
-    EXPECT_NEAR(item.mass.mass_kg, 0.1, 1e-12) << item.name;
+    // The URDF's 0.1 kg, unless it implies an impossible density over the parts' volume.
+    std::vector<MassProperties> at_unit_density;
+    for (const auto& part : item.parts) at_unit_density.push_back(massPropertiesOfClosedMesh(part.hull.surface(), 1.0));
+    const double volume_m3 = combined(at_unit_density).volume_m3;
+    if (0.1 / volume_m3 <= 20000.0) {
+      EXPECT_NEAR(item.mass.mass_kg, 0.1, 1e-12) << item.name;
+      EXPECT_EQ(item.mass_source, "urdf") << item.name;
+      // Every URDF there gives the inertia ixx 1 iyy 1 izz 0: refused, the geometry's is used.
+      ASSERT_EQ(item.warnings.size(), 1u) << item.name;
+      EXPECT_CONTAINS(item.warnings[0], "izz 0");
+      EXPECT_CONTAINS(item.warnings[0], "not positive definite");
+    } else {
+      ++density_fallbacks;
+      EXPECT_NEAR(item.mass.mass_kg, 500.0 * volume_m3, 1e-12) << item.name;
+      EXPECT_EQ(item.mass_source, "density (fallback)") << item.name;
+      ASSERT_EQ(item.warnings.size(), 1u) << item.name;
+      EXPECT_CONTAINS(item.warnings[0], item.name);
+      EXPECT_CONTAINS(item.warnings[0], "URDF mass 0.1 kg");
+    }
     EXPECT_EQ(item.friction, 1.0) << item.name;
     EXPECT_EQ(item.mass.center_of_mass, Eigen::Vector3d::Zero());
     const Eigen::Vector3d moments =
@@ -120,6 +87,8 @@ TEST(ImportRandomObjects, AllTwoHundredImportWithUrdfMassFrictionAndScale) {
     EXPECT_LT(combined(parts).center_of_mass.norm(), 1e-9) << item.name;
     EXPECT_FALSE(item.visual_mesh.empty());
   }
+  // 110, 167 and 178: 0.1 kg in 2.5, 0.43 and 0.26 cm^3 of parts (40 000 to 390 000 kg/m^3).
+  EXPECT_EQ(density_fallbacks, 3);
   const int first = catalog.findByName("random_objects/000");
   ASSERT_GE(first, 0);
   EXPECT_TRUE(catalog.items[first].color_rgb.isApprox(Eigen::Vector3f(0.04f, 0.07f, 0.91f)));
@@ -135,6 +104,21 @@ TEST(ImportRandomObjects, AllTwoHundredImportWithUrdfMassFrictionAndScale) {
   for (std::size_t i = catalog.rejected.size(); i < fitted.rejected.size(); ++i) {
     EXPECT_CONTAINS(fitted.rejected[i].reason, "exceeds");
   }
+}
+
+// The catalog as the code before URDF items imported it (hash recorded with that code, fitted
+// to the default crate and gripper): with the density bounds relaxed, nothing has changed.
+TEST(ImportRandomObjects, SameCatalogAsBeforeUrdfItemsWhenDensityBoundsAreRelaxed) {
+  const fs::path dir = randomObjectsDir();
+  if (!fs::is_directory(dir)) GTEST_SKIP() << "shared meshes not found at " << dir << " (set DEEPBIN_SHARED_DIR)";
+  ImportOptions options;
+  options.max_plausible_density_kg_m3 = 1e6;
+  Catalog catalog = importCatalogDir(dir, options);
+  EXPECT_EQ(catalog.items.size(), 199u);
+  rejectItemsThatDoNotFit(catalog, ItemFitLimits{});
+  EXPECT_EQ(catalog.items.size(), 107u);
+  EXPECT_EQ(catalog.hash(), 0xe335bf70a0a79770ULL);
+  for (const auto& item : catalog.items) EXPECT_EQ(item.mass.mass_kg, 0.1) << item.name;
 }
 
 TEST(ImportSingleMesh, ObjCubeGetsItsHullAndDensityMass) {
@@ -202,23 +186,25 @@ TEST(ImportMultiObject, EachObjectIsAConvexPartAndUrdfNamingTheFileIsUsed) {
       tmp.write("pair.obj", objCube("left", 1.0, {-1, 0, 0}, 1) + objCube("right", 1.0, {1, 0, 0}, 9));
   tmp.write("robot.urdf",
             "<robot name='r'><link name='l'><contact><lateral_friction value='0.7'/></contact>"
-            "<inertial><mass value='0.25'/></inertial>"
+            "<inertial><mass value='0.0025'/></inertial>"
             "<visual><geometry><mesh filename='package://x/pair.obj' scale='0.02 0.02 0.02'/></geometry>"
             "<material name='m'><color rgba='0.1 0.2 0.3 1'/></material></visual>"
             "<collision><geometry><mesh filename='pair.obj' scale='0.01 0.01 0.01'/></geometry></collision>"
             "</link></robot>");
   const ItemModel item = importItem(file, ImportOptions{});
   ASSERT_EQ(item.parts.size(), 2u);
-  EXPECT_NEAR(item.mass.mass_kg, 0.25, 1e-12);
+  EXPECT_NEAR(item.mass.mass_kg, 0.0025, 1e-15);  // 1250 kg/m^3 over the two cubes: plausible
   EXPECT_EQ(item.friction, 0.7);
   EXPECT_TRUE(item.color_rgb.isApprox(Eigen::Vector3f(0.1f, 0.2f, 0.3f)));
   // Collision scale 0.01 wins: two 1 cm cubes 2 cm apart, centre of mass midway.
   EXPECT_TRUE(item.bounds().sizes().isApprox(Eigen::Vector3d(0.03, 0.01, 0.01), 1e-9));
   EXPECT_TRUE(item.bounds().center().isZero(1e-12));
-  // Inertia: two cubes of 0.125 kg at +-0.01 m about the common centre.
-  const double cube_mass = 0.125, edge = 0.01;
-  EXPECT_NEAR(item.mass.inertia_about_com(0, 0), 2 * cube_mass * edge * edge / 6.0, 1e-12);
-  EXPECT_NEAR(item.mass.inertia_about_com(1, 1), 2 * (cube_mass * edge * edge / 6.0 + cube_mass * 1e-4), 1e-12);
+  // Inertia: two cubes of 1.25 g at +-0.01 m about the common centre.
+  const double cube_mass = 0.00125, edge = 0.01;
+  EXPECT_NEAR(item.mass.inertia_about_com(0, 0), 2 * cube_mass * edge * edge / 6.0, 1e-15);
+  EXPECT_NEAR(item.mass.inertia_about_com(1, 1), 2 * (cube_mass * edge * edge / 6.0 + cube_mass * 1e-4), 1e-15);
+  // The visual mesh is the <visual> one, at its own scale 0.02: twice the collision size.
+  EXPECT_TRUE(item.visual_mesh.bounds().sizes().isApprox(Eigen::Vector3d(0.06, 0.02, 0.02), 1e-9));
 }
 
 TEST(ImportErrors, MissingFile) {
