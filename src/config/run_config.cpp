@@ -213,6 +213,12 @@ void validateImportOptions(const ImportOptions& o) {
   if (!(o.density_kg_m3 > 0.0)) {
     throw std::invalid_argument(fmt::format("ImportOptions.density_kg_m3 must be > 0, got {}", o.density_kg_m3));
   }
+  if (!(o.min_plausible_density_kg_m3 >= 0.0) || !(o.max_plausible_density_kg_m3 > o.min_plausible_density_kg_m3)) {
+    throw std::invalid_argument(fmt::format(
+        "ImportOptions plausible densities must satisfy 0 <= min < max, got min_plausible_density_kg_m3 {} and "
+        "max_plausible_density_kg_m3 {}",
+        o.min_plausible_density_kg_m3, o.max_plausible_density_kg_m3));
+  }
   if (o.max_triangles < 4) {
     throw std::invalid_argument(fmt::format("ImportOptions.max_triangles must be >= 4 (a tetrahedron), got {}",
                                             o.max_triangles));
@@ -221,16 +227,26 @@ void validateImportOptions(const ImportOptions& o) {
 void readCatalog(TableReader& t, ImportOptions& o) {
   t.read("scale", o.scale);
   t.read("density_kg_m3", o.density_kg_m3);
+  std::string mass_from = toString(o.mass_from);
+  t.read("mass_from", mass_from);
+  t.read("min_plausible_density_kg_m3", o.min_plausible_density_kg_m3);
+  t.read("max_plausible_density_kg_m3", o.max_plausible_density_kg_m3);
   std::uint64_t max_triangles = o.max_triangles;
   t.read("max_triangles", max_triangles);
   o.max_triangles = static_cast<std::size_t>(max_triangles);
   t.read("allow_non_manifold", o.allow_non_manifold);
   t.finish();
-  t.validate([&] { validateImportOptions(o); });
+  t.validate([&] {
+    o.mass_from = parseMassFrom(mass_from);  // its message names the key
+    validateImportOptions(o);
+  });
 }
 void writeCatalog(TableWriter& t, const ImportOptions& o) {
   t.write("scale", o.scale);
   t.write("density_kg_m3", o.density_kg_m3);
+  t.write("mass_from", std::string(toString(o.mass_from)));
+  t.write("min_plausible_density_kg_m3", o.min_plausible_density_kg_m3);
+  t.write("max_plausible_density_kg_m3", o.max_plausible_density_kg_m3);
   t.write("max_triangles", static_cast<std::uint64_t>(o.max_triangles));
   t.write("allow_non_manifold", o.allow_non_manifold);
 }

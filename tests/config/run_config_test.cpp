@@ -58,6 +58,7 @@ void expectSame(const RunConfig& a, const RunConfig& b) {
   SAME(planner.check.approach_distance_m); SAME(planner.check.pregrasp_clearance_m);
   SAME(planner.check.retry_fully_open); SAME(planner.check.check_crate);
   SAME(catalog.scale); SAME(catalog.density_kg_m3); SAME(catalog.max_triangles); SAME(catalog.allow_non_manifold);
+  SAME(catalog.mass_from); SAME(catalog.min_plausible_density_kg_m3); SAME(catalog.max_plausible_density_kg_m3);
   SAME(learner.dqn.batch_size); SAME(learner.dqn.replay_capacity); SAME(learner.dqn.target_update_every);
   SAME(learner.dqn.learn_every); SAME(learner.dqn.learning_starts); SAME(learner.dqn.learning_rate_start);
   SAME(learner.dqn.learning_rate_end); SAME(learner.dqn.lr_decay_steps); SAME(learner.dqn.epsilon_start);
@@ -70,7 +71,7 @@ void expectSame(const RunConfig& a, const RunConfig& b) {
   SAME(learner.running_average_episodes);
 #undef SAME
 }
-constexpr int kFieldCount = 2 + 31 + 7 + 3 + 7 + 6 + 6 + 4 + 27;
+constexpr int kFieldCount = 2 + 31 + 7 + 3 + 7 + 6 + 6 + 7 + 27;  // catalog: 7
 
 /// Every field moved off its default to another valid value (awkward decimals on purpose).
 RunConfig everyFieldChanged() {
@@ -99,7 +100,8 @@ RunConfig everyFieldChanged() {
   q.check.approach_clearance_m = 0.015; q.check.approach_distance_m = 0.1; q.check.pregrasp_clearance_m = 0.02;
   q.check.retry_fully_open = false; q.check.check_crate = false;
   c.catalog.scale = 0.015; c.catalog.density_kg_m3 = 650.0; c.catalog.max_triangles = 12345;
-  c.catalog.allow_non_manifold = true;
+  c.catalog.allow_non_manifold = true; c.catalog.mass_from = MassFrom::Density;
+  c.catalog.min_plausible_density_kg_m3 = 1.5; c.catalog.max_plausible_density_kg_m3 = 30000.0;
   DqnConfig& d = c.learner.dqn;
   d.batch_size = 32; d.replay_capacity = 5000; d.target_update_every = 500; d.learn_every = 2; d.learning_starts = 300;
   d.learning_rate_start = 0.003; d.learning_rate_end = 0.0001; d.lr_decay_steps = 30000; d.epsilon_start = 0.9;
@@ -240,6 +242,10 @@ TEST(RunConfigErrors, OutOfRangeValuesAreLocatedAtTheKeyTheStructNames) {
   EXPECT_EQ(parseError("[catalog]\nmax_triangles = 3\n"),
             "run.toml:2:1: [catalog] max_triangles = 3: out of range: ImportOptions.max_triangles must be >= 4 (a "
             "tetrahedron), got 3");
+  EXPECT_CONTAINS(parseError("[catalog]\nmass_from = \"guess\"\n"), "run.toml:2:1: [catalog] mass_from = 'guess'");
+  EXPECT_CONTAINS(parseError("[catalog]\nmass_from = \"guess\"\n"), "must be \"urdf\" or \"density\"");
+  EXPECT_CONTAINS(parseError("[catalog]\nmax_plausible_density_kg_m3 = 5.0\n"),
+                  "[catalog] max_plausible_density_kg_m3 = 5.0: out of range");
   // A default made invalid by another key: named as the default, at its table.
   EXPECT_EQ(parseError("[sim]\nerp = 0.2\n[sim.crate]\ninner_size_m = 0.3\n"),
             "run.toml:1:1: [sim] lift_height_m = 0.26 (default): out of range: sim config: lift_height_m = 0.26 is out "
