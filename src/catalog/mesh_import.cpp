@@ -12,6 +12,7 @@
 #include <cmath>
 #include <fstream>
 #include <iterator>
+#include <map>
 #include <optional>
 #include <set>
 #include <sstream>
@@ -60,7 +61,8 @@ std::optional<UrdfRobot> findUrdfBeside(const fs::path& mesh_file) {
 
 /// A plain mesh as an item: each object's hull a convex part, mass from the density, or
 /// `mass_kg` when given (the same-stem URDF that does not reference the mesh).
-ItemModel importMeshOnly(const fs::path& mesh_file, const ImportOptions& options, const std::optional<UrdfRobot>& urdf) {
+ItemModel importMeshOnly(const fs::path& mesh_file, const std::string& name, const ImportOptions& options,
+                         const std::optional<UrdfRobot>& urdf) {
   const std::vector<detail::MeshObject> objects =
       detail::loadMeshObjects(mesh_file, Eigen::Vector3d::Constant(options.scale), options);
   detail::requireManifoldIfSingle(mesh_file, objects, options);
@@ -76,20 +78,12 @@ ItemModel importMeshOnly(const fs::path& mesh_file, const ImportOptions& options
   item.mass_source = "density";
   item.color_rgb = detail::colorFromName(item.name);
   if (urdf) {
-    double urdf_mass = 0.0;
-    bool any = false;
-    for (const auto& link : urdf->links) {
-      if (!link.inertial) continue;
-      any = true;
-      const double m = link.inertial->mass_kg;
-      if (!(m > 0.0) || !std::isfinite(m)) {
-        fail(urdf->file, "link '" + link.name + "': field <mass value> must be positive, got " + std::to_string(m));
-      }
-      urdf_mass += m;
-    }
-    if (any && options.mass_from == MassFrom::Urdf) {
-      mass = withMass(mass, urdf_mass);
+    const std::optional<double> urdf_mass = plausibleUrdfMass(*urdf, mass.volume_m3, options, name, item.warnings);
+    if (urdf_mass) {
+      mass = withMass(mass, *urdf_mass);
       item.mass_source = "urdf";
+    } else if (!item.warnings.empty()) {
+      item.mass_source = "density (fallback)";
     }
     for (const auto& link : urdf->links) {
       if (link.lateral_friction && item.friction < 0.0) item.friction = *link.lateral_friction;
@@ -105,6 +99,7 @@ ItemModel importMeshOnly(const fs::path& mesh_file, const ImportOptions& options
     }
   }
   recenterOnCenterOfMass(item, mass);
+  item.name = name;
   return item;
 }
 
@@ -142,6 +137,11 @@ bool isInside(const fs::path& file, const fs::path& folder) {
   return !rel.empty() && *rel.begin() != "..";
 }
 
+bool hasGeometry(const UrdfRobot& robot) {
+  return std::any_of(robot.links.begin(), robot.links.end(),
+                     [](const UrdfLink& link) { return !link.visuals.empty() || !link.collisions.empty(); });
+}
+
 /// One object of a catalog folder, before it is imported.
 struct Entry {
   fs::path sort_key;       // the file (or model folder) whose path orders and names it
@@ -168,7 +168,7 @@ ItemModel importItem(const fs::path& mesh_file, const ImportOptions& options) {
   if (urdf && robotReferences(*urdf, mesh_file)) {
     return buildUrdfItem(*urdf, mesh_file.stem().string(), options);
   }
-  return importMeshOnly(mesh_file, options, urdf);
+  return importMeshOnly(mesh_file, mesh_file.stem().string(), options, urdf);
 }
 
 Catalog importCatalogDir(const fs::path& dir, const ImportOptions& options) {
@@ -232,12 +232,30 @@ Catalog importCatalogDir(const fs::path& dir, const ImportOptions& options) {
       }
     }
   }
+  // A URDF with no geometry at all beside a mesh of the same stem (the old "URDF beside the
+  // mesh" that only gives mass, friction and colour) belongs to that mesh's item.
+  std::map<fs::path, UrdfRobot> beside;  // mesh file -> its geometry-less URDF
+  for (auto it = entries.begin(); it != entries.end();) {
+    bool attached = false;
+    if (it->kind == Entry::Kind::Urdf && it->robot && it->sort_key == it->file && !hasGeometry(*it->robot)) {
+      for (const auto& mesh : mesh_files) {
+        if (mesh.parent_path() == it->file.parent_path() && mesh.stem() == it->file.stem() && !inModel(mesh) &&
+            !claimed.count(canonicalOrSelf(mesh)) && !beside.count(mesh)) {
+          beside.emplace(mesh, *it->robot);
+          attached = true;
+          break;
+        }
+      }
+    }
+    it = attached ? entries.erase(it) : std::next(it);
+  }
   for (const auto& mesh : mesh_files) {
     if (inModel(mesh) || claimed.count(canonicalOrSelf(mesh))) continue;
     Entry entry;
     entry.sort_key = mesh;
     entry.file = mesh;
     entry.kind = Entry::Kind::Mesh;
+    if (beside.count(mesh)) entry.robot = beside.at(mesh);
     entries.push_back(std::move(entry));
   }
   std::stable_sort(entries.begin(), entries.end(), [](const Entry& a, const Entry& b) { return a.sort_key < b.sort_key; });
@@ -267,9 +285,7 @@ Catalog importCatalogDir(const fs::path& dir, const ImportOptions& options) {
         catalog.items.push_back(buildUrdfItem(*entry.robot, name, options));
       } else {
         validateOptions(entry.file, options);
-        ItemModel item = importMeshOnly(entry.file, options, std::nullopt);
-        item.name = name;
-        catalog.items.push_back(std::move(item));
+        catalog.items.push_back(importMeshOnly(entry.file, name, options, entry.robot));
       }
     } catch (const CatalogError& error) {
       catalog.rejected.push_back({name, error.what()});

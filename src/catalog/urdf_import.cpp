@@ -302,7 +302,8 @@ UrdfRobot readUrdf(const fs::path& file) {
   std::set<std::string> link_names;
   for (const XMLElement* l = root->FirstChildElement("link"); l; l = l->NextSiblingElement("link")) {
     UrdfLink link = parseLink(file, l, materials);
-    if (link.name.empty()) failIn(file, "", "a <link> has no name");
+    // Unnamed links (no joint can name them) are accepted as the single-link files of old.
+    if (link.name.empty()) link.name = "#" + std::to_string(robot.links.size());
     if (!link_names.insert(link.name).second) failIn(file, "link '" + link.name + "'", "two links have this name");
     robot.links.push_back(std::move(link));
   }
@@ -351,19 +352,20 @@ std::vector<Eigen::Isometry3d> fixedLinkPoses(const UrdfRobot& robot) {
     failIn(robot.file, "", "not a single item: the links form " + std::to_string(roots.size()) +
                                " separate bodies (unjoined links " + names + ")");
   }
+  std::vector<std::vector<std::size_t>> child_joints(robot.links.size());
+  for (std::size_t i = 0; i < robot.links.size(); ++i) {
+    if (parent_joint[i] >= 0) child_joints[index[robot.joints[static_cast<std::size_t>(parent_joint[i])].parent]].push_back(i);
+  }
   std::vector<Eigen::Isometry3d> poses(robot.links.size(), Eigen::Isometry3d::Identity());
   std::vector<char> placed(robot.links.size(), 0);
+  std::vector<std::size_t> queue(roots.begin(), roots.end());  // breadth first from the root
   if (!roots.empty()) placed[roots.front()] = 1;
-  for (bool progress = true; progress;) {  // at most one pass per level of the tree
-    progress = false;
-    for (std::size_t i = 0; i < robot.links.size(); ++i) {
-      if (placed[i]) continue;
-      const UrdfJoint& joint = robot.joints[static_cast<std::size_t>(parent_joint[i])];
-      const std::size_t parent = index[joint.parent];
-      if (!placed[parent]) continue;
-      poses[i] = poses[parent] * joint.origin;
-      placed[i] = 1;
-      progress = true;
+  for (std::size_t next = 0; next < queue.size(); ++next) {
+    const std::size_t parent = queue[next];
+    for (std::size_t child : child_joints[parent]) {
+      poses[child] = poses[parent] * robot.joints[static_cast<std::size_t>(parent_joint[child])].origin;
+      placed[child] = 1;
+      queue.push_back(child);
     }
   }
   for (std::size_t i = 0; i < robot.links.size(); ++i) {
@@ -388,7 +390,40 @@ std::vector<fs::path> referencedMeshFiles(const UrdfRobot& robot) {
   return files;
 }
 
-ItemModel buildUrdfItem(const UrdfRobot& robot, const std::string& name, const ImportOptions& options) {
+std::optional<double> plausibleUrdfMass(const UrdfRobot& robot, double volume_m3, const ImportOptions& options,
+                                        const std::string& item_name, std::vector<std::string>& warnings) {
+  if (options.mass_from != MassFrom::Urdf) return std::nullopt;
+  const std::string item_where = "item '" + item_name + "'";
+  const std::string fallback = ": mass from the volume " + number(volume_m3) + " m^3 and the default density " +
+                               number(options.density_kg_m3) + " kg/m^3";
+  bool any = false, plausible = true;
+  double total_kg = 0.0;
+  for (const auto& link : robot.links) {
+    if (!link.inertial) continue;
+    any = true;
+    const double m = link.inertial->mass_kg;
+    if (!(m > 0.0) || !std::isfinite(m)) {
+      warnings.push_back(item_where + ": link '" + link.name + "': <mass value> " + number(m) +
+                         " is not positive and finite" + fallback);
+      plausible = false;
+    }
+    total_kg += m;
+  }
+  if (!any || !plausible) return std::nullopt;
+  const double density = total_kg / volume_m3;
+  if (!(density >= options.min_plausible_density_kg_m3 && density <= options.max_plausible_density_kg_m3)) {
+    warnings.push_back(item_where + ": URDF mass " + number(total_kg) + " kg over the volume " + number(volume_m3) +
+                       " m^3 is a density of " + number(density) + " kg/m^3, outside [" +
+                       number(options.min_plausible_density_kg_m3) + ", " +
+                       number(options.max_plausible_density_kg_m3) + "]" + fallback);
+    return std::nullopt;
+  }
+  return total_kg;
+}
+
+namespace {
+
+ItemModel buildItem(const UrdfRobot& robot, const std::string& name, const ImportOptions& options) {
   if (!(options.density_kg_m3 > 0.0) || !std::isfinite(options.density_kg_m3)) {
     failIn(robot.file, "", "ImportOptions.density_kg_m3 must be positive, got " + number(options.density_kg_m3));
   }
@@ -482,37 +517,13 @@ ItemModel buildUrdfItem(const UrdfRobot& robot, const std::string& name, const I
   bool any_inertial = false;
   for (const auto& link : robot.links) any_inertial = any_inertial || link.inertial.has_value();
   if (options.mass_from == MassFrom::Urdf && any_inertial) {
-    const std::string fallback = ": mass from the volume " + number(volume_m3) + " m^3 and the default density " +
-                                 number(options.density_kg_m3) + " kg/m^3";
-    bool plausible = true;
-    double total_kg = 0.0;
     for (std::size_t l = 0; l < robot.links.size(); ++l) {
-      const UrdfLink& link = robot.links[l];
-      if (!link.inertial) {
-        if (std::find(part_link.begin(), part_link.end(), l) != part_link.end()) {
-          item.warnings.push_back(item_where + ": link '" + link.name +
-                                  "' has geometry but no <inertial>: counted as massless");
-        }
-        continue;
-      }
-      const double m = link.inertial->mass_kg;
-      if (!(m > 0.0) || !std::isfinite(m)) {
-        item.warnings.push_back(item_where + ": link '" + link.name + "': <mass value> " + number(m) +
-                                " is not positive and finite" + fallback);
-        plausible = false;
-      }
-      total_kg += m;
-    }
-    if (plausible) {
-      const double density = total_kg / volume_m3;
-      if (!(density >= options.min_plausible_density_kg_m3 && density <= options.max_plausible_density_kg_m3)) {
-        item.warnings.push_back(item_where + ": URDF mass " + number(total_kg) + " kg over the volume " +
-                                number(volume_m3) + " m^3 is a density of " + number(density) +
-                                " kg/m^3, outside [" + number(options.min_plausible_density_kg_m3) + ", " +
-                                number(options.max_plausible_density_kg_m3) + "]" + fallback);
-        plausible = false;
+      if (!robot.links[l].inertial && std::find(part_link.begin(), part_link.end(), l) != part_link.end()) {
+        item.warnings.push_back(item_where + ": link '" + robot.links[l].name +
+                                "' has geometry but no <inertial>: counted as massless");
       }
     }
+    const bool plausible = plausibleUrdfMass(robot, volume_m3, options, name, item.warnings).has_value();
     if (!plausible) {
       item.mass_source = "density (fallback)";
     } else {
@@ -571,6 +582,10 @@ ItemModel buildUrdfItem(const UrdfRobot& robot, const std::string& name, const I
       item.mass_source = "urdf";
     }
   }
+  if (!std::isfinite(mass.mass_kg) || !mass.center_of_mass.allFinite() || !mass.inertia_about_com.allFinite()) {
+    failIn(robot.file, "", "mass properties are not finite (mass " + number(mass.mass_kg) + " kg, volume " +
+                               number(volume_m3) + " m^3): geometry too large or too far from the origin");
+  }
   recenterOnCenterOfMass(item, mass);
 
   for (const auto& link : robot.links) {
@@ -585,6 +600,16 @@ ItemModel buildUrdfItem(const UrdfRobot& robot, const std::string& name, const I
   }
   item.color_rgb = color ? *color : detail::colorFromName(robot.file.stem().string());
   return item;
+}
+
+}  // namespace
+
+ItemModel buildUrdfItem(const UrdfRobot& robot, const std::string& name, const ImportOptions& options) {
+  try {
+    return buildItem(robot, name, options);
+  } catch (const GeometryError& error) {
+    failIn(robot.file, "", std::string("degenerate geometry: ") + error.what());
+  }
 }
 
 ItemModel importUrdfItem(const fs::path& urdf_file, const ImportOptions& options) {

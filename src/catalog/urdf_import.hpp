@@ -64,6 +64,13 @@ std::vector<Eigen::Isometry3d> fixedLinkPoses(const UrdfRobot& robot);
 /// The mesh files the robot references that exist (resolved paths, each once).
 std::vector<std::filesystem::path> referencedMeshFiles(const UrdfRobot& robot);
 
+/// The sum of the robot's <inertial> masses when options.mass_from is Urdf, some link gives
+/// one, every one is positive and finite and the density over `volume_m3` lies within the
+/// options' plausible bounds; else nullopt, with a warning naming `item_name`, the link and
+/// the value when a mass was given but refused.
+std::optional<double> plausibleUrdfMass(const UrdfRobot& robot, double volume_m3, const ImportOptions& options,
+                                        const std::string& item_name, std::vector<std::string>& warnings);
+
 /// The rigid item `robot` describes (see importUrdfItem in catalog.hpp), named `name`.
 ItemModel buildUrdfItem(const UrdfRobot& robot, const std::string& name, const ImportOptions& options);
 

@@ -343,6 +343,38 @@ TEST(UrdfGazebo, ModelConfigNamesTheUrdfAndSdfIsRefusedByName) {
   EXPECT_CONTAINS(catalog.rejected[0].reason, "model.sdf");
 }
 
+TEST(UrdfBesideMesh, AUrdfWithoutGeometryGivesItsMassToTheMeshOfTheSameStem) {
+  TempDir tmp;
+  tmp.write("old/cube.obj", objCube("cube", 2.0, {0, 0, 0}));  // 2 x 2 x 2 units, 8 cm^3 at scale 0.01
+  tmp.write("old/cube.urdf", "<robot><link><contact><lateral_friction value='0.9'/></contact>"
+                             "<inertial><mass value='0.004'/></inertial></link></robot>");
+  ImportOptions options;
+  options.scale = 0.01;
+  const Catalog catalog = importCatalogDir(tmp.path() / "old", options);
+  ASSERT_TRUE(catalog.rejected.empty()) << catalog.rejected[0].reason;
+  ASSERT_EQ(catalog.items.size(), 1u);
+  EXPECT_EQ(catalog.items[0].name, "old/cube");
+  EXPECT_EQ(catalog.items[0].mass.mass_kg, 0.004);
+  EXPECT_EQ(catalog.items[0].mass_source, "urdf");
+  EXPECT_EQ(catalog.items[0].friction, 0.9);
+  // The same through importItem; an absurd mass there falls back to density too.
+  tmp.write("old/cube.urdf", "<robot><link><inertial><mass value='40'/></inertial></link></robot>");
+  const ItemModel absurd = importItem(tmp.path() / "old" / "cube.obj", options);
+  EXPECT_NEAR(absurd.mass.mass_kg, 500.0 * 8e-6, 1e-15);
+  EXPECT_EQ(absurd.mass_source, "density (fallback)");
+  ASSERT_EQ(absurd.warnings.size(), 1u);
+  EXPECT_CONTAINS(absurd.warnings[0], "URDF mass 40 kg");
+}
+
+TEST(UrdfErrors, GeometryTooLargeForNumbersIsAClearError) {
+  TempDir tmp;
+  const fs::path file = tmp.write("huge.urdf", "<robot name='h'><link name='slab'><collision><geometry>"
+                                               "<box size='1e300 1e300 1e300'/></geometry></collision></link></robot>");
+  const std::string message = catchMessage([&] { importUrdfItem(file); });
+  EXPECT_CONTAINS(message, "huge.urdf");
+  EXPECT_CONTAINS(message, "degenerate geometry");
+}
+
 TEST(UrdfErrors, MissingMeshNamesTheUrdfTheLinkAndThePath) {
   TempDir tmp;
   const fs::path file = tmp.write("x/thing.urdf",
