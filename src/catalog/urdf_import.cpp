@@ -352,9 +352,9 @@ std::vector<Eigen::Isometry3d> fixedLinkPoses(const UrdfRobot& robot) {
     failIn(robot.file, "", "not a single item: the links form " + std::to_string(roots.size()) +
                                " separate bodies (unjoined links " + names + ")");
   }
-  std::vector<std::vector<std::size_t>> child_joints(robot.links.size());
+  std::vector<std::vector<std::size_t>> children(robot.links.size());
   for (std::size_t i = 0; i < robot.links.size(); ++i) {
-    if (parent_joint[i] >= 0) child_joints[index[robot.joints[static_cast<std::size_t>(parent_joint[i])].parent]].push_back(i);
+    if (parent_joint[i] >= 0) children[index[robot.joints[static_cast<std::size_t>(parent_joint[i])].parent]].push_back(i);
   }
   std::vector<Eigen::Isometry3d> poses(robot.links.size(), Eigen::Isometry3d::Identity());
   std::vector<char> placed(robot.links.size(), 0);
@@ -362,7 +362,7 @@ std::vector<Eigen::Isometry3d> fixedLinkPoses(const UrdfRobot& robot) {
   if (!roots.empty()) placed[roots.front()] = 1;
   for (std::size_t next = 0; next < queue.size(); ++next) {
     const std::size_t parent = queue[next];
-    for (std::size_t child : child_joints[parent]) {
+    for (std::size_t child : children[parent]) {
       poses[child] = poses[parent] * robot.joints[static_cast<std::size_t>(parent_joint[child])].origin;
       placed[child] = 1;
       queue.push_back(child);
@@ -398,9 +398,16 @@ std::optional<double> plausibleUrdfMass(const UrdfRobot& robot, double volume_m3
                                number(options.density_kg_m3) + " kg/m^3";
   bool any = false, plausible = true;
   double total_kg = 0.0;
+  std::string per_link;  // "link 'a' 0.1 kg, link 'b' 0.2 kg" (the first few)
+  int listed = 0;
   for (const auto& link : robot.links) {
     if (!link.inertial) continue;
     any = true;
+    if (listed++ < 4) {
+      per_link += (per_link.empty() ? "" : ", ") + ("link '" + link.name + "' ") + number(link.inertial->mass_kg) + " kg";
+    } else if (listed == 5) {
+      per_link += ", ...";
+    }
     const double m = link.inertial->mass_kg;
     if (!(m > 0.0) || !std::isfinite(m)) {
       warnings.push_back(item_where + ": link '" + link.name + "': <mass value> " + number(m) +
@@ -412,7 +419,8 @@ std::optional<double> plausibleUrdfMass(const UrdfRobot& robot, double volume_m3
   if (!any || !plausible) return std::nullopt;
   const double density = total_kg / volume_m3;
   if (!(density >= options.min_plausible_density_kg_m3 && density <= options.max_plausible_density_kg_m3)) {
-    warnings.push_back(item_where + ": URDF mass " + number(total_kg) + " kg over the volume " + number(volume_m3) +
+    warnings.push_back(item_where + ": URDF mass " + number(total_kg) + " kg (" + per_link + ") over the volume " +
+                       number(volume_m3) +
                        " m^3 is a density of " + number(density) + " kg/m^3, outside [" +
                        number(options.min_plausible_density_kg_m3) + ", " +
                        number(options.max_plausible_density_kg_m3) + "]" + fallback);

@@ -172,11 +172,12 @@ TEST(UrdfMass, NegativeMassFallsBackToDensityWithAWarning) {
     EXPECT_CONTAINS(item.warnings[0], "<mass value> " + bad);
   }
   // Positive but absurd for 8 cm^3: 1000 kg (1.25e8 kg/m^3) and 1 mg (0.125 kg/m^3).
-  for (const std::string absurd : {"1000", "0.000001"}) {
+  for (const std::string absurd : {"1000", "1e-06"}) {
     const ItemModel item = importUrdfItem(urdf("absurd.urdf", absurd), options);
     EXPECT_NEAR(item.mass.mass_kg, density_mass, 1e-15) << absurd;
     ASSERT_EQ(item.warnings.size(), 1u) << absurd;
     EXPECT_CONTAINS(item.warnings[0], "item 'absurd'");
+    EXPECT_CONTAINS(item.warnings[0], "link 'body' " + absurd + " kg");
     EXPECT_CONTAINS(item.warnings[0], "outside [10, 20000]");
   }
   const ItemModel plausible = importUrdfItem(urdf("fine.urdf", "0.008"), options);  // 1000 kg/m^3
