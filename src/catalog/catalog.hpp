@@ -71,7 +71,7 @@ struct ImportOptions {
 
 /// Imports every object below `dir`, recursively, sorted by path (docs/catalog_import.md):
 /// each URDF is one item (importUrdfItem); a Gazebo model folder (model.config) is one item,
-/// from the URDF its config names; every mesh (OBJ, STL, PLY, ...) that no URDF references is
+/// from the URDF (else the SDF) its config names; every mesh (OBJ, STL, PLY, ...) that no URDF references is
 /// an item of its own (importItem without a URDF). Unusable objects go to `rejected` with
 /// the reason; throws CatalogError when `dir` does not exist or holds no mesh or URDF.
 Catalog importCatalogDir(const std::filesystem::path& dir, const ImportOptions& options = {});

@@ -112,8 +112,8 @@ void validateOptions(const fs::path& file, const ImportOptions& options) {
   }
 }
 
-/// The URDF a Gazebo model.config names (<sdf> elements; the first ending in .urdf), or the
-/// SDF when it names only SDF files, or empty when it names nothing usable.
+/// The URDF a Gazebo model.config names (<sdf> elements; the first ending in .urdf), else the
+/// first SDF it names, or empty when it names nothing.
 fs::path modelConfigTarget(const fs::path& config, bool& is_sdf) {
   is_sdf = false;
   tinyxml2::XMLDocument doc;
@@ -276,10 +276,8 @@ Catalog importCatalogDir(const fs::path& dir, const ImportOptions& options) {
     used_names.insert(name);
     try {
       if (entry.kind == Entry::Kind::Sdf) {
-        throw CatalogError(entry.file.string() + ": SDF models are not imported yet (give the model a URDF and name "
-                                                 "it in model.config)");
-      }
-      if (entry.kind == Entry::Kind::Urdf) {
+        catalog.items.push_back(buildUrdfItem(readSdf(entry.file), name, options));
+      } else if (entry.kind == Entry::Kind::Urdf) {
         if (!entry.read_error.empty()) throw CatalogError(entry.read_error);
         if (!entry.robot) entry.robot = readUrdf(entry.file);
         catalog.items.push_back(buildUrdfItem(*entry.robot, name, options));

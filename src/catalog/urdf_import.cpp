@@ -620,6 +620,8 @@ ItemModel buildUrdfItem(const UrdfRobot& robot, const std::string& name, const I
   }
 }
 
+void resolveMeshFilename(const fs::path& model_file, UrdfGeometry& geometry) { resolveMesh(model_file, geometry); }
+
 ItemModel importUrdfItem(const fs::path& urdf_file, const ImportOptions& options) {
   return buildUrdfItem(readUrdf(urdf_file), urdf_file.stem().string(), options);
 }

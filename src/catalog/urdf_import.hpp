@@ -61,6 +61,16 @@ UrdfRobot readUrdf(const std::filesystem::path& file);
 /// naming an unknown link, a link with two parents, links not joined to one tree.
 std::vector<Eigen::Isometry3d> fixedLinkPoses(const UrdfRobot& robot);
 
+/// Reads a Gazebo SDF model (sdf_import.cpp) into the same robot model: one <model>, its
+/// links with their <pose> in the model frame folded into each geometry's and inertial's
+/// origin, fixed joints only. Throws CatalogError naming the file, link and value (also for
+/// what is not imported: several or nested models, <include>, poses relative_to a frame).
+UrdfRobot readSdf(const std::filesystem::path& file);
+
+/// Sets geometry.mesh_file (and mesh_candidates) from geometry.mesh_filename, resolved as a
+/// URDF beside `model_file` would (relative, package://, model://, file://, absolute).
+void resolveMeshFilename(const std::filesystem::path& model_file, UrdfGeometry& geometry);
+
 /// The mesh files the robot references that exist (resolved paths, each once).
 std::vector<std::filesystem::path> referencedMeshFiles(const UrdfRobot& robot);
 

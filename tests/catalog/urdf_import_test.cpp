@@ -324,7 +324,7 @@ TEST(UrdfPaths, PackageAndRelativeMeshPathsResolve) {
   EXPECT_TRUE(catalog.items[0].bounds().sizes().isApprox(Eigen::Vector3d(0.04, 0.01, 0.01), 1e-12));
 }
 
-TEST(UrdfGazebo, ModelConfigNamesTheUrdfAndSdfIsRefusedByName) {
+TEST(UrdfGazebo, ModelConfigNamesTheUrdfOrTheSdfAndTheModelFolderIsOneItem) {
   TempDir tmp;
   tmp.write("models/crate_lid/model.config",
             "<?xml version='1.0'?><model><name>lid</name><sdf version='1.6'>lid.urdf</sdf></model>");
@@ -332,16 +332,51 @@ TEST(UrdfGazebo, ModelConfigNamesTheUrdfAndSdfIsRefusedByName) {
             "<robot name='lid'><link name='l'><collision><geometry><mesh filename='model://crate_lid/meshes/lid.obj'"
             " scale='0.01'/></geometry></collision></link></robot>");
   tmp.write("models/crate_lid/meshes/lid.obj", objCube("lid", 2.0, {0, 0, 0}));
+  // An SDF model: two links (poses in the model frame) joined by a fixed joint, a mesh and a box.
   tmp.write("models/pot/model.config", "<model><name>pot</name><sdf version='1.6'>model.sdf</sdf></model>");
-  tmp.write("models/pot/model.sdf", "<sdf version='1.6'><model name='pot'/></sdf>");
+  tmp.write("models/pot/model.sdf",
+            "<sdf version='1.6'><model name='pot'>"
+            "<link name='body'><inertial><mass>0.016</mass></inertial>"
+            "<collision name='c'><geometry><mesh><uri>model://pot/meshes/pot.obj</uri><scale>0.01 0.01 0.01</scale>"
+            "</mesh></geometry><surface><friction><ode><mu>0.6</mu></ode></friction></surface></collision>"
+            "<visual name='v'><geometry><mesh><uri>meshes/pot.obj</uri><scale>0.01 0.01 0.01</scale></mesh></geometry>"
+            "<material><diffuse>0 1 0 1</diffuse></material></visual></link>"
+            "<link name='handle'><pose>0.03 0 0 0 0 1.5707963267948966</pose><inertial><mass>0.004</mass></inertial>"
+            "<collision name='c'><pose>0 0.005 0 0 0 0</pose><geometry><box><size>0.02 0.01 0.01</size></box>"
+            "</geometry></collision></link>"
+            "<joint name='fix' type='fixed'><parent>body</parent><child>handle</child></joint></model></sdf>");
   tmp.write("models/pot/meshes/pot.obj", objCube("pot", 2.0, {0, 0, 0}));
+  tmp.write("models/hinge/model.config", "<model><sdf version='1.6'>model.sdf</sdf></model>");
+  tmp.write("models/hinge/model.sdf",
+            "<sdf version='1.6'><model name='h'><link name='a'><collision name='c'><geometry><sphere><radius>0.01"
+            "</radius></sphere></geometry></collision></link><link name='b'><collision name='c'><geometry><sphere>"
+            "<radius>0.01</radius></sphere></geometry></collision></link><joint name='door' type='revolute'>"
+            "<parent>a</parent><child>b</child></joint></model></sdf>");
   const Catalog catalog = importCatalogDir(tmp.path() / "models");
-  ASSERT_EQ(catalog.items.size(), 1u);
+  ASSERT_EQ(catalog.items.size(), 2u);
   EXPECT_EQ(catalog.items[0].name, "models/crate_lid");
   EXPECT_TRUE(catalog.items[0].bounds().sizes().isApprox(Eigen::Vector3d::Constant(0.02), 1e-12));
-  ASSERT_EQ(catalog.rejected.size(), 1u);  // pot.obj belongs to the SDF model, not an item of its own
-  EXPECT_EQ(catalog.rejected[0].name, "models/pot");
+
+  const ItemModel& pot = catalog.items[1];  // pot.obj is part of the model, not an item of its own
+  EXPECT_EQ(pot.name, "models/pot");
+  ASSERT_EQ(pot.parts.size(), 2u);
+  EXPECT_EQ(pot.parts[1].shape, ItemPart::Shape::Box);
+  // The handle box: link at x 0.03 turned 90 degrees about z, its collision 5 mm along the
+  // link's y = the model's -x: centre (0.025, 0, 0), its 2 cm side along the model's y.
+  const double com_x = 0.004 * 0.025 / 0.02;  // the mesh link's centre of mass is at 0
+  EXPECT_NEAR(pot.parts[1].pose_in_item.translation().x(), 0.025 - com_x, 1e-12);
+  EXPECT_TRUE(pot.bounds().sizes().isApprox(Eigen::Vector3d(0.04, 0.02, 0.02), 1e-12))
+      << pot.bounds().sizes().transpose();
+  EXPECT_NEAR(pot.mass.mass_kg, 0.02, 1e-15);
+  EXPECT_EQ(pot.mass_source, "urdf");
+  EXPECT_EQ(pot.friction, 0.6);
+  EXPECT_TRUE(pot.color_rgb.isApprox(Eigen::Vector3f(0, 1, 0)));
+
+  ASSERT_EQ(catalog.rejected.size(), 1u);
+  EXPECT_EQ(catalog.rejected[0].name, "models/hinge");
   EXPECT_CONTAINS(catalog.rejected[0].reason, "model.sdf");
+  EXPECT_CONTAINS(catalog.rejected[0].reason, "joint 'door'");
+  EXPECT_CONTAINS(catalog.rejected[0].reason, "'revolute'");
 }
 
 TEST(UrdfBesideMesh, AUrdfWithoutGeometryGivesItsMassToTheMeshOfTheSameStem) {
