@@ -332,6 +332,13 @@ int main(int argc, char** argv) {
     for (const auto& rejected : catalog.rejected) {
       spdlog::warn("catalog item '{}' left out: {}", rejected.name, rejected.reason);
     }
+    std::size_t import_warnings = 0;
+    for (const auto& item : catalog.items) import_warnings += item.warnings.size();
+    if (import_warnings > 0) {
+      spdlog::warn("catalog: {} import warnings (implausible URDF masses or inertias replaced); "
+                   "deepbin_catalog_tool --catalog {} lists them",
+                   import_warnings, options.catalog_dir);
+    }
     deepbin::PileSim sim(catalog, config, run_config.gripper);
     lcm::LCM lcm(url.url);
     if (!lcm.good()) {
