@@ -67,8 +67,16 @@ nlohmann::json benchPhysics(const PhysicsOptions& opt) {
   const deepbin::SimConfig& config = opt.run.sim;
   deepbin::PileSim sim(catalog, config, opt.run.gripper);
   std::mt19937_64 choice_rng(opt.seed);
+  // Pushes as the planner proposes them (a database without grasps: pushes only, checked).
+  deepbin::GraspDatabase no_grasps;
+  no_grasps.items.resize(catalog.items.size());
+  deepbin::PlannerConfig push_config = opt.run.planner;
+  push_config.pushes = true;
+  push_config.push_items = config.items_per_episode;
+  deepbin::CandidatePlanner pusher(catalog, no_grasps, opt.run.gripper, config.crate, push_config);
 
-  std::vector<double> reset_s, removal_s, removal_sim_s;
+  std::vector<double> reset_s, removal_s, removal_sim_s, push_s;
+  int pushes = 0, push_fell_out = 0;
   int settles = 0, capped = 0, explosions = 0, items_lost = 0, drops = 0;
   double max_rest_penetration = 0.0, max_transient_penetration = 0.0;
   long steps = 0;
@@ -87,15 +95,26 @@ nlohmann::json benchPhysics(const PhysicsOptions& opt) {
     explosions += sim.lastResetStats().exploded ? 1 : 0;
     max_rest_penetration = std::max(max_rest_penetration, sim.currentMaxPenetration());
     while (!sim.done()) {
-      // Remove a random item unconditionally: every kind of removal gets timed.
+      // Every other step a push (a random one of the planner's, when there is one), else
+      // remove a random item unconditionally: every kind of removal and push gets timed.
       const auto& items = sim.state().items;
       deepbin::GraspAction action;
       action.kind = deepbin::GraspAction::Kind::OracleRemove;
       action.item_id = items[choice_rng() % items.size()].item_id;
+      if (steps % 2 == 0) {
+        const std::vector<deepbin::Candidate> candidates = pusher.plan(sim.state(), deepbin::SearchMode::Heuristic);
+        if (!candidates.empty()) action = candidates[choice_rng() % candidates.size()].action;
+      }
+      const bool is_push = action.kind == deepbin::GraspAction::Kind::Push;
       const auto t1 = Clock::now();
       const deepbin::StepResult r = sim.step(action);
-      removal_s.push_back(seconds(t1, Clock::now()));
-      removal_sim_s.push_back(r.settle.sim_s);
+      (is_push ? push_s : removal_s).push_back(seconds(t1, Clock::now()));
+      if (is_push) {
+        ++pushes;
+        push_fell_out += static_cast<int>(r.fell_out_ids.size());
+      } else {
+        removal_sim_s.push_back(r.settle.sim_s);
+      }
       ++steps;
       ++settles;
       capped += r.settle.hit_cap ? 1 : 0;
@@ -118,13 +137,17 @@ nlohmann::json benchPhysics(const PhysicsOptions& opt) {
       {"removal_s_median", percentile(removal_s, 0.5)},
       {"removal_s_p95", percentile(removal_s, 0.95)},
       {"removal_sim_s_median", percentile(removal_sim_s, 0.5)},
+      {"pushes", pushes},
+      {"push_s_median", push_s.empty() ? nlohmann::json(nullptr) : nlohmann::json(percentile(push_s, 0.5))},
+      {"push_s_p95", push_s.empty() ? nlohmann::json(nullptr) : nlohmann::json(percentile(push_s, 0.95))},
+      {"push_fell_out_per_push", pushes ? static_cast<double>(push_fell_out) / pushes : 0.0},
       {"settles", settles},
       {"settle_cap_fraction", settles ? static_cast<double>(capped) / settles : 0.0},
       {"max_penetration_m", max_rest_penetration},
       {"max_transient_penetration_m", max_transient_penetration},
       {"explosions", explosions},
       {"items_lost_at_reset_fraction", drops ? static_cast<double>(items_lost) / drops : 0.0},
-      {"removals", steps},
+      {"removals", removal_s.size()},
       {"wall_s", wall},
       {"step_s", config.step_s},
   };
@@ -168,6 +191,8 @@ nlohmann::json benchPlanner(const PlannerBenchOptions& opt) {
   double heuristic_candidates = 0, exhaustive_candidates = 0, exhaustive_check_s = 0;
   std::uint64_t exhaustive_checks = 0, exhaustive_narrowphase = 0, heuristic_checks = 0;
   std::map<std::string, long> block_counts;  // over all usable grasps of all piles
+  std::map<std::string, std::map<std::string, long>> tilt_block_counts;  // the same per approach tilt [deg]
+  std::map<std::string, long> push_block_counts;  // over all proposed pushes of all items of all piles
   long top_item_graspable = 0;  // piles whose highest item has a free grasp
   long pairs = 0, pairs_exhaustive_found = 0, pairs_missed = 0, piles_without_candidate = 0, usable_grasps = 0;
   for (int e = 0; e < opt.piles; ++e) {
@@ -195,7 +220,16 @@ nlohmann::json benchPlanner(const PlannerBenchOptions& opt) {
     // Why grasps fail: every usable grasp of every item checked (the planner's state is `state`).
     for (std::size_t slot = 0; slot < state.items.size(); ++slot) {
       for (const auto& [index, grasp] : planner.usableGrasps(state.items[slot])) {
-        ++block_counts[deepbin::toString(planner.checker().check(slot, grasp))];
+        const char* outcome = deepbin::toString(planner.checker().check(slot, grasp));
+        ++block_counts[outcome];
+        // Per tilt bin: the approach tilt rounded to 5 deg.
+        const int bin = static_cast<int>(std::lround(grasp.approach_tilt_rad * 180.0 / M_PI / 5.0)) * 5;
+        ++tilt_block_counts[std::to_string(bin)][outcome];
+      }
+      if (planner_config.pushes) {
+        for (const deepbin::PushPose& push : planner.proposedPushes(state, slot)) {
+          ++push_block_counts[deepbin::toString(planner.checker().checkPush(push))];
+        }
       }
     }
     std::set<int> heuristic_items;
@@ -246,6 +280,10 @@ nlohmann::json benchPlanner(const PlannerBenchOptions& opt) {
       {"heuristic_loss", pairs_exhaustive_found ? static_cast<double>(pairs_missed) / pairs_exhaustive_found : 0.0},
       {"heuristic_loss_over_all_pairs", pairs ? static_cast<double>(pairs_missed) / pairs : 0.0},
       {"usable_grasp_check_outcomes", block_counts},
+      {"usable_grasp_check_outcomes_by_tilt_deg", tilt_block_counts},
+      {"proposed_push_check_outcomes", push_block_counts},
+      {"max_approach_tilt_deg", planner_config.max_approach_tilt_deg},
+      {"pushes", planner_config.pushes},
       {"exhaustive_found_fraction", pairs ? static_cast<double>(pairs_exhaustive_found) / pairs : 0.0},
   };
 }
@@ -499,11 +537,17 @@ nlohmann::json benchEpisodes(const EpisodesBenchOptions& opt) {
   setup.sim = opt.run.sim;
   setup.gripper = opt.run.gripper;
   setup.planner = opt.run.planner;
+  setup.time_model = opt.run.metrics;
   nlohmann::json out;
   out["benchmark"] = "episodes";
   out["catalog"] = opt.catalog_dir.empty() ? "builtin" : opt.catalog_dir;
   out["episodes"] = opt.episodes;
   out["items_per_episode"] = opt.run.sim.items_per_episode;
+  // The cycles behind robot_time_s and picks_per_hour ([metrics] of the config).
+  out["robot_time_model"] = {{"successful_grasp_s", setup.time_model.successfulGrasp_s()},
+                             {"failed_grasp_s", setup.time_model.failedGrasp_s()},
+                             {"push_s", setup.time_model.pushCycle_s()},
+                             {"no_candidate_s", setup.time_model.sense_plan_s}};
   std::map<std::string, std::vector<double>> returns;
   for (const std::string& name : opt.policies) {
     const deepbin::RolloutPolicy policy = deepbin::parseRolloutPolicy(name, name == "dqn" ? opt.checkpoint : "");
@@ -530,7 +574,18 @@ nlohmann::json benchEpisodes(const EpisodesBenchOptions& opt) {
                              {"sd_return", s.sd_return},
                              {"removed_per_episode", s.removed_per_episode},
                              {"extraneous_per_episode", s.extraneous_per_episode},
+                             {"fell_out_per_episode", s.fell_out_per_episode},
                              {"attempts_per_episode", s.grasp_attempts_per_episode},
+                             {"mean_clearance", s.mean_clearance},
+                             {"ci95_clearance", s.ci95_clearance},
+                             {"sd_clearance", s.sd_clearance},
+                             {"cleared_fraction", s.cleared_fraction},
+                             {"grasp_success_rate", s.grasp_success_rate},
+                             {"action_efficiency", s.action_efficiency},
+                             {"actions_per_episode", s.actions_per_episode},
+                             {"pushes_per_episode", s.pushes_per_episode},
+                             {"robot_time_s", s.robot_time_s},
+                             {"picks_per_hour", s.picks_per_hour},
                              {"candidates_per_step", plans > 0 ? candidates / plans : 0.0},
                              {"candidates_first_step", first_mean},
                              {"terminations", ends},

@@ -186,6 +186,15 @@ void writeCheck(TableWriter& t, const GripperCheckConfig& c) {
 
 void readPlanner(TableReader& t, PlannerConfig& p) {
   t.read("max_axis_tilt_rad", p.max_axis_tilt_rad);
+  t.read("max_approach_tilt_deg", p.max_approach_tilt_deg);
+  t.read("approach_tilt_levels", p.approach_tilt_levels);
+  t.read("pushes", p.pushes);
+  t.read("push_items", p.push_items);
+  t.read("pushes_per_item", p.pushes_per_item);
+  t.read("push_compass_directions", p.push_compass_directions);
+  t.read("push_length_m", p.push_length_m);
+  t.read("push_gap_m", p.push_gap_m);
+  t.read("push_height_fraction", p.push_height_fraction);
   t.read("min_candidates", p.min_candidates);
   t.read("fully_searched_items", p.fully_searched_items);
   t.read("sampled_ranks", p.sampled_ranks);
@@ -198,6 +207,15 @@ void readPlanner(TableReader& t, PlannerConfig& p) {
 }
 void writePlanner(TableWriter& t, const PlannerConfig& p) {
   t.write("max_axis_tilt_rad", p.max_axis_tilt_rad);
+  t.write("max_approach_tilt_deg", p.max_approach_tilt_deg);
+  t.write("approach_tilt_levels", p.approach_tilt_levels);
+  t.write("pushes", p.pushes);
+  t.write("push_items", p.push_items);
+  t.write("pushes_per_item", p.pushes_per_item);
+  t.write("push_compass_directions", p.push_compass_directions);
+  t.write("push_length_m", p.push_length_m);
+  t.write("push_gap_m", p.push_gap_m);
+  t.write("push_height_fraction", p.push_height_fraction);
   t.write("min_candidates", p.min_candidates);
   t.write("fully_searched_items", p.fully_searched_items);
   t.write("sampled_ranks", p.sampled_ranks);
@@ -251,6 +269,29 @@ void writeCatalog(TableWriter& t, const ImportOptions& o) {
   t.write("allow_non_manifold", o.allow_non_manifold);
 }
 
+void readMetrics(TableReader& t, RobotTimeModel& m) {
+  t.read("sense_plan_s", m.sense_plan_s);
+  t.read("approach_s", m.approach_s);
+  t.read("close_s", m.close_s);
+  t.read("lift_s", m.lift_s);
+  t.read("place_s", m.place_s);
+  t.read("return_s", m.return_s);
+  t.read("push_s", m.push_s);
+  t.read("retreat_s", m.retreat_s);
+  t.finish();
+  t.validate([&] { m.validate(); });
+}
+void writeMetrics(TableWriter& t, const RobotTimeModel& m) {
+  t.write("sense_plan_s", m.sense_plan_s);
+  t.write("approach_s", m.approach_s);
+  t.write("close_s", m.close_s);
+  t.write("lift_s", m.lift_s);
+  t.write("place_s", m.place_s);
+  t.write("return_s", m.return_s);
+  t.write("push_s", m.push_s);
+  t.write("retreat_s", m.retreat_s);
+}
+
 /// The top-level table `name` of `root` (a reader of an absent table when it is not in the file).
 TableReader topTable(TableReader& root_reader, const char* name) {
   return root_reader.subtable(name, /*share_key_records=*/false);
@@ -266,6 +307,7 @@ void readAllTables(TableReader& root, RunConfig& config) {
   { TableReader t = topTable(root, "planner"); readPlanner(t, config.planner); }
   { TableReader t = topTable(root, "catalog"); readCatalog(t, config.catalog); }
   { TableReader t = topTable(root, "learner"); readLearner(t, config.learner); }
+  { TableReader t = topTable(root, "metrics"); readMetrics(t, config.metrics); }
 }
 std::string writeAllTables(const RunConfig& config) {
   std::string out;
@@ -280,6 +322,7 @@ std::string writeAllTables(const RunConfig& config) {
   table("planner", writePlanner, config.planner);
   table("catalog", writeCatalog, config.catalog);
   table("learner", writeLearner, config.learner);
+  table("metrics", writeMetrics, config.metrics);
   return out;
 }
 
