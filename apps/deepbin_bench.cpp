@@ -557,10 +557,12 @@ nlohmann::json benchEpisodes(const EpisodesBenchOptions& opt) {
     const double wall = seconds(t0, Clock::now());
     std::vector<deepbin::EpisodeRecord> records;
     std::map<std::string, int> ends;
-    double candidates = 0, plans = 0;
+    double candidates = 0, plans = 0, items_left = 0, items_left_ungraspable = 0;
     std::vector<double> first_candidates;
     for (const auto& e : eps) {
       records.push_back(e.record);
+      items_left += e.items_left;
+      items_left_ungraspable += e.items_left_without_grasp_pose;
       returns[name].push_back(e.record.discounted_return);
       ends[deepbin::toString(e.record.termination)]++;
       for (int c : e.candidates_per_step) candidates += c, plans += 1;
@@ -589,6 +591,11 @@ nlohmann::json benchEpisodes(const EpisodesBenchOptions& opt) {
                              {"candidates_per_step", plans > 0 ? candidates / plans : 0.0},
                              {"candidates_first_step", first_mean},
                              {"terminations", ends},
+                             // What the episodes left in the crate, and of it what no gripper pose in
+                             // the approach cone can grasp at all (items lying on their graspable sides).
+                             {"items_left_per_episode", items_left / std::max<std::size_t>(1, eps.size())},
+                             {"items_left_without_grasp_pose_per_episode",
+                              items_left_ungraspable / std::max<std::size_t>(1, eps.size())},
                              {"attempts_per_s", s.grasp_attempts / std::max(wall, 1e-9)},
                              {"wall_s", wall}};
   }

@@ -39,6 +39,8 @@ struct RolloutEpisode {
   EpisodeRecord record;
   std::vector<int> candidates_per_step;   // planner answers seen before each grasp choice
   int items_at_start = 0;
+  int items_left = 0;                     // in the crate at the end
+  int items_left_without_grasp_pose = 0;  // of those: no gripper pose in the approach cone fits their grasps
 };
 
 /// Everything a rollout worker needs; shared read-only between threads.
