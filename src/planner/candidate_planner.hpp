@@ -27,13 +27,16 @@ struct PlannerConfig {
   double max_axis_tilt_rad = 15.0 * 3.14159265358979323846 / 180.0;
   /// Tilted approaches: the approach axis may lie up to this far from straight down, turned
   /// about the jaw axis (grasp_pose.hpp, tiltedGrasps) [deg]; 0 = top-down only, the seed's
-  /// action space.
-  double max_approach_tilt_deg = 0.0;
-  int approach_tilt_levels = 2;          // tilts tried per grasp: k/levels of the maximum, both sides
+  /// action space. 30: measured (200 episodes, seed 11, pushes on) greedy_highest clears
+  /// 0.59 / 0.65 / 0.67 / 0.67 of the bin at 0 / 15 / 30 / 45 deg; 45 adds nothing but checks.
+  double max_approach_tilt_deg = 30.0;
+  /// Tilts tried per grasp: k/levels of the maximum (k = 1 .. levels), to both sides. 1: two
+  /// levels cost 25% more planner time for no measurable gain.
+  int approach_tilt_levels = 1;
   /// Pushes: for the `push_items` highest items, the closed gripper from the item's wall side
   /// towards the crate centre, and from its nearest neighbour away from it, `push_length_m`.
-  bool pushes = false;
-  int push_items = 3;
+  bool pushes = true;
+  int push_items = 10;                   // all items of a 10-item pile
   int pushes_per_item = 2;               // at most this many free pushes per item
   int push_compass_directions = 8;       // then these directions (every 360/n deg), inward first
   double push_length_m = 0.05;

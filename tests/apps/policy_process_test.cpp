@@ -61,15 +61,15 @@ TEST(PolicyProcess, GreedyWithPlannerRunsTwoEpisodes) {
   const double removed = s["removed_per_episode"], extraneous = s["extraneous_per_episode"];
   EXPECT_LE(removed + extraneous, 6.0 + 1e-12);  // 6 items per pile at most
   EXPECT_NEAR(s["mean_undiscounted"].get<double>(), removed - 10.0 * extraneous, 1e-9);
-  // Every step is a grasp attempt except the final NO_CANDIDATE of an episode, if any.
-  const int steps = s["steps"], attempts = s["grasp_attempts"];
-  EXPECT_LE(attempts, steps);
-  EXPECT_GE(attempts, steps - 2);
+  // Every step is a grasp attempt or a push except the final NO_CANDIDATE of an episode, if any.
+  const int steps = s["steps"], attempts = s["grasp_attempts"], pushes = s["pushes"];
+  EXPECT_LE(attempts + pushes, steps);
+  EXPECT_GE(attempts + pushes, steps - 2);
   // A greedy grasp never exceeds p = 0.9, so removals <= attempts.
   EXPECT_LE(removed * 2, attempts + 1e-9);
   EXPECT_LE(s["mean_return"].get<double>(), (1 - std::pow(0.9, 6)) / 0.1 + 1e-9);
   // Clearing the bin: at most 6 items at reset, so clearance >= removed / 6; the grasps are the
-  // actions (the greedy policy never pushes); picks per hour from the default time model.
+  // actions with the pushes; picks per hour from the default time model.
   EXPECT_GE(s["mean_clearance"].get<double>(), removed / 6.0 - 1e-12);
   EXPECT_LE(s["mean_clearance"].get<double>(), 1.0);
   EXPECT_EQ(s["actions"].get<int>(), attempts + s["pushes"].get<int>());

@@ -90,6 +90,9 @@ PileState scriptedState(std::int64_t episode = 7, int step = 2) {
 
 PlannerConfig withMin(int min_candidates) {
   PlannerConfig config;
+  // The seed's action space: these tests follow its search (seed §3.3.2) grasp by grasp.
+  config.max_approach_tilt_deg = 0.0;
+  config.pushes = false;
   config.min_candidates = min_candidates;
   return config;
 }

@@ -106,11 +106,13 @@ TEST_F(TiltedScene, CubeAgainstAWallIsGraspableOnlyTilted) {
 
   // The planner finds it only with tilted approaches.
   PlannerConfig top_down_only;
-  top_down_only.check.approach_clearance_m = 0.01;
+  top_down_only.max_approach_tilt_deg = 0.0;
+  top_down_only.pushes = false;
   CandidatePlanner flat(sceneCatalog(), sceneDatabase(), ParallelJawGripper{}, CrateConfig{}, top_down_only);
   EXPECT_TRUE(flat.plan(s, SearchMode::Heuristic).empty());
   PlannerConfig with_tilt = top_down_only;
   with_tilt.max_approach_tilt_deg = 30;
+  with_tilt.approach_tilt_levels = 2;  // 15 and 30 deg
   CandidatePlanner tilting(sceneCatalog(), sceneDatabase(), ParallelJawGripper{}, CrateConfig{}, with_tilt);
   const std::vector<Candidate> found = tilting.plan(s, SearchMode::Heuristic);
   ASSERT_EQ(found.size(), 1u);
@@ -151,7 +153,9 @@ TEST(TiltZero, GivesTheTopDownCandidatesAndPosesExactly) {
   const PileState s = pileOf({poseAt(kCube, {-0.045, 0, 0.015}), poseAt(kTall, {0.0, 0.0, 0.03}),
                               poseAt(kCube2, {0.045, 0.0, 0.015})});
   PlannerConfig flat_config;
-  PlannerConfig tilt_config;
+  flat_config.max_approach_tilt_deg = 0.0;
+  flat_config.pushes = false;
+  PlannerConfig tilt_config = flat_config;
   tilt_config.max_approach_tilt_deg = 45;
   CandidatePlanner flat(sceneCatalog(), sceneDatabase(), ParallelJawGripper{}, CrateConfig{}, flat_config);
   CandidatePlanner tilting(sceneCatalog(), sceneDatabase(), ParallelJawGripper{}, CrateConfig{}, tilt_config);
@@ -187,6 +191,7 @@ TEST(PushCandidates, ProposedFromTheWallSideAndAwayFromTheNeighbourAndChecked) {
   PlannerConfig config;
   config.pushes = true;
   config.push_items = 1;
+  config.pushes_per_item = 2;
   CandidatePlanner planner(sceneCatalog(), sceneDatabase(), ParallelJawGripper{}, CrateConfig{}, config);
   planner.checker().setState(s);
   const std::vector<PushPose> proposed = planner.proposedPushes(s, 0);
@@ -232,7 +237,9 @@ TEST(PushCandidates, ProposedFromTheWallSideAndAwayFromTheNeighbourAndChecked) {
   }
   EXPECT_EQ(pushes, config.pushes_per_item);  // the first two free ones
   // Without pushes in the config there are none.
-  CandidatePlanner no_push(sceneCatalog(), sceneDatabase(), ParallelJawGripper{}, CrateConfig{}, PlannerConfig{});
+  PlannerConfig without_pushes = config;
+  without_pushes.pushes = false;
+  CandidatePlanner no_push(sceneCatalog(), sceneDatabase(), ParallelJawGripper{}, CrateConfig{}, without_pushes);
   for (const Candidate& c : no_push.plan(s, SearchMode::Heuristic)) EXPECT_NE(c.action.kind, GraspAction::Kind::Push);
 }
 

@@ -117,7 +117,11 @@ TEST(EpisodeRunner, DqnCheckpointChoosesByItsQ) {
   const RolloutPolicy dqn = parseRolloutPolicy("dqn", path);
   EXPECT_TRUE(dqn.isDqn());
   const RolloutPolicy highest = parseRolloutPolicy("greedy_highest");
-  EpisodeRunner runner(fixture().setup);
+  // Grasps only: greedy_highest grasps before it pushes, the height network would push a
+  // higher item instead.
+  RolloutSetup grasps_only = fixture().setup;
+  grasps_only.planner.pushes = false;
+  EpisodeRunner runner(grasps_only);
   int steps = 0;
   for (std::int64_t e = 0; e < 4; ++e) {
     const RolloutEpisode a = runner.run(dqn, 3, e), b = runner.run(highest, 3, e);
@@ -126,7 +130,7 @@ TEST(EpisodeRunner, DqnCheckpointChoosesByItsQ) {
   }
   EXPECT_GT(steps, 4);
   // Forked workers load the checkpoint themselves and give the same episodes.
-  const std::vector<RolloutEpisode> forked = runEpisodes(fixture().setup, dqn, 3, 0, 4, 2);
+  const std::vector<RolloutEpisode> forked = runEpisodes(grasps_only, dqn, 3, 0, 4, 2);
   for (std::int64_t e = 0; e < 4; ++e) expectSameEpisode(forked[static_cast<std::size_t>(e)], runner.run(highest, 3, e));
   std::filesystem::remove(path);
 }
