@@ -167,6 +167,8 @@ void writeGrasps(TableWriter& t, const GraspSamplingParams& p) {
 }
 
 void readCheck(TableReader& t, GripperCheckConfig& c) {
+  std::string mode = toString(c.mode);
+  t.read("mode", mode);
   t.read("fingertip_below_center_m", c.fingertip_below_center_m);
   t.read("approach_clearance_m", c.approach_clearance_m);
   t.readFiniteOrInfinity("approach_distance_m", c.approach_distance_m);
@@ -174,8 +176,16 @@ void readCheck(TableReader& t, GripperCheckConfig& c) {
   t.read("retry_fully_open", c.retry_fully_open);
   t.read("check_crate", c.check_crate);
   t.finish();
+  t.validate([&] {
+    try {
+      c.mode = parseCheckMode(mode);
+    } catch (const std::invalid_argument& e) {
+      throw std::invalid_argument(fmt::format("mode: {}", e.what()));  // names the key for TableReader::validate
+    }
+  });
 }
 void writeCheck(TableWriter& t, const GripperCheckConfig& c) {
+  t.write("mode", std::string(toString(c.mode)));
   t.write("fingertip_below_center_m", c.fingertip_below_center_m);
   t.write("approach_clearance_m", c.approach_clearance_m);
   t.write("approach_distance_m", c.approach_distance_m);

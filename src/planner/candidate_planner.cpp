@@ -1,4 +1,5 @@
-// The multi-pass candidate search of seed §3.3.2 and the exhaustive search.
+// The multi-pass candidate search of seed §3.3.2 and the exhaustive search, with the sweep
+// check or (check.mode seed_code) the seed's own checker.
 #include "planner/candidate_planner.hpp"
 #include "common/hashing.hpp"
 
@@ -91,6 +92,9 @@ CandidatePlanner::CandidatePlanner(const Catalog& catalog, const GraspDatabase& 
                                    const PlannerConfig& config)
     : database_(database), config_(config), checker_(catalog, gripper, crate, config.check) {
   config_.validate();
+  if (config_.check.mode == CheckMode::SeedCode) {
+    seed_checker_ = std::make_unique<SeedCodeChecker>(catalog, gripper, config_.check.fingertip_below_center_m);
+  }
   item_points_.reserve(catalog.items.size());
   for (const ItemModel& item : catalog.items) {
     std::vector<Eigen::Vector3d> points;
@@ -138,6 +142,12 @@ const ItemGrasps& CandidatePlanner::graspsOf(int item_id) const {
 std::vector<std::pair<int, PlacedGrasp>> CandidatePlanner::usableGrasps(const ItemPose& pose) const {
   const ItemGrasps& item = graspsOf(pose.item_id);
   std::vector<std::pair<int, PlacedGrasp>> usable;
+  if (seed_checker_) {  // the seed has no top-down filter
+    for (std::size_t g = 0; g < item.grasps.size(); ++g) {
+      usable.emplace_back(static_cast<int>(g), seedCodePlacedGrasp(item.grasps[g], pose, config_.max_axis_tilt_rad));
+    }
+    return usable;
+  }
   for (std::size_t g = 0; g < item.grasps.size(); ++g) {
     if (auto top_down = toTopDownGrasp(item.grasps[g], pose, config_.max_axis_tilt_rad)) {
       usable.emplace_back(static_cast<int>(g), *top_down);
@@ -174,8 +184,13 @@ std::uint64_t CandidatePlanner::stateSeed(const PileState& state, std::uint64_t 
 
 std::vector<Candidate> CandidatePlanner::plan(const PileState& state, SearchMode mode, PlanStats* stats) {
   checker_.setState(state);
-  const std::uint64_t checks_before = checker_.graspChecks();
-  const std::uint64_t queries_before = checker_.narrowphaseQueries();
+  if (seed_checker_) seed_checker_->setState(state);
+  auto grasp_checks = [&] { return checker_.graspChecks() + (seed_checker_ ? seed_checker_->graspChecks() : 0); };
+  auto narrowphase_queries = [&] {
+    return checker_.narrowphaseQueries() + (seed_checker_ ? seed_checker_->narrowphaseQueries() : 0);
+  };
+  const std::uint64_t checks_before = grasp_checks();
+  const std::uint64_t queries_before = narrowphase_queries();
   PlanStats local;
 
   std::vector<Candidate> candidates;
@@ -188,7 +203,10 @@ std::vector<Candidate> CandidatePlanner::plan(const PileState& state, SearchMode
     item.tried[k] = true;
     for (std::size_t p = item.group_begin[k]; p < item.group_begin[k + 1]; ++p) {
       const auto& [grasp_index, grasp] = item.poses[p];
-      if (!checker_.isFree(item.slot, grasp)) continue;
+      const bool free = seed_checker_ ? seed_checker_->isFree(item.slot, graspsOf(state.items[item.slot].item_id)
+                                                                             .grasps[static_cast<std::size_t>(grasp_index)])
+                                      : checker_.isFree(item.slot, grasp);
+      if (!free) continue;
       candidates.push_back(makeCandidate(state.items[item.slot], item.slot, grasp_index, grasp, pass));
       return true;
     }
@@ -211,9 +229,15 @@ std::vector<Candidate> CandidatePlanner::plan(const PileState& state, SearchMode
         for (std::size_t k = 0; k < item.grasps() && !found; ++k) found = try_grasp(item, k, 1);
       } else {
         for (int rank : config_.sampled_ranks) {
-          if (static_cast<std::size_t>(rank) >= item.grasps()) continue;  // no such grasp
-          if (item.tried[static_cast<std::size_t>(rank)]) continue;            // repeated rank
-          if ((found = try_grasp(item, static_cast<std::size_t>(rank), 1))) break;
+          std::size_t k = static_cast<std::size_t>(rank);
+          if (seed_checker_) {
+            if (item.grasps() == 0) break;  // the seed's modulo would divide by zero here
+            k %= item.grasps();             // wraps; a repeated grasp is checked again
+          } else {
+            if (k >= item.grasps()) continue;  // no such grasp
+            if (item.tried[k]) continue;       // repeated rank
+          }
+          if ((found = try_grasp(item, k, 1))) break;
         }
         if (!found) unlikely.push_back(&item);
       }
@@ -247,8 +271,8 @@ std::vector<Candidate> CandidatePlanner::plan(const PileState& state, SearchMode
     std::vector<Candidate> pushes = planPushes(state, local);
     candidates.insert(candidates.end(), pushes.begin(), pushes.end());
   }
-  local.grasps_checked = checker_.graspChecks() - checks_before - local.pushes_checked;
-  local.narrowphase_queries = checker_.narrowphaseQueries() - queries_before;
+  local.grasps_checked = grasp_checks() - checks_before - local.pushes_checked;
+  local.narrowphase_queries = narrowphase_queries() - queries_before;
   if (stats) *stats = local;
   return candidates;
 }

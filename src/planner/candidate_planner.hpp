@@ -10,11 +10,13 @@
 #include "gripper/gripper.hpp"
 #include "planner/gripper_collision.hpp"
 #include "planner/grasp_pose.hpp"
+#include "planner/seed_code_check.hpp"
 
 #include <Eigen/Geometry>
 #include "sim/pile_sim.hpp"
 
 #include <cstdint>
+#include <memory>
 #include <vector>
 
 namespace deepbin {
@@ -44,9 +46,15 @@ struct PlannerConfig {
   /// candidates while keeping the random rounds short.
   int min_candidates = 5;
   int fully_searched_items = 2;          // top items (by height) searched over all their grasps
-  std::vector<int> sampled_ranks = {0, 10, 21};  // 0-based: the 1st, 11th and 22nd best grasps
+  /// 0-based: the 1st, 11th and 22nd best grasps. A rank beyond an item's grasps is skipped;
+  /// in check.mode seed_code it wraps modulo the item's grasp count (the seed's
+  /// (11 i) % len(grasps)), a repeated grasp checked again.
+  std::vector<int> sampled_ranks = {0, 10, 21};
   int unlikely_rounds = 10;              // at most this many passes over the unlikely list
   std::uint64_t seed_salt = 0;           // mixed into the per-state seed (e.g. a worker id)
+  /// check.mode seed_code: the seed's checker (planner/seed_code_check.hpp) and every grasp
+  /// usable (no top-down filter); tilted approaches (max_approach_tilt_deg) are then not
+  /// generated: the seed approaches along each grasp's own axis.
   GripperCheckConfig check;
 
   /// Throws std::invalid_argument naming the field and value when out of range.
@@ -89,7 +97,8 @@ class CandidatePlanner {
 
   /// Indices (into the item's grasp list, decreasing p_g) of the grasps usable for the item
   /// in `pose`, each with its gripper poses: the top-down one (when the jaw axis is nearly
-  /// horizontal), then the tilted ones by increasing tilt; grouped by grasp.
+  /// horizontal), then the tilted ones by increasing tilt; grouped by grasp. check.mode
+  /// seed_code: every grasp, once, with seedCodePlacedGrasp's pose.
   std::vector<std::pair<int, PlacedGrasp>> usableGrasps(const ItemPose& pose) const;
   /// The pushes proposed for the item in `slot` of `state`, before their check, each with the
   /// jaws across the push, then along it: towards the crate centre, then away from the
@@ -103,6 +112,8 @@ class CandidatePlanner {
   static std::uint64_t stateSeed(const PileState& state, std::uint64_t salt);
 
   GripperCollisionChecker& checker() { return checker_; }
+  /// The seed's checker in check.mode seed_code (its state: the last plan() call), else null.
+  SeedCodeChecker* seedCodeChecker() { return seed_checker_.get(); }
   const PlannerConfig& config() const { return config_; }
 
  private:
@@ -114,6 +125,7 @@ class CandidatePlanner {
   std::vector<std::vector<Eigen::Vector3d>> item_points_;  // hull vertices per catalog item, item frame
   PlannerConfig config_;
   GripperCollisionChecker checker_;
+  std::unique_ptr<SeedCodeChecker> seed_checker_;  // check.mode seed_code only
 };
 
 }  // namespace deepbin

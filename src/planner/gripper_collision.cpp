@@ -5,6 +5,7 @@
 // specialisation is exact, its mesh-shape traversal does not copy the mesh either, and the
 // check ran 2.2x faster with identical results.
 #include "planner/gripper_collision.hpp"
+#include "planner/item_bvh.hpp"
 
 #include <fcl/broadphase/broadphase_dynamic_AABB_tree.h>
 #include <fcl/geometry/bvh/BVH_model.h>
@@ -24,7 +25,6 @@
 namespace deepbin {
 namespace {
 
-using ItemBvh = fcl::BVHModel<fcl::OBBd>;  // see the file comment
 // User data of the broadphase objects: the gripper boxes carry 0 (null), the crate slabs
 // kWallTag, the item in slot s carries s + 1.
 constexpr std::intptr_t kWallTag = -1;
@@ -36,34 +36,6 @@ void requireNonNegativeFinite(double value, const char* field) {
     message << "GripperCheckConfig." << field << " must be finite and >= 0, got " << value;
     throw std::invalid_argument(message.str());
   }
-}
-
-std::shared_ptr<ItemBvh> buildItemBvh(const ItemModel& item) {
-  std::vector<fcl::Vector3d> vertices;
-  std::vector<fcl::Triangle> triangles;
-  for (const ItemPart& part : item.parts) {
-    // The hull is in the item frame for every shape (never apply pose_in_item to it).
-    const TriangleMesh surface = part.hull.surface();
-    const std::size_t base = vertices.size();
-    for (const Eigen::Vector3d& v : surface.vertices) vertices.push_back(v);
-    for (const Eigen::Vector3i& t : surface.triangles) {
-      triangles.emplace_back(base + static_cast<std::size_t>(t.x()), base + static_cast<std::size_t>(t.y()),
-                             base + static_cast<std::size_t>(t.z()));
-    }
-  }
-  if (triangles.empty()) {
-    throw std::invalid_argument("GripperCollisionChecker: item '" + item.name +
-                                "' has no part hull triangles to collide with");
-  }
-  requireFinite(vertices, "GripperCollisionChecker: item '" + item.name + "' hull vertices");
-  auto model = std::make_shared<ItemBvh>();
-  if (model->beginModel(static_cast<int>(triangles.size()), static_cast<int>(vertices.size())) != fcl::BVH_OK ||
-      model->addSubModel(vertices, triangles) != fcl::BVH_OK || model->endModel() != fcl::BVH_OK) {
-    throw std::runtime_error("GripperCollisionChecker: FCL refused the BVH of item '" + item.name + "' (" +
-                             std::to_string(triangles.size()) + " triangles)");
-  }
-  model->computeLocalAABB();
-  return model;
 }
 
 /// Extends the z-range of a gripper-frame box upward by `rise_m` (a vertical sweep).
@@ -83,6 +55,20 @@ void sweepAlongX(const GripperBox& open, const GripperBox& closed, Eigen::Vector
 }
 
 }  // namespace
+
+const char* toString(CheckMode mode) {
+  switch (mode) {
+    case CheckMode::Sweep: return "sweep";
+    case CheckMode::SeedCode: return "seed_code";
+  }
+  return "?";
+}
+
+CheckMode parseCheckMode(const std::string& text) {
+  if (text == "sweep") return CheckMode::Sweep;
+  if (text == "seed_code") return CheckMode::SeedCode;
+  throw std::invalid_argument("unknown check mode '" + text + "' (expected 'seed_code' or 'sweep')");
+}
 
 void GripperCheckConfig::validate() const {
   requireNonNegativeFinite(fingertip_below_center_m, "fingertip_below_center_m");
@@ -237,7 +223,7 @@ GripperCollisionChecker::GripperCollisionChecker(const Catalog& catalog, const P
     throw std::invalid_argument(message.str());
   }
   impl_->item_models.reserve(catalog.items.size());
-  for (const ItemModel& item : catalog.items) impl_->item_models.push_back(buildItemBvh(item));
+  for (const ItemModel& item : catalog.items) impl_->item_models.push_back(buildItemBvh(item, "GripperCollisionChecker"));
   impl_->item_object_pool.resize(catalog.items.size());
 
   // Crate slabs exactly as the simulator builds them: floor below z = 0, walls up to the rim.

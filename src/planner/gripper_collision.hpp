@@ -13,6 +13,7 @@
 #include <cstdint>
 #include <limits>
 #include <memory>
+#include <string>
 
 namespace fcl {
 template <typename S> class CollisionObject;
@@ -21,8 +22,19 @@ using CollisionObjectd = CollisionObject<double>;
 
 namespace deepbin {
 
+/// Which collision check the planner runs. Sweep: GripperCollisionChecker (below), the real
+/// check. SeedCode: SeedCodeChecker (planner/seed_code_check.hpp), the seed's public code's
+/// check with its bugs, for comparing with the paper's numbers on their own terms only.
+enum class CheckMode { Sweep, SeedCode };
+const char* toString(CheckMode mode);  // "sweep", "seed_code"
+/// Throws std::invalid_argument naming the text and the accepted values.
+CheckMode parseCheckMode(const std::string& text);
+
 /// Geometry of the collision check (model, not state).
 struct GripperCheckConfig {
+  /// The check the planner runs (see CheckMode). In seed_code mode only
+  /// fingertip_below_center_m of the fields below applies.
+  CheckMode mode = CheckMode::Sweep;
   /// How far the fingertips go below the grasp centre [m]: the contacts sit this far above
   /// the tips on the finger pads.
   double fingertip_below_center_m = 0.005;

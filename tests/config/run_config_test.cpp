@@ -54,7 +54,10 @@ void expectSame(const RunConfig& a, const RunConfig& b) {
   SAME(grasps.seed);
   SAME(planner.max_axis_tilt_rad); SAME(planner.min_candidates); SAME(planner.fully_searched_items);
   SAME(planner.sampled_ranks); SAME(planner.unlikely_rounds); SAME(planner.seed_salt);
-  SAME(planner.check.fingertip_below_center_m); SAME(planner.check.approach_clearance_m);
+  SAME(planner.max_approach_tilt_deg); SAME(planner.approach_tilt_levels); SAME(planner.pushes);
+  SAME(planner.push_items); SAME(planner.pushes_per_item); SAME(planner.push_compass_directions);
+  SAME(planner.push_length_m); SAME(planner.push_gap_m); SAME(planner.push_height_fraction);
+  SAME(planner.check.mode); SAME(planner.check.fingertip_below_center_m); SAME(planner.check.approach_clearance_m);
   SAME(planner.check.approach_distance_m); SAME(planner.check.pregrasp_clearance_m);
   SAME(planner.check.retry_fully_open); SAME(planner.check.check_crate);
   SAME(catalog.scale); SAME(catalog.density_kg_m3); SAME(catalog.max_triangles); SAME(catalog.allow_non_manifold);
@@ -72,7 +75,7 @@ void expectSame(const RunConfig& a, const RunConfig& b) {
   SAME(metrics.place_s); SAME(metrics.return_s); SAME(metrics.push_s); SAME(metrics.retreat_s);
 #undef SAME
 }
-constexpr int kFieldCount = 2 + 32 + 9 + 3 + 7 + 6 + 6 + 4 + 27 + 8;
+constexpr int kFieldCount = 2 + 32 + 9 + 3 + 7 + 15 + 7 + 4 + 27 + 8;
 
 /// Every field moved off its default to another valid value (awkward decimals on purpose).
 RunConfig everyFieldChanged() {
@@ -101,7 +104,10 @@ RunConfig everyFieldChanged() {
   q.max_axis_tilt_rad = 0.2; q.min_candidates = 4; q.fully_searched_items = 3; q.sampled_ranks = {1, 5, 30, 2};
   q.unlikely_rounds = 6; q.seed_salt = 99; q.check.fingertip_below_center_m = 0.004;
   q.check.approach_clearance_m = 0.015; q.check.approach_distance_m = 0.1; q.check.pregrasp_clearance_m = 0.02;
-  q.check.retry_fully_open = false; q.check.check_crate = false;
+  q.check.retry_fully_open = false; q.check.check_crate = false; q.check.mode = CheckMode::SeedCode;
+  q.max_approach_tilt_deg = 12.5; q.approach_tilt_levels = 3; q.pushes = true; q.push_items = 4;
+  q.pushes_per_item = 3; q.push_compass_directions = 12; q.push_length_m = 0.045; q.push_gap_m = 0.004;
+  q.push_height_fraction = 0.35;
   c.catalog.scale = 0.015; c.catalog.density_kg_m3 = 650.0; c.catalog.max_triangles = 12345;
   c.catalog.allow_non_manifold = true;
   DqnConfig& d = c.learner.dqn;
@@ -144,6 +150,45 @@ TEST(RunConfigFile, ExampleFileHasEveryKeyAndLoadsToTheDefaults) {
   const std::set<std::string> dumped_keys = keyPaths(toml::parse(dumpRunConfig(RunConfig{})));
   EXPECT_EQ(example_keys, dumped_keys);
   EXPECT_EQ(dumped_keys.size(), static_cast<std::size_t>(kFieldCount));
+}
+
+TEST(RunConfigFile, EveryShippedConfigLoads) {
+  std::set<std::string> names;
+  for (const fs::directory_entry& entry : fs::directory_iterator(fs::path(DEEPBIN_SOURCE_DIR) / "configs")) {
+    if (entry.path().extension() != ".toml") continue;
+    names.insert(entry.path().filename().string());
+    try {
+      loadRunConfig(entry.path());
+    } catch (const ConfigError& error) {
+      ADD_FAILURE() << error.what();
+    }
+  }
+  for (const char* name : {"default.toml", "seed_reference.toml", "seed_code.toml"}) EXPECT_TRUE(names.count(name)) << name;
+}
+
+TEST(RunConfigFile, SeedConfigsHoldTheSeedCodesValues) {
+  const fs::path configs = fs::path(DEEPBIN_SOURCE_DIR) / "configs";
+  const RunConfig code = loadRunConfig(configs / "seed_code.toml");
+  EXPECT_EQ(code.planner.check.mode, CheckMode::SeedCode);
+  EXPECT_EQ(code.planner.sampled_ranks, std::vector<int>({0, 11, 22}));
+  EXPECT_EQ(code.planner.fully_searched_items, 2);
+  EXPECT_EQ(code.planner.unlikely_rounds, 0);
+  EXPECT_EQ(code.planner.min_candidates, 3);
+  EXPECT_FALSE(code.planner.pushes);
+  EXPECT_EQ(code.planner.max_approach_tilt_deg, 0.0);
+  EXPECT_EQ(code.gripper.wrist_length_m, 0.0);
+  EXPECT_EQ(code.grasps.min_ferrari_canny, 0.001);
+  EXPECT_EQ(code.sim.gravity_m_s2, 40.0);
+  EXPECT_EQ(code.sim.lift_speed_m_s, 5.0);
+  EXPECT_EQ(code.sim.settle_cap_s, 0.42);
+  EXPECT_EQ(code.sim.max_actions_without_removal, 11);
+  EXPECT_EQ(code.sim.gone_z_max_m, 0.249);
+  // The rest of [planner.check] is the default (seed_code mode does not read it).
+  EXPECT_EQ(code.planner.check.check_crate, GripperCheckConfig{}.check_crate);
+  const RunConfig reference = loadRunConfig(configs / "seed_reference.toml");
+  EXPECT_EQ(reference.planner.check.mode, CheckMode::Sweep);
+  EXPECT_EQ(reference.planner.check.approach_distance_m, 1.0);  // Dex-Net's cc_approach_dist, not its 0.1 step
+  EXPECT_FALSE(reference.planner.check.check_crate);
 }
 
 TEST(RunConfigFile, EmptyFileAndEmptyTablesGiveTheDefaults) {
@@ -246,6 +291,11 @@ TEST(RunConfigErrors, OutOfRangeValuesAreLocatedAtTheKeyTheStructNames) {
             ">= 0, got -3");
   EXPECT_EQ(parseError("[planner.check]\napproach_clearance_m = -0.01\n").substr(0, 62),
             "run.toml:2:1: [planner.check] approach_clearance_m = -0.01: ou");
+  EXPECT_EQ(parseError("[planner]\nmin_candidates = 2\n[planner.check]\nmode = \"seed\"\n"),
+            "run.toml:4:1: [planner.check] mode = 'seed': out of range: mode: unknown check mode 'seed' (expected "
+            "'seed_code' or 'sweep')");
+  EXPECT_EQ(parseRunConfig("[planner.check]\nmode = \"seed_code\"\n", "run.toml").planner.check.mode,
+            CheckMode::SeedCode);
   EXPECT_EQ(parseError("[catalog]\nmax_triangles = 3\n"),
             "run.toml:2:1: [catalog] max_triangles = 3: out of range: ImportOptions.max_triangles must be >= 4 (a "
             "tetrahedron), got 3");
