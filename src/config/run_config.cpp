@@ -36,6 +36,7 @@ void readSim(TableReader& t, SimConfig& s) {
   t.read("drop_jitter_m", s.drop_jitter_m);
   t.read("friction_min", s.friction_min);
   t.read("friction_max", s.friction_max);
+  t.read("drop_euler_angles", s.drop_euler_angles);
   t.read("step_s", s.step_s);
   t.read("solver_iterations", s.solver_iterations);
   t.read("erp", s.erp);
@@ -49,6 +50,7 @@ void readSim(TableReader& t, SimConfig& s) {
   t.read("settle_interval_s", s.settle_interval_s);
   t.read("settle_position_tolerance_m", s.settle_position_tolerance_m);
   t.read("settle_angle_tolerance_rad", s.settle_angle_tolerance_rad);
+  t.read("settle_quaternion_component_tolerance", s.settle_quaternion_component_tolerance);
   t.read("settle_min_s", s.settle_min_s);
   t.read("settle_cap_s", s.settle_cap_s);
   t.read("lift_speed_m_s", s.lift_speed_m_s);
@@ -75,6 +77,7 @@ void writeSim(TableWriter& t, const SimConfig& s) {
   t.write("drop_jitter_m", s.drop_jitter_m);
   t.write("friction_min", s.friction_min);
   t.write("friction_max", s.friction_max);
+  t.write("drop_euler_angles", s.drop_euler_angles);
   t.write("step_s", s.step_s);
   t.write("solver_iterations", s.solver_iterations);
   t.write("erp", s.erp);
@@ -88,6 +91,7 @@ void writeSim(TableWriter& t, const SimConfig& s) {
   t.write("settle_interval_s", s.settle_interval_s);
   t.write("settle_position_tolerance_m", s.settle_position_tolerance_m);
   t.write("settle_angle_tolerance_rad", s.settle_angle_tolerance_rad);
+  t.write("settle_quaternion_component_tolerance", s.settle_quaternion_component_tolerance);
   t.write("settle_min_s", s.settle_min_s);
   t.write("settle_cap_s", s.settle_cap_s);
   t.write("lift_speed_m_s", s.lift_speed_m_s);

@@ -42,6 +42,12 @@ Eigen::Quaterniond uniformRotation(std::mt19937_64& rng) {
   return Eigen::Quaterniond(a * std::sin(u2), a * std::cos(u2), b * std::sin(u3), b * std::cos(u3)).normalized();
 }
 
+/// The seed's drop orientation (SimConfig::drop_euler_angles).
+Eigen::Quaterniond eulerRotation(std::mt19937_64& rng) {
+  const double roll = uniform(rng, 0, 2 * M_PI), pitch = uniform(rng, 0, 2 * M_PI), yaw = uniform(rng, 0, 2 * M_PI);
+  return eulerXyzQuaternion(roll, pitch, yaw);
+}
+
 /// An item part made ready for ODE once: shape parameters, the hull in the part's own
 /// frame, and the arrays dCreateConvex keeps pointers to.
 struct CompiledPart {
@@ -114,6 +120,11 @@ double angleBetween(const Eigen::Quaterniond& a, const Eigen::Quaterniond& b) {
   return 2.0 * std::acos(std::min(1.0, std::abs(a.dot(b))));
 }
 
+/// The largest change of one quaternion component (x, y, z, w), as the seed's settle test.
+double largestComponentChange(const Eigen::Quaterniond& a, const Eigen::Quaterniond& b) {
+  return (a.coeffs() - b.coeffs()).cwiseAbs().maxCoeff();
+}
+
 void odeInitOnce() {
   static std::once_flag once;
   std::call_once(once, [] {
@@ -128,6 +139,12 @@ void odeInitOnce() {
 double approachTiltRad(const GraspAction& action) {
   const Eigen::Vector3d approach_up = action.gripper_orientation.normalized() * Eigen::Vector3d::UnitZ();
   return std::acos(std::clamp(approach_up.z(), -1.0, 1.0));
+}
+
+Eigen::Quaterniond eulerXyzQuaternion(double roll_rad, double pitch_rad, double yaw_rad) {
+  return Eigen::Quaterniond(Eigen::AngleAxisd(yaw_rad, Eigen::Vector3d::UnitZ()) *
+                            Eigen::AngleAxisd(pitch_rad, Eigen::Vector3d::UnitY()) *
+                            Eigen::AngleAxisd(roll_rad, Eigen::Vector3d::UnitX()));
 }
 
 const char* toString(Termination t) {
@@ -535,8 +552,11 @@ SettleStats PileSim::settle() {
     bool at_rest = true;
     for (std::size_t i = 0; i < w.pile.size() && at_rest; ++i) {
       if (!dBodyIsEnabled(w.pile[i].body)) continue;
-      at_rest = (w.position(i) - last_position[i]).norm() < config_.settle_position_tolerance_m &&
-                angleBetween(w.orientation(i), last_orientation[i]) < config_.settle_angle_tolerance_rad;
+      const bool turned_little =
+          config_.settle_quaternion_component_tolerance > 0.0
+              ? largestComponentChange(w.orientation(i), last_orientation[i]) < config_.settle_quaternion_component_tolerance
+              : angleBetween(w.orientation(i), last_orientation[i]) < config_.settle_angle_tolerance_rad;
+      at_rest = (w.position(i) - last_position[i]).norm() < config_.settle_position_tolerance_m && turned_little;
     }
     if (at_rest && step >= min_steps) {
       refreshState();
@@ -589,10 +609,11 @@ const PileState& PileSim::reset(std::uint64_t seed, std::int64_t episode_id) {
     // then a jittered position moved inwards until the footprint clears the walls.
     const CompiledItem& shape = w.compiled[static_cast<std::size_t>(item_id)];
     const double half_inner = config_.crate.inner_size_m / 2 - 0.001;
-    Eigen::Quaterniond q = uniformRotation(rng_);
+    auto draw_rotation = [&] { return config_.drop_euler_angles ? eulerRotation(rng_) : uniformRotation(rng_); };
+    Eigen::Quaterniond q = draw_rotation();
     Eigen::AlignedBox3d box = rotatedBounds(shape, q);
     for (int tries = 0; tries < 20 && (box.sizes().x() > 2 * half_inner || box.sizes().y() > 2 * half_inner); ++tries) {
-      q = uniformRotation(rng_);
+      q = draw_rotation();
       box = rotatedBounds(shape, q);
     }
     Eigen::Vector3d p(uniform(rng_, -config_.drop_jitter_m, config_.drop_jitter_m),

@@ -52,6 +52,10 @@ struct GraspAction {
 /// Angle between the action's approach (gripper -z) and straight down [rad]: 0 top-down.
 double approachTiltRad(const GraspAction& action);
 
+/// pybullet's getQuaternionFromEuler([roll, pitch, yaw]) (Bullet's setEulerZYX): the
+/// rotation Rz(yaw) Ry(pitch) Rx(roll) [rad].
+Eigen::Quaterniond eulerXyzQuaternion(double roll_rad, double pitch_rad, double yaw_rad);
+
 enum class Termination { NotDone, CrateEmpty, NoCandidate, NoRemovalStreak, PhysicsFailure, StepLimit };
 const char* toString(Termination t);
 

@@ -38,6 +38,8 @@ void SimConfig::validate() const {
   require(settle_interval_s >= step_s, "settle_interval_s", settle_interval_s, ">= step_s");
   require(settle_position_tolerance_m > 0.0, "settle_position_tolerance_m", settle_position_tolerance_m, "> 0");
   require(settle_angle_tolerance_rad > 0.0, "settle_angle_tolerance_rad", settle_angle_tolerance_rad, "> 0");
+  require(settle_quaternion_component_tolerance >= 0.0 && settle_quaternion_component_tolerance <= 2.0,
+          "settle_quaternion_component_tolerance", settle_quaternion_component_tolerance, "0 (off) .. 2");
   require(settle_min_s >= 0.0, "settle_min_s", settle_min_s, ">= 0");
   require(settle_cap_s > settle_min_s, "settle_cap_s", settle_cap_s, "> settle_min_s");
   require(lift_speed_m_s > 0.0 && lift_speed_m_s <= 10.0, "lift_speed_m_s", lift_speed_m_s, "0 .. 10");

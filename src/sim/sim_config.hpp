@@ -19,6 +19,10 @@ struct SimConfig {
   double drop_jitter_m = 0.025;     // uniform +- in x, y and z
   double friction_min = 0.4;        // per-episode friction drawn uniformly from
   double friction_max = 0.6;        //   [min, max] for items without their own
+  /// false: drop orientations uniform on SO(3). true: the seed's code (ScenePopulator): three
+  /// Euler angles, each uniform in [0, 2 pi), through pybullet's getQuaternionFromEuler
+  /// (eulerXyzQuaternion) - not uniform on SO(3).
+  bool drop_euler_angles = false;
   // Physics engine (ODE quickstep).
   double step_s = 0.001;
   // 30 with our multi-point contact manifolds: measured (30 episodes, 10 items) against 50,
@@ -38,6 +42,10 @@ struct SimConfig {
   double settle_interval_s = 0.02;
   double settle_position_tolerance_m = 0.004;
   double settle_angle_tolerance_rad = 3.14159265358979 / 32.0;
+  /// 0: the angle test above. > 0: the seed's test (Scene.simulate_to_steady_state) instead:
+  /// every component of the quaternion (x, y, z, w) changed by less than this (seed: pi/32,
+  /// a rotation of about 0.2 to 0.34 rad).
+  double settle_quaternion_component_tolerance = 0.0;
   double settle_min_s = 0.06;       // at least this long after a drop or removal
   double settle_cap_s = 3.0;        // stop settling here (reported as a capped settle)
   // Removal.

@@ -38,7 +38,7 @@ void expectSame(const RunConfig& a, const RunConfig& b) {
 #define SAME(field) EXPECT_EQ(a.field, b.field) << #field
   SAME(sim.crate.inner_size_m); SAME(sim.crate.wall_m);
   SAME(sim.items_per_episode); SAME(sim.drop_height_m); SAME(sim.drop_jitter_m); SAME(sim.friction_min);
-  SAME(sim.friction_max); SAME(sim.step_s); SAME(sim.solver_iterations); SAME(sim.erp); SAME(sim.cfm);
+  SAME(sim.friction_max); SAME(sim.drop_euler_angles); SAME(sim.settle_quaternion_component_tolerance); SAME(sim.step_s); SAME(sim.solver_iterations); SAME(sim.erp); SAME(sim.cfm);
   SAME(sim.max_correcting_velocity_m_s); SAME(sim.surface_layer_m); SAME(sim.max_contacts_per_pair);
   SAME(sim.gravity_m_s2); SAME(sim.linear_damping); SAME(sim.angular_damping); SAME(sim.settle_interval_s);
   SAME(sim.settle_position_tolerance_m); SAME(sim.settle_angle_tolerance_rad); SAME(sim.settle_min_s);
@@ -75,7 +75,7 @@ void expectSame(const RunConfig& a, const RunConfig& b) {
   SAME(metrics.place_s); SAME(metrics.return_s); SAME(metrics.push_s); SAME(metrics.retreat_s);
 #undef SAME
 }
-constexpr int kFieldCount = 2 + 32 + 9 + 3 + 7 + 15 + 7 + 4 + 27 + 8;
+constexpr int kFieldCount = 2 + 34 + 9 + 3 + 7 + 15 + 7 + 4 + 27 + 8;
 
 /// Every field moved off its default to another valid value (awkward decimals on purpose).
 RunConfig everyFieldChanged() {
@@ -88,7 +88,7 @@ RunConfig everyFieldChanged() {
   s.gravity_m_s2 = 9.80665; s.linear_damping = 0.0007; s.angular_damping = 0.0021; s.settle_interval_s = 0.03;
   s.settle_position_tolerance_m = 0.0033; s.settle_angle_tolerance_rad = 0.1 / 3.0; s.settle_min_s = 0.07;
   s.settle_cap_s = 2.5; s.lift_speed_m_s = 0.45; s.lift_height_m = 0.29; s.stuck_penetration_m = 0.0045;
-  s.push_speed_m_s = 0.07;
+  s.push_speed_m_s = 0.07; s.drop_euler_angles = true; s.settle_quaternion_component_tolerance = 0.09;
   s.gone_z_min_m = -0.12; s.gone_z_max_m = 0.27; s.reward_removed = 2.0; s.reward_fell_out = -7.5;
   s.max_actions_without_removal = 12; s.max_steps = 80; s.gamma = 0.95; s.explosion_speed_m_s = 25.0;
   ParallelJawGripper& g = c.gripper;
@@ -183,6 +183,8 @@ TEST(RunConfigFile, SeedConfigsHoldTheSeedCodesValues) {
   EXPECT_EQ(code.sim.settle_cap_s, 0.42);
   EXPECT_EQ(code.sim.max_actions_without_removal, 11);
   EXPECT_EQ(code.sim.gone_z_max_m, 0.249);
+  EXPECT_TRUE(code.sim.drop_euler_angles);
+  EXPECT_NEAR(code.sim.settle_quaternion_component_tolerance, M_PI / 32, 1e-15);
   // The rest of [planner.check] is the default (seed_code mode does not read it).
   EXPECT_EQ(code.planner.check.check_crate, GripperCheckConfig{}.check_crate);
   const RunConfig reference = loadRunConfig(configs / "seed_reference.toml");
@@ -232,12 +234,13 @@ TEST(RunConfigFile, PartialFileChangesOnlyItsKeysAndAcceptsIntegersForFloats) {
 
 TEST(RunConfigErrors, UnknownKeysAndTablesAreNamedWithTheirPlace) {
   EXPECT_EQ(parseError("[sim]\nerp = 0.2\nstepsize = 0.1\n"),
-            "run.toml:3:1: [sim] stepsize = 0.1: unknown key (known keys: angular_damping, cfm, crate, drop_height_m, "
-            "drop_jitter_m, erp, explosion_speed_m_s, friction_max, friction_min, gamma, gone_z_max_m, gone_z_min_m, "
+            "run.toml:3:1: [sim] stepsize = 0.1: unknown key (known keys: angular_damping, cfm, crate, drop_euler_angles, "
+            "drop_height_m, drop_jitter_m, erp, explosion_speed_m_s, friction_max, friction_min, gamma, gone_z_max_m, gone_z_min_m, "
             "gravity_m_s2, items_per_episode, lift_height_m, lift_speed_m_s, linear_damping, max_actions_without_removal, "
             "max_consecutive_failures, max_contacts_per_pair, max_correcting_velocity_m_s, max_steps, push_speed_m_s, "
             "reward_fell_out, reward_removed, "
             "settle_angle_tolerance_rad, settle_cap_s, settle_interval_s, settle_min_s, settle_position_tolerance_m, "
+            "settle_quaternion_component_tolerance, "
             "solver_iterations, step_s, stuck_penetration_m, surface_layer_m)");
   const std::string nested = parseError("[sim.crate]\ninner_size_m = 0.2\n  depth_m = 1\n");
   EXPECT_CONTAINS(nested, "run.toml:3:3: [sim.crate] depth_m = 1: unknown key (known keys: inner_size_m, wall_m)");
@@ -296,6 +299,8 @@ TEST(RunConfigErrors, OutOfRangeValuesAreLocatedAtTheKeyTheStructNames) {
             "'seed_code' or 'sweep')");
   EXPECT_EQ(parseRunConfig("[planner.check]\nmode = \"seed_code\"\n", "run.toml").planner.check.mode,
             CheckMode::SeedCode);
+  EXPECT_CONTAINS(parseError("[sim]\nsettle_quaternion_component_tolerance = 3\n"),
+                  "run.toml:2:1: [sim] settle_quaternion_component_tolerance = 3.0: out of range");
   EXPECT_EQ(parseError("[catalog]\nmax_triangles = 3\n"),
             "run.toml:2:1: [catalog] max_triangles = 3: out of range: ImportOptions.max_triangles must be >= 4 (a "
             "tetrahedron), got 3");

@@ -251,6 +251,65 @@ TEST(PileSim, AnExplodingBodyEndsTheEpisodeCleanly) {
   EXPECT_THROW(sim.step(oracleRemove(0)), InvalidAction);
 }
 
+TEST(PileSim, EulerAnglesFollowPybulletsGetQuaternionFromEuler) {
+  // getQuaternionFromEuler([pi/2, 0, 0]) = (x, y, z, w) = (sqrt(1/2), 0, 0, sqrt(1/2)).
+  const Eigen::Quaterniond roll = eulerXyzQuaternion(M_PI / 2, 0, 0);
+  EXPECT_NEAR(roll.x(), std::sqrt(0.5), 1e-12);
+  EXPECT_NEAR(roll.w(), std::sqrt(0.5), 1e-12);
+  EXPECT_NEAR(roll.y(), 0.0, 1e-12);
+  EXPECT_NEAR(roll.z(), 0.0, 1e-12);
+  // Roll first, then yaw (Rz Ry Rx): z -> -y (roll) -> x (yaw); x -> x -> y.
+  const Eigen::Quaterniond both = eulerXyzQuaternion(M_PI / 2, 0, M_PI / 2);
+  EXPECT_LT((both * Eigen::Vector3d::UnitZ() - Eigen::Vector3d::UnitX()).norm(), 1e-12);
+  EXPECT_LT((both * Eigen::Vector3d::UnitX() - Eigen::Vector3d::UnitY()).norm(), 1e-12);
+  // Pitch alone: x -> -z.
+  EXPECT_LT((eulerXyzQuaternion(0, M_PI / 2, 0) * Eigen::Vector3d::UnitX() + Eigen::Vector3d::UnitZ()).norm(), 1e-12);
+}
+
+TEST(PileSim, EulerDropOrientationsGiveAnotherDeterministicPile) {
+  const Catalog catalog = boxCatalog();
+  SimConfig euler;
+  euler.drop_euler_angles = true;
+  PileSim a(catalog, euler), b(catalog, euler), uniform(catalog, SimConfig{});
+  const std::vector<double> first = flatten(a.reset(21, 4));
+  EXPECT_EQ(first, flatten(b.reset(21, 4)));
+  EXPECT_NE(first, flatten(uniform.reset(21, 4)));
+  const double half = euler.crate.inner_size_m / 2;
+  EXPECT_GE(static_cast<int>(a.state().items.size()), euler.items_per_episode - 2);
+  for (const ItemPose& item : a.state().items) {
+    EXPECT_LT(std::abs(item.position_m.x()), half);
+    EXPECT_LT(std::abs(item.position_m.y()), half);
+  }
+}
+
+TEST(PileSim, QuaternionComponentSettleTestReplacesTheAngleTest) {
+  const Catalog catalog = boxCatalog();
+  // A slab (12 x 4 x 2 cm) tilted 0.6 rad about x, standing on its lowest edge (centre
+  // 2.0 cm up, the edge 1.95 cm below it): it tips over at once. The position test is made
+  // to pass always, so only the rotation test can hold the settle beyond settle_min_s.
+  ItemPose tilted = pose(0, 0.0, 0.0, 0.0200);
+  tilted.orientation = Eigen::Quaterniond(Eigen::AngleAxisd(0.6, Eigen::Vector3d::UnitX()));
+  auto settle_s = [&](double angle_tolerance_rad, double component_tolerance) {
+    SimConfig config;
+    config.settle_position_tolerance_m = 1.0;
+    config.settle_angle_tolerance_rad = angle_tolerance_rad;
+    config.settle_quaternion_component_tolerance = component_tolerance;
+    PileSim sim(catalog, config);
+    sim.placeItems({tilted});
+    return sim.settle().sim_s;
+  };
+  const double position_only = settle_s(3.2, 0.0);  // the angle test passes whatever the rotation
+  // A near-zero angle tolerance waits for the rotation to stop (else the next line proves nothing) ...
+  EXPECT_GT(settle_s(1e-9, 0.0), position_only);
+  // ... and is not used once the component test is on: one that passes any rotation
+  // settles as fast as no rotation test at all, a near-zero one waits again.
+  EXPECT_EQ(settle_s(1e-9, 2.0), position_only);
+  EXPECT_GT(settle_s(3.2, 1e-9), position_only);
+  SimConfig bad;
+  bad.settle_quaternion_component_tolerance = -0.1;
+  EXPECT_THROW(bad.validate(), std::invalid_argument);
+}
+
 TEST(SimConfig, OutOfRangeValuesAreNamed) {
   SimConfig config;
   config.step_s = -1;
