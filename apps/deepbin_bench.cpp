@@ -67,8 +67,16 @@ nlohmann::json benchPhysics(const PhysicsOptions& opt) {
   const deepbin::SimConfig& config = opt.run.sim;
   deepbin::PileSim sim(catalog, config, opt.run.gripper);
   std::mt19937_64 choice_rng(opt.seed);
+  // Pushes as the planner proposes them (a database without grasps: pushes only, checked).
+  deepbin::GraspDatabase no_grasps;
+  no_grasps.items.resize(catalog.items.size());
+  deepbin::PlannerConfig push_config = opt.run.planner;
+  push_config.pushes = true;
+  push_config.push_items = config.items_per_episode;
+  deepbin::CandidatePlanner pusher(catalog, no_grasps, opt.run.gripper, config.crate, push_config);
 
-  std::vector<double> reset_s, removal_s, removal_sim_s;
+  std::vector<double> reset_s, removal_s, removal_sim_s, push_s;
+  int pushes = 0, push_fell_out = 0;
   int settles = 0, capped = 0, explosions = 0, items_lost = 0, drops = 0;
   double max_rest_penetration = 0.0, max_transient_penetration = 0.0;
   long steps = 0;
@@ -87,15 +95,26 @@ nlohmann::json benchPhysics(const PhysicsOptions& opt) {
     explosions += sim.lastResetStats().exploded ? 1 : 0;
     max_rest_penetration = std::max(max_rest_penetration, sim.currentMaxPenetration());
     while (!sim.done()) {
-      // Remove a random item unconditionally: every kind of removal gets timed.
+      // Every other step a push (a random one of the planner's, when there is one), else
+      // remove a random item unconditionally: every kind of removal and push gets timed.
       const auto& items = sim.state().items;
       deepbin::GraspAction action;
       action.kind = deepbin::GraspAction::Kind::OracleRemove;
       action.item_id = items[choice_rng() % items.size()].item_id;
+      if (steps % 2 == 0) {
+        const std::vector<deepbin::Candidate> candidates = pusher.plan(sim.state(), deepbin::SearchMode::Heuristic);
+        if (!candidates.empty()) action = candidates[choice_rng() % candidates.size()].action;
+      }
+      const bool is_push = action.kind == deepbin::GraspAction::Kind::Push;
       const auto t1 = Clock::now();
       const deepbin::StepResult r = sim.step(action);
-      removal_s.push_back(seconds(t1, Clock::now()));
-      removal_sim_s.push_back(r.settle.sim_s);
+      (is_push ? push_s : removal_s).push_back(seconds(t1, Clock::now()));
+      if (is_push) {
+        ++pushes;
+        push_fell_out += static_cast<int>(r.fell_out_ids.size());
+      } else {
+        removal_sim_s.push_back(r.settle.sim_s);
+      }
       ++steps;
       ++settles;
       capped += r.settle.hit_cap ? 1 : 0;
@@ -118,13 +137,17 @@ nlohmann::json benchPhysics(const PhysicsOptions& opt) {
       {"removal_s_median", percentile(removal_s, 0.5)},
       {"removal_s_p95", percentile(removal_s, 0.95)},
       {"removal_sim_s_median", percentile(removal_sim_s, 0.5)},
+      {"pushes", pushes},
+      {"push_s_median", push_s.empty() ? nlohmann::json(nullptr) : nlohmann::json(percentile(push_s, 0.5))},
+      {"push_s_p95", push_s.empty() ? nlohmann::json(nullptr) : nlohmann::json(percentile(push_s, 0.95))},
+      {"push_fell_out_per_push", pushes ? static_cast<double>(push_fell_out) / pushes : 0.0},
       {"settles", settles},
       {"settle_cap_fraction", settles ? static_cast<double>(capped) / settles : 0.0},
       {"max_penetration_m", max_rest_penetration},
       {"max_transient_penetration_m", max_transient_penetration},
       {"explosions", explosions},
       {"items_lost_at_reset_fraction", drops ? static_cast<double>(items_lost) / drops : 0.0},
-      {"removals", steps},
+      {"removals", removal_s.size()},
       {"wall_s", wall},
       {"step_s", config.step_s},
   };
@@ -534,10 +557,12 @@ nlohmann::json benchEpisodes(const EpisodesBenchOptions& opt) {
     const double wall = seconds(t0, Clock::now());
     std::vector<deepbin::EpisodeRecord> records;
     std::map<std::string, int> ends;
-    double candidates = 0, plans = 0;
+    double candidates = 0, plans = 0, items_left = 0, items_left_ungraspable = 0;
     std::vector<double> first_candidates;
     for (const auto& e : eps) {
       records.push_back(e.record);
+      items_left += e.items_left;
+      items_left_ungraspable += e.items_left_without_grasp_pose;
       returns[name].push_back(e.record.discounted_return);
       ends[deepbin::toString(e.record.termination)]++;
       for (int c : e.candidates_per_step) candidates += c, plans += 1;
@@ -566,6 +591,11 @@ nlohmann::json benchEpisodes(const EpisodesBenchOptions& opt) {
                              {"candidates_per_step", plans > 0 ? candidates / plans : 0.0},
                              {"candidates_first_step", first_mean},
                              {"terminations", ends},
+                             // What the episodes left in the crate, and of it what no gripper pose in
+                             // the approach cone can grasp at all (items lying on their graspable sides).
+                             {"items_left_per_episode", items_left / std::max<std::size_t>(1, eps.size())},
+                             {"items_left_without_grasp_pose_per_episode",
+                              items_left_ungraspable / std::max<std::size_t>(1, eps.size())},
                              {"attempts_per_s", s.grasp_attempts / std::max(wall, 1e-9)},
                              {"wall_s", wall}};
   }

@@ -61,6 +61,7 @@ void expectSame(const RunConfig& a, const RunConfig& b) {
   SAME(planner.check.approach_distance_m); SAME(planner.check.pregrasp_clearance_m);
   SAME(planner.check.retry_fully_open); SAME(planner.check.check_crate);
   SAME(catalog.scale); SAME(catalog.density_kg_m3); SAME(catalog.max_triangles); SAME(catalog.allow_non_manifold);
+  SAME(catalog.mass_from); SAME(catalog.min_plausible_density_kg_m3); SAME(catalog.max_plausible_density_kg_m3);
   SAME(learner.dqn.batch_size); SAME(learner.dqn.replay_capacity); SAME(learner.dqn.target_update_every);
   SAME(learner.dqn.learn_every); SAME(learner.dqn.learning_starts); SAME(learner.dqn.learning_rate_start);
   SAME(learner.dqn.learning_rate_end); SAME(learner.dqn.lr_decay_steps); SAME(learner.dqn.epsilon_start);
@@ -75,7 +76,7 @@ void expectSame(const RunConfig& a, const RunConfig& b) {
   SAME(metrics.place_s); SAME(metrics.return_s); SAME(metrics.push_s); SAME(metrics.retreat_s);
 #undef SAME
 }
-constexpr int kFieldCount = 2 + 34 + 9 + 3 + 7 + 15 + 7 + 4 + 27 + 8;
+constexpr int kFieldCount = 2 + 34 + 9 + 3 + 7 + 15 + 7 + 7 + 27 + 8;  // sim 34, planner 15, check 7, catalog 7
 
 /// Every field moved off its default to another valid value (awkward decimals on purpose).
 RunConfig everyFieldChanged() {
@@ -103,13 +104,14 @@ RunConfig everyFieldChanged() {
   PlannerConfig& q = c.planner;
   q.max_axis_tilt_rad = 0.2; q.min_candidates = 4; q.fully_searched_items = 3; q.sampled_ranks = {1, 5, 30, 2};
   q.unlikely_rounds = 6; q.seed_salt = 99; q.check.fingertip_below_center_m = 0.004;
+  q.max_approach_tilt_deg = 22.5; q.approach_tilt_levels = 3; q.pushes = !PlannerConfig{}.pushes; q.push_items = 4;
+  q.pushes_per_item = 3; q.push_compass_directions = 12; q.push_length_m = 0.045; q.push_gap_m = 0.0035;
+  q.push_height_fraction = 0.45;
   q.check.approach_clearance_m = 0.015; q.check.approach_distance_m = 0.1; q.check.pregrasp_clearance_m = 0.02;
   q.check.retry_fully_open = false; q.check.check_crate = false; q.check.mode = CheckMode::SeedCode;
-  q.max_approach_tilt_deg = 12.5; q.approach_tilt_levels = 3; q.pushes = true; q.push_items = 4;
-  q.pushes_per_item = 3; q.push_compass_directions = 12; q.push_length_m = 0.045; q.push_gap_m = 0.004;
-  q.push_height_fraction = 0.35;
   c.catalog.scale = 0.015; c.catalog.density_kg_m3 = 650.0; c.catalog.max_triangles = 12345;
-  c.catalog.allow_non_manifold = true;
+  c.catalog.allow_non_manifold = true; c.catalog.mass_from = MassFrom::Density;
+  c.catalog.min_plausible_density_kg_m3 = 1.5; c.catalog.max_plausible_density_kg_m3 = 30000.0;
   DqnConfig& d = c.learner.dqn;
   d.batch_size = 32; d.replay_capacity = 5000; d.target_update_every = 500; d.learn_every = 2; d.learning_starts = 300;
   d.learning_rate_start = 0.003; d.learning_rate_end = 0.0001; d.lr_decay_steps = 30000; d.epsilon_start = 0.9;
@@ -232,6 +234,19 @@ TEST(RunConfigFile, PartialFileChangesOnlyItsKeysAndAcceptsIntegersForFloats) {
   EXPECT_EQ(parseRunConfig("sim.crate.inner_size_m = 0.2\n", "dotted.toml").sim.crate.inner_size_m, 0.2);
 }
 
+TEST(RunConfigFile, OldKeyMaxConsecutiveFailuresIsAnAliasAndIsNotWrittenBack) {
+  const RunConfig c = parseRunConfig("[sim]\nmax_consecutive_failures = 7\n", "old.toml");
+  RunConfig expected;
+  expected.sim.max_actions_without_removal = 7;
+  expectSame(c, expected);
+  const std::string dumped = dumpRunConfig(c);
+  EXPECT_NE(dumped.find("max_actions_without_removal = 7"), std::string::npos) << dumped;
+  EXPECT_EQ(dumped.find("max_consecutive_failures"), std::string::npos) << dumped;
+  // Its value is checked like the new key's, at its own place.
+  EXPECT_CONTAINS(parseError("[sim]\nmax_consecutive_failures = \"ten\"\n"),
+                  "run.toml:2:1: [sim] max_consecutive_failures = 'ten': wrong type");
+}
+
 TEST(RunConfigErrors, UnknownKeysAndTablesAreNamedWithTheirPlace) {
   EXPECT_EQ(parseError("[sim]\nerp = 0.2\nstepsize = 0.1\n"),
             "run.toml:3:1: [sim] stepsize = 0.1: unknown key (known keys: angular_damping, cfm, crate, drop_euler_angles, "
@@ -304,6 +319,10 @@ TEST(RunConfigErrors, OutOfRangeValuesAreLocatedAtTheKeyTheStructNames) {
   EXPECT_EQ(parseError("[catalog]\nmax_triangles = 3\n"),
             "run.toml:2:1: [catalog] max_triangles = 3: out of range: ImportOptions.max_triangles must be >= 4 (a "
             "tetrahedron), got 3");
+  EXPECT_CONTAINS(parseError("[catalog]\nmass_from = \"guess\"\n"), "run.toml:2:1: [catalog] mass_from = 'guess'");
+  EXPECT_CONTAINS(parseError("[catalog]\nmass_from = \"guess\"\n"), "must be \"urdf\" or \"density\"");
+  EXPECT_CONTAINS(parseError("[catalog]\nmax_plausible_density_kg_m3 = 5.0\n"),
+                  "[catalog] max_plausible_density_kg_m3 = 5.0: out of range");
   EXPECT_EQ(parseError("[metrics]\nlift_s = 1.0\nplace_s = -2\n"),
             "run.toml:3:1: [metrics] place_s = -2.0: out of range: robot time model: place_s = -2 must be finite and "
             ">= 0");
