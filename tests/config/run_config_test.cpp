@@ -38,7 +38,7 @@ void expectSame(const RunConfig& a, const RunConfig& b) {
 #define SAME(field) EXPECT_EQ(a.field, b.field) << #field
   SAME(sim.crate.inner_size_m); SAME(sim.crate.wall_m);
   SAME(sim.items_per_episode); SAME(sim.drop_height_m); SAME(sim.drop_jitter_m); SAME(sim.friction_min);
-  SAME(sim.friction_max); SAME(sim.step_s); SAME(sim.solver_iterations); SAME(sim.erp); SAME(sim.cfm);
+  SAME(sim.friction_max); SAME(sim.drop_euler_angles); SAME(sim.settle_quaternion_component_tolerance); SAME(sim.step_s); SAME(sim.solver_iterations); SAME(sim.erp); SAME(sim.cfm);
   SAME(sim.max_correcting_velocity_m_s); SAME(sim.surface_layer_m); SAME(sim.max_contacts_per_pair);
   SAME(sim.gravity_m_s2); SAME(sim.linear_damping); SAME(sim.angular_damping); SAME(sim.settle_interval_s);
   SAME(sim.settle_position_tolerance_m); SAME(sim.settle_angle_tolerance_rad); SAME(sim.settle_min_s);
@@ -57,7 +57,7 @@ void expectSame(const RunConfig& a, const RunConfig& b) {
   SAME(planner.max_approach_tilt_deg); SAME(planner.approach_tilt_levels); SAME(planner.pushes);
   SAME(planner.push_items); SAME(planner.pushes_per_item); SAME(planner.push_compass_directions);
   SAME(planner.push_length_m); SAME(planner.push_gap_m); SAME(planner.push_height_fraction);
-  SAME(planner.check.fingertip_below_center_m); SAME(planner.check.approach_clearance_m);
+  SAME(planner.check.mode); SAME(planner.check.fingertip_below_center_m); SAME(planner.check.approach_clearance_m);
   SAME(planner.check.approach_distance_m); SAME(planner.check.pregrasp_clearance_m);
   SAME(planner.check.retry_fully_open); SAME(planner.check.check_crate);
   SAME(catalog.scale); SAME(catalog.density_kg_m3); SAME(catalog.max_triangles); SAME(catalog.allow_non_manifold);
@@ -76,7 +76,7 @@ void expectSame(const RunConfig& a, const RunConfig& b) {
   SAME(metrics.place_s); SAME(metrics.return_s); SAME(metrics.push_s); SAME(metrics.retreat_s);
 #undef SAME
 }
-constexpr int kFieldCount = 2 + 32 + 9 + 3 + 7 + 6 + 9 + 6 + 7 + 27 + 8;  // catalog: 7
+constexpr int kFieldCount = 2 + 34 + 9 + 3 + 7 + 15 + 7 + 7 + 27 + 8;  // sim 34, planner 15, check 7, catalog 7
 
 /// Every field moved off its default to another valid value (awkward decimals on purpose).
 RunConfig everyFieldChanged() {
@@ -89,7 +89,7 @@ RunConfig everyFieldChanged() {
   s.gravity_m_s2 = 9.80665; s.linear_damping = 0.0007; s.angular_damping = 0.0021; s.settle_interval_s = 0.03;
   s.settle_position_tolerance_m = 0.0033; s.settle_angle_tolerance_rad = 0.1 / 3.0; s.settle_min_s = 0.07;
   s.settle_cap_s = 2.5; s.lift_speed_m_s = 0.45; s.lift_height_m = 0.29; s.stuck_penetration_m = 0.0045;
-  s.push_speed_m_s = 0.07;
+  s.push_speed_m_s = 0.07; s.drop_euler_angles = true; s.settle_quaternion_component_tolerance = 0.09;
   s.gone_z_min_m = -0.12; s.gone_z_max_m = 0.27; s.reward_removed = 2.0; s.reward_fell_out = -7.5;
   s.max_actions_without_removal = 12; s.max_steps = 80; s.gamma = 0.95; s.explosion_speed_m_s = 25.0;
   ParallelJawGripper& g = c.gripper;
@@ -108,7 +108,7 @@ RunConfig everyFieldChanged() {
   q.pushes_per_item = 3; q.push_compass_directions = 12; q.push_length_m = 0.045; q.push_gap_m = 0.0035;
   q.push_height_fraction = 0.45;
   q.check.approach_clearance_m = 0.015; q.check.approach_distance_m = 0.1; q.check.pregrasp_clearance_m = 0.02;
-  q.check.retry_fully_open = false; q.check.check_crate = false;
+  q.check.retry_fully_open = false; q.check.check_crate = false; q.check.mode = CheckMode::SeedCode;
   c.catalog.scale = 0.015; c.catalog.density_kg_m3 = 650.0; c.catalog.max_triangles = 12345;
   c.catalog.allow_non_manifold = true; c.catalog.mass_from = MassFrom::Density;
   c.catalog.min_plausible_density_kg_m3 = 1.5; c.catalog.max_plausible_density_kg_m3 = 30000.0;
@@ -152,6 +152,47 @@ TEST(RunConfigFile, ExampleFileHasEveryKeyAndLoadsToTheDefaults) {
   const std::set<std::string> dumped_keys = keyPaths(toml::parse(dumpRunConfig(RunConfig{})));
   EXPECT_EQ(example_keys, dumped_keys);
   EXPECT_EQ(dumped_keys.size(), static_cast<std::size_t>(kFieldCount));
+}
+
+TEST(RunConfigFile, EveryShippedConfigLoads) {
+  std::set<std::string> names;
+  for (const fs::directory_entry& entry : fs::directory_iterator(fs::path(DEEPBIN_SOURCE_DIR) / "configs")) {
+    if (entry.path().extension() != ".toml") continue;
+    names.insert(entry.path().filename().string());
+    try {
+      loadRunConfig(entry.path());
+    } catch (const ConfigError& error) {
+      ADD_FAILURE() << error.what();
+    }
+  }
+  for (const char* name : {"default.toml", "seed_reference.toml", "seed_code.toml"}) EXPECT_TRUE(names.count(name)) << name;
+}
+
+TEST(RunConfigFile, SeedConfigsHoldTheSeedCodesValues) {
+  const fs::path configs = fs::path(DEEPBIN_SOURCE_DIR) / "configs";
+  const RunConfig code = loadRunConfig(configs / "seed_code.toml");
+  EXPECT_EQ(code.planner.check.mode, CheckMode::SeedCode);
+  EXPECT_EQ(code.planner.sampled_ranks, std::vector<int>({0, 11, 22}));
+  EXPECT_EQ(code.planner.fully_searched_items, 2);
+  EXPECT_EQ(code.planner.unlikely_rounds, 0);
+  EXPECT_EQ(code.planner.min_candidates, 3);
+  EXPECT_FALSE(code.planner.pushes);
+  EXPECT_EQ(code.planner.max_approach_tilt_deg, 0.0);
+  EXPECT_EQ(code.gripper.wrist_length_m, 0.0);
+  EXPECT_EQ(code.grasps.min_ferrari_canny, 0.001);
+  EXPECT_EQ(code.sim.gravity_m_s2, 40.0);
+  EXPECT_EQ(code.sim.lift_speed_m_s, 5.0);
+  EXPECT_EQ(code.sim.settle_cap_s, 0.42);
+  EXPECT_EQ(code.sim.max_actions_without_removal, 11);
+  EXPECT_EQ(code.sim.gone_z_max_m, 0.249);
+  EXPECT_TRUE(code.sim.drop_euler_angles);
+  EXPECT_NEAR(code.sim.settle_quaternion_component_tolerance, M_PI / 32, 1e-15);
+  // The rest of [planner.check] is the default (seed_code mode does not read it).
+  EXPECT_EQ(code.planner.check.check_crate, GripperCheckConfig{}.check_crate);
+  const RunConfig reference = loadRunConfig(configs / "seed_reference.toml");
+  EXPECT_EQ(reference.planner.check.mode, CheckMode::Sweep);
+  EXPECT_EQ(reference.planner.check.approach_distance_m, 1.0);  // Dex-Net's cc_approach_dist, not its 0.1 step
+  EXPECT_FALSE(reference.planner.check.check_crate);
 }
 
 TEST(RunConfigFile, EmptyFileAndEmptyTablesGiveTheDefaults) {
@@ -208,12 +249,13 @@ TEST(RunConfigFile, OldKeyMaxConsecutiveFailuresIsAnAliasAndIsNotWrittenBack) {
 
 TEST(RunConfigErrors, UnknownKeysAndTablesAreNamedWithTheirPlace) {
   EXPECT_EQ(parseError("[sim]\nerp = 0.2\nstepsize = 0.1\n"),
-            "run.toml:3:1: [sim] stepsize = 0.1: unknown key (known keys: angular_damping, cfm, crate, drop_height_m, "
-            "drop_jitter_m, erp, explosion_speed_m_s, friction_max, friction_min, gamma, gone_z_max_m, gone_z_min_m, "
+            "run.toml:3:1: [sim] stepsize = 0.1: unknown key (known keys: angular_damping, cfm, crate, drop_euler_angles, "
+            "drop_height_m, drop_jitter_m, erp, explosion_speed_m_s, friction_max, friction_min, gamma, gone_z_max_m, gone_z_min_m, "
             "gravity_m_s2, items_per_episode, lift_height_m, lift_speed_m_s, linear_damping, max_actions_without_removal, "
             "max_consecutive_failures, max_contacts_per_pair, max_correcting_velocity_m_s, max_steps, push_speed_m_s, "
             "reward_fell_out, reward_removed, "
             "settle_angle_tolerance_rad, settle_cap_s, settle_interval_s, settle_min_s, settle_position_tolerance_m, "
+            "settle_quaternion_component_tolerance, "
             "solver_iterations, step_s, stuck_penetration_m, surface_layer_m)");
   const std::string nested = parseError("[sim.crate]\ninner_size_m = 0.2\n  depth_m = 1\n");
   EXPECT_CONTAINS(nested, "run.toml:3:3: [sim.crate] depth_m = 1: unknown key (known keys: inner_size_m, wall_m)");
@@ -267,6 +309,13 @@ TEST(RunConfigErrors, OutOfRangeValuesAreLocatedAtTheKeyTheStructNames) {
             ">= 0, got -3");
   EXPECT_EQ(parseError("[planner.check]\napproach_clearance_m = -0.01\n").substr(0, 62),
             "run.toml:2:1: [planner.check] approach_clearance_m = -0.01: ou");
+  EXPECT_EQ(parseError("[planner]\nmin_candidates = 2\n[planner.check]\nmode = \"seed\"\n"),
+            "run.toml:4:1: [planner.check] mode = 'seed': out of range: mode: unknown check mode 'seed' (expected "
+            "'seed_code' or 'sweep')");
+  EXPECT_EQ(parseRunConfig("[planner.check]\nmode = \"seed_code\"\n", "run.toml").planner.check.mode,
+            CheckMode::SeedCode);
+  EXPECT_CONTAINS(parseError("[sim]\nsettle_quaternion_component_tolerance = 3\n"),
+                  "run.toml:2:1: [sim] settle_quaternion_component_tolerance = 3.0: out of range");
   EXPECT_EQ(parseError("[catalog]\nmax_triangles = 3\n"),
             "run.toml:2:1: [catalog] max_triangles = 3: out of range: ImportOptions.max_triangles must be >= 4 (a "
             "tetrahedron), got 3");
