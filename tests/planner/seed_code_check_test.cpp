@@ -52,6 +52,8 @@ GraspDatabase seedDatabase(const std::vector<Grasp>& cube_grasps) {
 PlannerConfig seedCodeConfig() {
   PlannerConfig config;
   config.check.mode = CheckMode::SeedCode;
+  config.max_approach_tilt_deg = 0.0;  // the seed's action space: grasps only, as seed_code.toml
+  config.pushes = false;
   config.sampled_ranks = {0, 11, 22};
   config.unlikely_rounds = 0;
   config.min_candidates = 3;
