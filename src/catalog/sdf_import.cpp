@@ -1,6 +1,7 @@
 // Reading a Gazebo SDF model (tinyxml2) into the robot model the URDF importer builds items
 // from: one <model>, its links (poses in the model frame), geometry, inertials, fixed joints.
 #include "catalog/urdf_import.hpp"
+#include "catalog/xml_fields.hpp"
 
 #include <tinyxml2.h>
 
@@ -15,31 +16,13 @@ namespace {
 
 using tinyxml2::XMLElement;
 
-[[noreturn]] void failIn(const fs::path& sdf, const std::string& where, const std::string& problem) {
-  throw CatalogError(sdf.string() + ": " + (where.empty() ? "" : where + ": ") + problem);
-}
+using xml::failIn;
 
 /// The numbers of an element's text (SDF keeps values in text, not attributes).
 std::vector<double> numbersOf(const fs::path& sdf, const std::string& where, const XMLElement* element,
                               std::size_t count, bool allow_non_finite = false) {
   const std::string field = "<" + std::string(element->Name()) + ">";
-  const char* text = element->GetText();
-  if (!text) failIn(sdf, where, "field " + field + " has no value");
-  std::istringstream in(text);
-  std::vector<double> values;
-  std::string token;
-  while (in >> token) {
-    char* end = nullptr;
-    const double value = std::strtod(token.c_str(), &end);
-    if (end == token.c_str() || *end != '\0' || (!allow_non_finite && !std::isfinite(value))) {
-      failIn(sdf, where, "field " + field + " has a value that is not a finite number: '" + token + "'");
-    }
-    values.push_back(value);
-  }
-  if (values.size() != count) {
-    failIn(sdf, where, "field " + field + " needs " + std::to_string(count) + " numbers, got '" + text + "'");
-  }
-  return values;
+  return xml::parseNumbers(sdf, where, field, element->GetText(), count, count, allow_non_finite);
 }
 
 double positiveChild(const fs::path& sdf, const std::string& where, const XMLElement* parent, const char* name) {

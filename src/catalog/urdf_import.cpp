@@ -5,6 +5,7 @@
 
 #include "catalog/mesh_loading.hpp"
 #include "catalog/primitive_parts.hpp"
+#include "catalog/xml_fields.hpp"
 
 #include <tinyxml2.h>
 
@@ -18,26 +19,17 @@
 namespace fs = std::filesystem;
 
 namespace deepbin {
-namespace {
+namespace xml {
 
-using tinyxml2::XMLElement;
-
-[[noreturn]] void failIn(const fs::path& urdf, const std::string& where, const std::string& problem) {
-  throw CatalogError(urdf.string() + ": " + (where.empty() ? "" : where + ": ") + problem);
-}
-
-std::string number(double value) {
-  std::ostringstream out;
-  out.precision(6);
-  out << value;
-  return out.str();
+void failIn(const fs::path& file, const std::string& where, const std::string& problem) {
+  throw CatalogError(file.string() + ": " + (where.empty() ? "" : where + ": ") + problem);
 }
 
 /// The numbers of an attribute's text; `allow_non_finite` lets "nan" and "inf" through
 /// (a mass that is not finite falls back to density instead of failing the item).
 std::vector<double> parseNumbers(const fs::path& urdf, const std::string& where, const std::string& field,
                                  const char* text, std::size_t min_count, std::size_t max_count,
-                                 bool allow_non_finite = false) {
+                                 bool allow_non_finite) {
   if (!text) failIn(urdf, where, "field " + field + " has no value");
   std::istringstream in(text);
   std::vector<double> values;
@@ -57,6 +49,23 @@ std::vector<double> parseNumbers(const fs::path& urdf, const std::string& where,
   }
   return values;
 }
+
+}  // namespace xml
+
+namespace {
+
+using tinyxml2::XMLElement;
+
+using xml::failIn;
+using xml::parseNumbers;
+
+std::string number(double value) {
+  std::ostringstream out;
+  out.precision(6);
+  out << value;
+  return out.str();
+}
+
 
 double parsePositive(const fs::path& urdf, const std::string& where, const XMLElement* element, const char* attribute) {
   const std::string field = "<" + std::string(element->Name()) + " " + attribute + ">";
