@@ -67,7 +67,8 @@ nlohmann::json benchPhysics(const PhysicsOptions& opt) {
   const deepbin::SimConfig& config = opt.run.sim;
   deepbin::PileSim sim(catalog, config, opt.run.gripper);
   std::mt19937_64 choice_rng(opt.seed);
-  // Pushes as the planner proposes them (a database without grasps: pushes only, checked).
+  // Pushes as the planner proposes them (a database without grasps: pushes only, checked),
+  // every other step, when the config has pushes.
   deepbin::GraspDatabase no_grasps;
   no_grasps.items.resize(catalog.items.size());
   deepbin::PlannerConfig push_config = opt.run.planner;
@@ -101,7 +102,7 @@ nlohmann::json benchPhysics(const PhysicsOptions& opt) {
       deepbin::GraspAction action;
       action.kind = deepbin::GraspAction::Kind::OracleRemove;
       action.item_id = items[choice_rng() % items.size()].item_id;
-      if (steps % 2 == 0) {
+      if (opt.run.planner.pushes && steps % 2 == 0) {
         const std::vector<deepbin::Candidate> candidates = pusher.plan(sim.state(), deepbin::SearchMode::Heuristic);
         if (!candidates.empty()) action = candidates[choice_rng() % candidates.size()].action;
       }

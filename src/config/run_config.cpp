@@ -57,6 +57,7 @@ void readSim(TableReader& t, SimConfig& s) {
   t.read("lift_height_m", s.lift_height_m);
   t.read("stuck_penetration_m", s.stuck_penetration_m);
   t.read("push_speed_m_s", s.push_speed_m_s);
+  t.read("push_stop_penetration_m", s.push_stop_penetration_m);
   t.read("gone_z_min_m", s.gone_z_min_m);
   t.read("gone_z_max_m", s.gone_z_max_m);
   t.read("reward_removed", s.reward_removed);
@@ -98,6 +99,7 @@ void writeSim(TableWriter& t, const SimConfig& s) {
   t.write("lift_height_m", s.lift_height_m);
   t.write("stuck_penetration_m", s.stuck_penetration_m);
   t.write("push_speed_m_s", s.push_speed_m_s);
+  t.write("push_stop_penetration_m", s.push_stop_penetration_m);
   t.write("gone_z_min_m", s.gone_z_min_m);
   t.write("gone_z_max_m", s.gone_z_max_m);
   t.write("reward_removed", s.reward_removed);

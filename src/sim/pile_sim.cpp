@@ -838,8 +838,12 @@ void PileSim::pushAlong(const GraspAction& action, SettleStats& stats) {
   for (int step = 0; step < push_steps && !stats.exploded; ++step) {
     dBodySetLinearVel(w.pusher, velocity.x(), velocity.y(), velocity.z());
     dBodySetAngularVel(w.pusher, 0, 0, 0);
-    stats.max_penetration_m = std::max(stats.max_penetration_m, w.physicsStep());
+    const double depth = w.physicsStep();
+    stats.max_penetration_m = std::max(stats.max_penetration_m, depth);
     stats.sim_s += config_.step_s;
+    // A jam: what the gripper drives is pressed into the crate or another item deeper than the
+    // solver resolves. A real push stops at its force limit; the kinematic gripper stops here.
+    if (depth > config_.push_stop_penetration_m) break;
     for (std::size_t i = w.pile.size(); i-- > 0;) {
       if (!w.bodyIsSane(i)) {
         stats.exploded = true;

@@ -46,6 +46,8 @@ void SimConfig::validate() const {
   require(lift_height_m > crate.inner_size_m && lift_height_m < 2.0, "lift_height_m", lift_height_m, "above the rim, < 2");
   require(stuck_penetration_m > 0.0, "stuck_penetration_m", stuck_penetration_m, "> 0");
   require(push_speed_m_s > 0.0 && push_speed_m_s <= 2.0, "push_speed_m_s", push_speed_m_s, "in (0, 2]");
+  require(push_stop_penetration_m > 0.0 && push_stop_penetration_m <= 0.05, "push_stop_penetration_m",
+          push_stop_penetration_m, "in (0, 0.05]");
   require(gone_z_min_m < 0.0 && gone_z_max_m > crate.inner_size_m, "gone_z_min_m", gone_z_min_m, "min < 0 and max above the rim");
   require(max_actions_without_removal >= 1, "max_actions_without_removal", max_actions_without_removal, ">= 1");
   require(max_steps >= 1, "max_steps", max_steps, ">= 1");

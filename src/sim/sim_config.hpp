@@ -55,6 +55,9 @@ struct SimConfig {
   double stuck_penetration_m = 0.004; // deeper than this in a wall or the floor => stuck
   // Push: the closed gripper, a kinematic body, moved at this constant speed along the push.
   double push_speed_m_s = 0.1;
+  /// The push stops (a force limit's stand-in) once a contact between items, or an item and
+  /// the crate, is deeper than this: the gripper is pressing something into a wall or a jam.
+  double push_stop_penetration_m = 0.003;
   // MDP.
   double gone_z_min_m = -0.10;      // items outside [gone_z_min, gone_z_max] are gone
   double gone_z_max_m = 0.25;

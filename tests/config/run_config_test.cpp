@@ -43,7 +43,7 @@ void expectSame(const RunConfig& a, const RunConfig& b) {
   SAME(sim.gravity_m_s2); SAME(sim.linear_damping); SAME(sim.angular_damping); SAME(sim.settle_interval_s);
   SAME(sim.settle_position_tolerance_m); SAME(sim.settle_angle_tolerance_rad); SAME(sim.settle_min_s);
   SAME(sim.settle_cap_s); SAME(sim.lift_speed_m_s); SAME(sim.lift_height_m); SAME(sim.stuck_penetration_m);
-  SAME(sim.push_speed_m_s); SAME(sim.gone_z_min_m); SAME(sim.gone_z_max_m); SAME(sim.reward_removed); SAME(sim.reward_fell_out);
+  SAME(sim.push_speed_m_s); SAME(sim.push_stop_penetration_m); SAME(sim.gone_z_min_m); SAME(sim.gone_z_max_m); SAME(sim.reward_removed); SAME(sim.reward_fell_out);
   SAME(sim.max_actions_without_removal); SAME(sim.max_steps); SAME(sim.gamma); SAME(sim.explosion_speed_m_s);
   SAME(gripper.max_opening_m); SAME(gripper.finger_width_m); SAME(gripper.finger_length_m);
   SAME(gripper.finger_thickness_m); SAME(gripper.palm_width_m); SAME(gripper.palm_depth_m);
@@ -76,7 +76,7 @@ void expectSame(const RunConfig& a, const RunConfig& b) {
   SAME(metrics.place_s); SAME(metrics.return_s); SAME(metrics.push_s); SAME(metrics.retreat_s);
 #undef SAME
 }
-constexpr int kFieldCount = 2 + 34 + 9 + 3 + 7 + 15 + 7 + 7 + 27 + 8;  // sim 34, planner 15, check 7, catalog 7
+constexpr int kFieldCount = 2 + 35 + 9 + 3 + 7 + 15 + 7 + 7 + 27 + 8;  // sim 35, planner 15, check 7, catalog 7
 
 /// Every field moved off its default to another valid value (awkward decimals on purpose).
 RunConfig everyFieldChanged() {
@@ -89,7 +89,7 @@ RunConfig everyFieldChanged() {
   s.gravity_m_s2 = 9.80665; s.linear_damping = 0.0007; s.angular_damping = 0.0021; s.settle_interval_s = 0.03;
   s.settle_position_tolerance_m = 0.0033; s.settle_angle_tolerance_rad = 0.1 / 3.0; s.settle_min_s = 0.07;
   s.settle_cap_s = 2.5; s.lift_speed_m_s = 0.45; s.lift_height_m = 0.29; s.stuck_penetration_m = 0.0045;
-  s.push_speed_m_s = 0.07; s.drop_euler_angles = true; s.settle_quaternion_component_tolerance = 0.09;
+  s.push_speed_m_s = 0.07; s.push_stop_penetration_m = 0.0041; s.drop_euler_angles = true; s.settle_quaternion_component_tolerance = 0.09;
   s.gone_z_min_m = -0.12; s.gone_z_max_m = 0.27; s.reward_removed = 2.0; s.reward_fell_out = -7.5;
   s.max_actions_without_removal = 12; s.max_steps = 80; s.gamma = 0.95; s.explosion_speed_m_s = 25.0;
   ParallelJawGripper& g = c.gripper;
@@ -252,7 +252,7 @@ TEST(RunConfigErrors, UnknownKeysAndTablesAreNamedWithTheirPlace) {
             "run.toml:3:1: [sim] stepsize = 0.1: unknown key (known keys: angular_damping, cfm, crate, drop_euler_angles, "
             "drop_height_m, drop_jitter_m, erp, explosion_speed_m_s, friction_max, friction_min, gamma, gone_z_max_m, gone_z_min_m, "
             "gravity_m_s2, items_per_episode, lift_height_m, lift_speed_m_s, linear_damping, max_actions_without_removal, "
-            "max_consecutive_failures, max_contacts_per_pair, max_correcting_velocity_m_s, max_steps, push_speed_m_s, "
+            "max_consecutive_failures, max_contacts_per_pair, max_correcting_velocity_m_s, max_steps, push_speed_m_s, push_stop_penetration_m, "
             "reward_fell_out, reward_removed, "
             "settle_angle_tolerance_rad, settle_cap_s, settle_interval_s, settle_min_s, settle_position_tolerance_m, "
             "settle_quaternion_component_tolerance, "
