@@ -281,11 +281,12 @@ std::vector<PushPose> CandidatePlanner::proposedPushes(const PileState& state, s
   const ItemPose& pose = state.items.at(slot);
   const std::vector<Eigen::Vector3d>& local_points = item_points_.at(static_cast<std::size_t>(pose.item_id));
   const Eigen::Quaterniond q = pose.orientation.normalized();
-  auto world_points = [&](const ItemPose& p) {
+  // A neighbour's bounds in the crate frame (no copy of its points).
+  auto world_bounds = [&](const ItemPose& p) {
     const Eigen::Quaterniond pq = p.orientation.normalized();
-    std::vector<Eigen::Vector3d> out;
-    for (const Eigen::Vector3d& v : item_points_.at(static_cast<std::size_t>(p.item_id))) out.push_back(p.position_m + pq * v);
-    return out;
+    Eigen::AlignedBox3d bounds;
+    for (const Eigen::Vector3d& v : item_points_.at(static_cast<std::size_t>(p.item_id))) bounds.extend(p.position_m + pq * v);
+    return bounds;
   };
   std::vector<Eigen::Vector3d> points;
   points.reserve(local_points.size());
@@ -304,8 +305,7 @@ std::vector<PushPose> CandidatePlanner::proposedPushes(const PileState& state, s
   const Eigen::AlignedBox3d reach(box.min() - Eigen::Vector3d::Constant(0.005), box.max() + Eigen::Vector3d::Constant(0.005));
   for (std::size_t other = 0; other < state.items.size(); ++other) {
     if (other == slot) continue;
-    Eigen::AlignedBox3d other_box;
-    for (const Eigen::Vector3d& p : world_points(state.items[other])) other_box.extend(p);
+    const Eigen::AlignedBox3d other_box = world_bounds(state.items[other]);
     if (!reach.intersects(other_box)) continue;
     const Eigen::Vector2d d = centre - state.items[other].position_m.head<2>();
     if (d.norm() > 1e-6 && d.norm() < nearest) {
