@@ -558,12 +558,13 @@ nlohmann::json benchEpisodes(const EpisodesBenchOptions& opt) {
     const double wall = seconds(t0, Clock::now());
     std::vector<deepbin::EpisodeRecord> records;
     std::map<std::string, int> ends;
-    double candidates = 0, plans = 0, items_left = 0, items_left_ungraspable = 0;
+    double candidates = 0, plans = 0, items_left = 0, items_left_ungraspable = 0, items_left_blocked = 0;
     std::vector<double> first_candidates;
     for (const auto& e : eps) {
       records.push_back(e.record);
       items_left += e.items_left;
       items_left_ungraspable += e.items_left_without_grasp_pose;
+      items_left_blocked += e.items_left_blocked_by_crate;
       returns[name].push_back(e.record.discounted_return);
       ends[deepbin::toString(e.record.termination)]++;
       for (int c : e.candidates_per_step) candidates += c, plans += 1;
@@ -597,6 +598,8 @@ nlohmann::json benchEpisodes(const EpisodesBenchOptions& opt) {
                              {"items_left_per_episode", items_left / std::max<std::size_t>(1, eps.size())},
                              {"items_left_without_grasp_pose_per_episode",
                               items_left_ungraspable / std::max<std::size_t>(1, eps.size())},
+                             {"items_left_blocked_by_crate_per_episode",
+                              items_left_blocked / std::max<std::size_t>(1, eps.size())},
                              {"attempts_per_s", s.grasp_attempts / std::max(wall, 1e-9)},
                              {"wall_s", wall}};
   }

@@ -211,6 +211,8 @@ void readPlanner(TableReader& t, PlannerConfig& p) {
   t.read("push_length_m", p.push_length_m);
   t.read("push_gap_m", p.push_gap_m);
   t.read("push_height_fraction", p.push_height_fraction);
+  t.read("push_max_height_fraction", p.push_max_height_fraction);
+  t.read("push_descent_clearance_m", p.push_descent_clearance_m);
   t.read("min_candidates", p.min_candidates);
   t.read("fully_searched_items", p.fully_searched_items);
   t.read("sampled_ranks", p.sampled_ranks);
@@ -232,6 +234,8 @@ void writePlanner(TableWriter& t, const PlannerConfig& p) {
   t.write("push_length_m", p.push_length_m);
   t.write("push_gap_m", p.push_gap_m);
   t.write("push_height_fraction", p.push_height_fraction);
+  t.write("push_max_height_fraction", p.push_max_height_fraction);
+  t.write("push_descent_clearance_m", p.push_descent_clearance_m);
   t.write("min_candidates", p.min_candidates);
   t.write("fully_searched_items", p.fully_searched_items);
   t.write("sampled_ranks", p.sampled_ranks);

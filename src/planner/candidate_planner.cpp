@@ -78,6 +78,12 @@ void PlannerConfig::validate() const {
   if (!(push_height_fraction >= 0.0) || !(push_height_fraction <= 1.0)) {
     fail("push_height_fraction", push_height_fraction, "must be in [0, 1]");
   }
+  if (!(push_max_height_fraction >= push_height_fraction) || !(push_max_height_fraction <= 1.0)) {
+    fail("push_max_height_fraction", push_max_height_fraction, "must be in [push_height_fraction, 1]");
+  }
+  if (!(push_descent_clearance_m > 0.0) || !(push_descent_clearance_m <= 0.02)) {
+    fail("push_descent_clearance_m", push_descent_clearance_m, "must be in (0, 0.02]");
+  }
   if (min_candidates < 0) fail("min_candidates", min_candidates, "must be >= 0");
   if (fully_searched_items < 0) fail("fully_searched_items", fully_searched_items, "must be >= 0");
   if (unlikely_rounds < 0) fail("unlikely_rounds", unlikely_rounds, "must be >= 0");
@@ -281,13 +287,6 @@ std::vector<PushPose> CandidatePlanner::proposedPushes(const PileState& state, s
   const ItemPose& pose = state.items.at(slot);
   const std::vector<Eigen::Vector3d>& local_points = item_points_.at(static_cast<std::size_t>(pose.item_id));
   const Eigen::Quaterniond q = pose.orientation.normalized();
-  // A neighbour's bounds in the crate frame (no copy of its points).
-  auto world_bounds = [&](const ItemPose& p) {
-    const Eigen::Quaterniond pq = p.orientation.normalized();
-    Eigen::AlignedBox3d bounds;
-    for (const Eigen::Vector3d& v : item_points_.at(static_cast<std::size_t>(p.item_id))) bounds.extend(p.position_m + pq * v);
-    return bounds;
-  };
   std::vector<Eigen::Vector3d> points;
   points.reserve(local_points.size());
   Eigen::AlignedBox3d box;
@@ -305,7 +304,7 @@ std::vector<PushPose> CandidatePlanner::proposedPushes(const PileState& state, s
   const Eigen::AlignedBox3d reach(box.min() - Eigen::Vector3d::Constant(0.005), box.max() + Eigen::Vector3d::Constant(0.005));
   for (std::size_t other = 0; other < state.items.size(); ++other) {
     if (other == slot) continue;
-    const Eigen::AlignedBox3d other_box = world_bounds(state.items[other]);
+    const Eigen::AlignedBox3d other_box = itemBounds(state.items[other]);
     if (!reach.intersects(other_box)) continue;
     const Eigen::Vector2d d = centre - state.items[other].position_m.head<2>();
     if (d.norm() > 1e-6 && d.norm() < nearest) {
@@ -364,6 +363,50 @@ std::vector<PushPose> CandidatePlanner::proposedPushes(const PileState& state, s
   return pushes;
 }
 
+bool CandidatePlanner::graspableAlone(const ItemPose& pose) {
+  PileState alone;
+  alone.items.push_back(pose);
+  for (const Candidate& c : plan(alone, SearchMode::Exhaustive)) {
+    if (c.action.kind == GraspAction::Kind::Grasp) return true;
+  }
+  return false;
+}
+
+Eigen::AlignedBox3d CandidatePlanner::itemBounds(const ItemPose& pose) const {
+  const Eigen::Quaterniond q = pose.orientation.normalized();
+  Eigen::AlignedBox3d bounds;
+  for (const Eigen::Vector3d& v : item_points_.at(static_cast<std::size_t>(pose.item_id))) bounds.extend(pose.position_m + q * v);
+  return bounds;
+}
+
+bool CandidatePlanner::checkPushWithDescent(PushPose& push, double highest_tip_z_m, PlanStats& stats) {
+  // The vertical sweep down to a higher stop is a part of the sweep down to a lower one (and
+  // the path meets fewer walls higher up), so freedom is monotone in the start height: the
+  // highest admissible start first, which refuses most proposals with one check.
+  PushPose probe = push;
+  const bool can_rise = highest_tip_z_m > push.tip_start_m.z();
+  if (can_rise) {
+    probe.tip_start_m.z() = highest_tip_z_m;
+    ++stats.pushes_checked;
+    if (checker_.checkPush(probe) != GraspBlock::Free) return false;
+  }
+  ++stats.pushes_checked;
+  const GraspBlock at_height = checker_.checkPush(push);
+  if (at_height == GraspBlock::Free) return true;
+  // Only a gripper stopped on its way down can start higher; a path into a wall stays one.
+  if (!can_rise || at_height == GraspBlock::PushPathHitsWall) return false;
+  // Bisect between the blocked and the free height.
+  double blocked = push.tip_start_m.z();
+  double free = highest_tip_z_m;
+  while (free - blocked > config_.push_descent_clearance_m) {
+    probe.tip_start_m.z() = 0.5 * (blocked + free);
+    ++stats.pushes_checked;
+    (checker_.checkPush(probe) == GraspBlock::Free ? free : blocked) = probe.tip_start_m.z();
+  }
+  push.tip_start_m.z() = free;
+  return true;
+}
+
 std::vector<Candidate> CandidatePlanner::planPushes(const PileState& state, PlanStats& stats) {
   std::vector<Candidate> out;
   const std::vector<std::size_t> order = slotsByHeight(state);
@@ -371,10 +414,11 @@ std::vector<Candidate> CandidatePlanner::planPushes(const PileState& state, Plan
   for (std::size_t r = 0; r < count; ++r) {
     const std::size_t slot = order[r];
     int found = 0;
-    for (const PushPose& push : proposedPushes(state, slot)) {
+    const Eigen::AlignedBox3d bounds = itemBounds(state.items[slot]);
+    const double highest_tip_z = bounds.min().z() + config_.push_max_height_fraction * (bounds.max().z() - bounds.min().z());
+    for (PushPose push : proposedPushes(state, slot)) {
       if (found >= config_.pushes_per_item) break;
-      ++stats.pushes_checked;
-      if (checker_.checkPush(push) != GraspBlock::Free) continue;
+      if (!checkPushWithDescent(push, highest_tip_z, stats)) continue;
       ++found;
       Candidate c;
       c.action.kind = GraspAction::Kind::Push;

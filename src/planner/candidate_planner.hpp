@@ -44,6 +44,17 @@ struct PlannerConfig {
   double push_length_m = 0.05;
   double push_gap_m = 0.005;             // start this far from the item's extent along the push
   double push_height_fraction = 0.3;     // fingertips at this fraction of the item's height
+  /// Guarded descent: when the closed gripper cannot come down to push_height_fraction (it
+  /// meets a neighbour or the crate on the way), it stops where it first meets something, as
+  /// a robot lowering onto a heightmap or until a force threshold does (Zeng et al.'s pushes
+  /// start at the surface height), and pushes from there, provided its fingertips are then
+  /// at most this fraction of the item's height above the item's bottom (else the push could
+  /// pass over the item). Equal to push_height_fraction: pushes only at that height.
+  /// 0.6: measured on seed 11 (300 episodes) greedy_highest clears 0.642 / 0.692 / 0.679 at
+  /// 0.3 (off) / 0.6 / 0.9, greedy 0.646 / 0.709 / 0.691; 0.9 ends more episodes by streak.
+  double push_max_height_fraction = 0.6;
+  /// The guarded descent stops this far above the first contact (its resolution) [m].
+  double push_descent_clearance_m = 0.002;
   /// Return after the first pass when at least this many candidates were found; else search
   /// the unlikely list. 5 = half of a 10-item pile: enough choice for the learner's max over
   /// candidates while keeping the random rounds short.
@@ -108,6 +119,10 @@ class CandidatePlanner {
   /// nearest neighbour (each when defined), then push_compass_directions more, the most
   /// inward first (none within 22.5 deg of one before).
   std::vector<PushPose> proposedPushes(const PileState& state, std::size_t slot) const;
+  /// True when some grasp of the item in `pose` is collision-free with every other item gone:
+  /// false means the crate alone blocks it there (e.g. flat against a wall, in a corner), which
+  /// no order of removals can change and only a push could. Replaces the checker's state.
+  bool graspableAlone(const ItemPose& pose);
 
   /// Slots of `state` ordered by decreasing centre-of-mass height (ties: lower slot first).
   static std::vector<std::size_t> slotsByHeight(const PileState& state);
@@ -123,6 +138,12 @@ class CandidatePlanner {
   const ItemGrasps& graspsOf(int item_id) const;
 
   std::vector<Candidate> planPushes(const PileState& state, PlanStats& stats);
+  /// Checks `push` at its start height and, when the gripper cannot get down there, by the
+  /// guarded descent down to it from `highest_tip_z_m`; on success returns true with the
+  /// push's tip at the height where it starts.
+  bool checkPushWithDescent(PushPose& push, double highest_tip_z_m, PlanStats& stats);
+  /// The item's world bounds from its hull vertices.
+  Eigen::AlignedBox3d itemBounds(const ItemPose& pose) const;
 
   GraspDatabase database_;
   std::vector<std::vector<Eigen::Vector3d>> item_points_;  // hull vertices per catalog item, item frame

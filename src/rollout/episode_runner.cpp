@@ -92,10 +92,16 @@ RolloutEpisode EpisodeRunner::run(const RolloutPolicy& policy, std::uint64_t see
     accumulator.addStep(sim_.step(action));
   }
   // Why the bin was not cleared: what is left, and how much of it no gripper pose in the
-  // approach cone can grasp at all, whatever is around it.
+  // approach cone can grasp at all, whatever is around it, and how much the crate alone
+  // blocks (no grasp free even with every other item gone).
   out.items_left = static_cast<int>(sim_.state().items.size());
   for (const ItemPose& pose : sim_.state().items) {
-    if (planner_.usableGrasps(pose).empty()) ++out.items_left_without_grasp_pose;
+    if (planner_.usableGrasps(pose).empty()) {
+      ++out.items_left_without_grasp_pose;
+      ++out.items_left_blocked_by_crate;
+    } else if (!planner_.graspableAlone(pose)) {
+      ++out.items_left_blocked_by_crate;
+    }
   }
   out.record = accumulator.record(std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count());
   return out;
@@ -107,7 +113,7 @@ namespace {
 // process, so the layout is the same on both ends).
 struct WireRecord {
   std::int64_t index;
-  int items_at_start, candidate_steps, items_left, items_left_without_grasp_pose;
+  int items_at_start, candidate_steps, items_left, items_left_without_grasp_pose, items_left_blocked_by_crate;
   EpisodeRecord record;
 };
 static_assert(std::is_trivially_copyable_v<WireRecord>, "WireRecord is sent as bytes");
@@ -143,7 +149,7 @@ bool readAll(int fd, void* data, std::size_t size) {
     for (int i = offset; i < count; i += stride) {
       const RolloutEpisode e = runner.run(policy, seed, first_episode + i);
       const WireRecord w{i, e.items_at_start, static_cast<int>(e.candidates_per_step.size()), e.items_left,
-                         e.items_left_without_grasp_pose, e.record};
+                         e.items_left_without_grasp_pose, e.items_left_blocked_by_crate, e.record};
       if (!writeAll(fd, &w, sizeof w) ||
           !writeAll(fd, e.candidates_per_step.data(), e.candidates_per_step.size() * sizeof(int)))
         ::_exit(3);
@@ -196,6 +202,7 @@ std::vector<RolloutEpisode> runEpisodes(const RolloutSetup& setup, const Rollout
       e.items_at_start = w.items_at_start;
       e.items_left = w.items_left;
       e.items_left_without_grasp_pose = w.items_left_without_grasp_pose;
+      e.items_left_blocked_by_crate = w.items_left_blocked_by_crate;
       e.candidates_per_step.resize(static_cast<std::size_t>(w.candidate_steps));
       if (!readAll(fd, e.candidates_per_step.data(), e.candidates_per_step.size() * sizeof(int))) break;
       ++received;

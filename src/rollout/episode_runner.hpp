@@ -41,6 +41,7 @@ struct RolloutEpisode {
   int items_at_start = 0;
   int items_left = 0;                     // in the crate at the end
   int items_left_without_grasp_pose = 0;  // of those: no gripper pose in the approach cone fits their grasps
+  int items_left_blocked_by_crate = 0;    // of those: no grasp free even alone in the crate (these included)
 };
 
 /// Everything a rollout worker needs; shared read-only between threads.

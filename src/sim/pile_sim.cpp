@@ -22,6 +22,13 @@ using ode_contact::GeomInfo;
 
 constexpr double kCrateFriction = 0.5;
 constexpr double kFloorCollisionThickness_m = 0.05;
+// Behind each 2 mm wall, a thick backing slab from the floor slab's bottom to this far below
+// the rim: what a push drives into a wall meets the backing instead of passing through the
+// thin plate (a plate's penetration depth is at most half its thickness, so the push's jam
+// stop never saw it: bench physics found a wrench 10 mm through a wall). Below the rim only,
+// so the rim stays the wall's own 2 mm and what goes over it falls out as before.
+constexpr double kWallBackingThickness_m = 0.03;
+constexpr double kWallBackingBelowRim_m = 0.02;
 constexpr int kContactBuffer = 32;
 constexpr double kDropStartGap_m = 0.01;  // a dropped item starts this far above what is under it
 constexpr double kLiftClearance_m = 0.01;       // the lift ends early once the item hangs this far above the rest
@@ -176,7 +183,7 @@ struct PileSim::World {
   dSpaceID crate_space = nullptr;
   dJointGroupID contact_group = nullptr;
   std::vector<CompiledItem> compiled;              // per catalog item
-  std::vector<ConvexContactShape> crate_shapes;     // floor, 4 walls
+  std::vector<ConvexContactShape> crate_shapes;     // floor, 4 walls, 4 backings
   std::vector<std::unique_ptr<GeomInfo>> crate_infos;
   std::vector<PileBody> pile;
   dBodyID lifted = nullptr;                         // kinematic body being removed
@@ -232,13 +239,30 @@ struct PileSim::World {
         {{s, w, s}, {0, s / 2 + w / 2, s / 2}},
         {{s, w, s}, {0, -s / 2 - w / 2, s / 2}},
     };
-    crate_shapes.reserve(5);
+    const double b = kWallBackingThickness_m, backing_top = s - kWallBackingBelowRim_m;
+    const double backing_h = backing_top + floor_m, backing_z = 0.5 * (backing_top - floor_m);
+    const Slab backings[4] = {
+        {{b, s + 2 * w + 2 * b, backing_h}, {s / 2 + w + b / 2, 0, backing_z}},
+        {{b, s + 2 * w + 2 * b, backing_h}, {-s / 2 - w - b / 2, 0, backing_z}},
+        {{s + 2 * w, b, backing_h}, {0, s / 2 + w + b / 2, backing_z}},
+        {{s + 2 * w, b, backing_h}, {0, -s / 2 - w - b / 2, backing_z}},
+    };
+    crate_shapes.reserve(9);  // GeomInfo points into it
     for (const Slab& slab : slabs) {
       dGeomID g = dCreateBox(crate_space, slab.size.x(), slab.size.y(), slab.size.z());
       dGeomSetPosition(g, slab.centre.x(), slab.centre.y(), slab.centre.z());
       crate_shapes.emplace_back(ode_contact::boxPolyhedron(slab.size), "crate wall");
       crate_infos.push_back(std::make_unique<GeomInfo>(GeomInfo{-1, &crate_shapes.back()}));
       dGeomSetData(g, crate_infos.back().get());
+    }
+    if (backing_top > 0.0) {
+      for (const Slab& slab : backings) {
+        dGeomID g = dCreateBox(crate_space, slab.size.x(), slab.size.y(), slab.size.z());
+        dGeomSetPosition(g, slab.centre.x(), slab.centre.y(), slab.centre.z());
+        crate_shapes.emplace_back(ode_contact::boxPolyhedron(slab.size), "crate wall backing");
+        crate_infos.push_back(std::make_unique<GeomInfo>(GeomInfo{-1, &crate_shapes.back()}));
+        dGeomSetData(g, crate_infos.back().get());
+      }
     }
   }
 

@@ -468,7 +468,7 @@ TEST(FaultProcess, ForcedExplosionInTrainingIsNotLearnedFromAndTrainingGoesOn) {
   run.startPlanner();
   // (A failed grasp simulates nothing: the explosion then happens at the next step that does.)
   run.startSim({"--inject-explosion", "2:0", "--inject-explosion", "4:1", "--inject-explosion", "6:0"});
-  run.startAgent(60, 30, false);
+  run.startAgent(100, 30, false);
   ASSERT_EQ(waitExitCodeFor(run.agent, 60), 0) << run.logs();
   run.agent = -1;
   const nlohmann::json summary = nlohmann::json::parse(readFile(run.out / "train_summary.json"));
@@ -483,7 +483,7 @@ TEST(FaultProcess, ForcedExplosionInTrainingIsNotLearnedFromAndTrainingGoesOn) {
   EXPECT_GT(std::stol(rows.back()), 6) << episodes;
   // The checkpoint is whole: a resume loads it and trains on.
   std::filesystem::rename(temp.path / "agent.log", temp.path / "agent_first.log");
-  run.startAgent(70, 30, true);
+  run.startAgent(110, 30, true);
   EXPECT_EQ(waitExitCodeFor(run.agent, 60), 0) << run.logs();
   run.agent = -1;
   EXPECT_EQ(loggedNumbers(temp.path / "agent.log", "resumed from .* at ([0-9]+) steps").size(), 1u) << run.logs();

@@ -57,6 +57,7 @@ void expectSame(const RunConfig& a, const RunConfig& b) {
   SAME(planner.max_approach_tilt_deg); SAME(planner.approach_tilt_levels); SAME(planner.pushes);
   SAME(planner.push_items); SAME(planner.pushes_per_item); SAME(planner.push_compass_directions);
   SAME(planner.push_length_m); SAME(planner.push_gap_m); SAME(planner.push_height_fraction);
+  SAME(planner.push_max_height_fraction); SAME(planner.push_descent_clearance_m);
   SAME(planner.check.mode); SAME(planner.check.fingertip_below_center_m); SAME(planner.check.approach_clearance_m);
   SAME(planner.check.approach_distance_m); SAME(planner.check.pregrasp_clearance_m);
   SAME(planner.check.retry_fully_open); SAME(planner.check.check_crate);
@@ -76,7 +77,7 @@ void expectSame(const RunConfig& a, const RunConfig& b) {
   SAME(metrics.place_s); SAME(metrics.return_s); SAME(metrics.push_s); SAME(metrics.retreat_s);
 #undef SAME
 }
-constexpr int kFieldCount = 2 + 35 + 9 + 3 + 7 + 15 + 7 + 7 + 27 + 8;  // sim 35, planner 15, check 7, catalog 7
+constexpr int kFieldCount = 2 + 35 + 9 + 3 + 7 + 17 + 7 + 7 + 27 + 8;  // sim 35, planner 17, check 7, catalog 7
 
 /// Every field moved off its default to another valid value (awkward decimals on purpose).
 RunConfig everyFieldChanged() {
@@ -106,7 +107,7 @@ RunConfig everyFieldChanged() {
   q.unlikely_rounds = 6; q.seed_salt = 99; q.check.fingertip_below_center_m = 0.004;
   q.max_approach_tilt_deg = 22.5; q.approach_tilt_levels = 3; q.pushes = !PlannerConfig{}.pushes; q.push_items = 4;
   q.pushes_per_item = 3; q.push_compass_directions = 12; q.push_length_m = 0.045; q.push_gap_m = 0.0035;
-  q.push_height_fraction = 0.45;
+  q.push_height_fraction = 0.45; q.push_max_height_fraction = 0.8; q.push_descent_clearance_m = 0.003;
   q.check.approach_clearance_m = 0.015; q.check.approach_distance_m = 0.1; q.check.pregrasp_clearance_m = 0.02;
   q.check.retry_fully_open = false; q.check.check_crate = false; q.check.mode = CheckMode::SeedCode;
   c.catalog.scale = 0.015; c.catalog.density_kg_m3 = 650.0; c.catalog.max_triangles = 12345;

@@ -1,7 +1,8 @@
 // Tests of tilted approaches, the wrist stub and push candidates on constructed scenes: the
 // tilted poses' geometry, a cube against a wall that only a tilted approach can grasp, a
 // tilted approach whose wrist (not its fingers) hits the crate, tilt 0 giving the top-down
-// candidates, and pushes proposed, checked and refused.
+// candidates, pushes proposed, checked and refused, the guarded descent of a push onto a
+// lower neighbour, and which items the crate alone blocks.
 #include "planner/candidate_planner.hpp"
 #include "planner/gripper_collision.hpp"
 
@@ -241,6 +242,78 @@ TEST(PushCandidates, ProposedFromTheWallSideAndAwayFromTheNeighbourAndChecked) {
   without_pushes.pushes = false;
   CandidatePlanner no_push(sceneCatalog(), sceneDatabase(), ParallelJawGripper{}, CrateConfig{}, without_pushes);
   for (const Candidate& c : no_push.plan(s, SearchMode::Heuristic)) EXPECT_NE(c.action.kind, GraspAction::Kind::Push);
+}
+
+TEST(PushCandidates, GuardedDescentStopsOnALowerNeighbourButNotOnAsHighAOne) {
+  // The tall item (60 mm) with a 30 mm cube against its -y side: pushing it away from the cube
+  // (+y) starts above the cube, where the gripper cannot come down to 0.3 of the tall item's
+  // height (18 mm). The guarded descent stops on the cube's top (30 mm), below 0.6 of 60 mm.
+  const ItemPose tall = poseAt(kTall, {0.0, 0.0, 0.03});
+  const ItemPose cube = poseAt(kCube2, {0.0, -0.031, 0.015});
+  const PileState s = pileOf({tall, cube});
+  PlannerConfig config;
+  config.push_items = 1;
+  config.pushes_per_item = 1;
+  ASSERT_DOUBLE_EQ(config.push_max_height_fraction, 0.6);
+  CandidatePlanner planner(sceneCatalog(), sceneDatabase(), ParallelJawGripper{}, CrateConfig{}, config);
+  const std::vector<PushPose> proposed = planner.proposedPushes(s, 0);
+  ASSERT_FALSE(proposed.empty());
+  ASSERT_TRUE(proposed[0].direction.isApprox(Eigen::Vector3d::UnitY()));  // the crate centre gives none
+  planner.checker().setState(s);
+  EXPECT_EQ(planner.checker().checkPush(proposed[0]), GraspBlock::ApproachHitsOther);
+  auto only_push = [&](CandidatePlanner& p) {
+    std::vector<Candidate> pushes;
+    for (const Candidate& c : p.plan(s, SearchMode::Heuristic)) {
+      if (c.action.kind == GraspAction::Kind::Push) pushes.push_back(c);
+    }
+    return pushes;
+  };
+  const std::vector<Candidate> guarded = only_push(planner);
+  ASSERT_EQ(guarded.size(), 1u);
+  EXPECT_EQ(guarded[0].action.item_id, kTall);
+  EXPECT_TRUE(guarded[0].action.push_direction.isApprox(Eigen::Vector3d::UnitY()));
+  EXPECT_NEAR(guarded[0].action.y_m, proposed[0].tip_start_m.y(), 1e-12);
+  EXPECT_GT(guarded[0].action.depth_m, 0.030);                                  // above the cube
+  EXPECT_LE(guarded[0].action.depth_m, 0.030 + config.push_descent_clearance_m);  // within the resolution
+  // Pushing from there is free; a millimetre lower the fingertips would be in the cube.
+  PushPose lower = proposed[0];
+  lower.tip_start_m.z() = 0.029;
+  EXPECT_EQ(planner.checker().checkPush(lower), GraspBlock::ApproachHitsOther);
+  // Without the guarded descent (max fraction = fixed fraction) the first push is another direction.
+  PlannerConfig fixed = config;
+  fixed.push_max_height_fraction = fixed.push_height_fraction;
+  CandidatePlanner fixed_planner(sceneCatalog(), sceneDatabase(), ParallelJawGripper{}, CrateConfig{}, fixed);
+  const std::vector<Candidate> fixed_pushes = only_push(fixed_planner);
+  ASSERT_EQ(fixed_pushes.size(), 1u);
+  EXPECT_FALSE(fixed_pushes[0].action.push_direction.isApprox(Eigen::Vector3d::UnitY()));
+  EXPECT_NEAR(fixed_pushes[0].action.depth_m, 0.3 * 0.06, 1e-9);
+  // A neighbour as high as the item: the descent would stop above 0.6 of it; no push from there.
+  const PileState cubes = pileOf({poseAt(kCube, {0.0, 0.0, 0.015}), cube});
+  for (const Candidate& c : planner.plan(cubes, SearchMode::Heuristic)) {
+    if (c.action.kind != GraspAction::Kind::Push || c.action.item_id != kCube) continue;
+    EXPECT_FALSE(c.action.push_direction.isApprox(Eigen::Vector3d::UnitY()));
+    EXPECT_NEAR(c.action.depth_m, 0.3 * 0.03, 1e-9);
+  }
+  PlannerConfig bad;
+  bad.push_max_height_fraction = 0.2;  // below push_height_fraction
+  EXPECT_THROW(bad.validate(), std::invalid_argument);
+}
+
+TEST(GraspableAlone, TheCrateAloneBlocksACubeInItsCornerButNotOneHemmedInByItems) {
+  PlannerConfig config;
+  config.pushes = false;
+  CandidatePlanner planner(sceneCatalog(), sceneDatabase(), ParallelJawGripper{}, CrateConfig{}, config);
+  // A cube hemmed in on both jaw sides (its grasp is along y) by two cubes: no grasp in the
+  // pile, but alone in the crate it is graspable.
+  const ItemPose middle = poseAt(kCube, {0.0, 0.0, 0.015});
+  const PileState hemmed = pileOf({middle, poseAt(kCube2, {0.0, 0.031, 0.015}), poseAt(kCube2, {0.0, -0.031, 0.015})});
+  for (const Candidate& c : planner.plan(hemmed, SearchMode::Exhaustive)) EXPECT_NE(c.action.item_id, kCube);
+  EXPECT_TRUE(planner.graspableAlone(middle));
+  // In the corner, flat against the +x and +y walls: no finger fits between it and the wall.
+  const ItemPose cornered = poseAt(kCube, {inner_half() - 0.0151, inner_half() - 0.0151, 0.015});
+  EXPECT_FALSE(planner.graspableAlone(cornered));
+  // 30 mm from each wall it is graspable again.
+  EXPECT_TRUE(planner.graspableAlone(poseAt(kCube, {inner_half() - 0.045, inner_half() - 0.045, 0.015})));
 }
 
 TEST(PushCandidates, BadPushesAndConfigsAreRefused) {

@@ -1,6 +1,7 @@
 // Tests of push actions in the ODE pile: the closed gripper, a kinematic body, moves a cube
 // about the commanded distance, knocks the top of a stack off, counts towards
-// max_actions_without_removal, is deterministic, and malformed pushes are refused.
+// max_actions_without_removal, is deterministic, malformed pushes are refused; and a plate
+// driven out through the seam of a wall and the floor comes back in (the walls' backing).
 #include "catalog/primitive_parts.hpp"
 #include "sim/pile_sim.hpp"
 
@@ -85,6 +86,28 @@ TEST(Push, MovesACubeAboutTheCommandedDistance) {
   const double back_x = after.position_m.x() + 0.02 + 0.005 + 0.006;
   sim.step(pushOf(kCube, {back_x, 0.0, 0.008}, -Eigen::Vector3d::UnitX(), 0.03));
   EXPECT_NEAR(sim.state().items[0].position_m.x() - after.position_m.x(), -0.025, 0.008);
+}
+
+TEST(CrateWalls, APlateThroughTheSeamOfWallAndFloorComesBackIn) {
+  // What bench physics found after pushes: a plate's end driven out through the seam of a 2 mm
+  // wall and the floor, 6 mm beyond the wall's inner face and below the floor top. A wall's
+  // own slab pushes back at most half its thickness; with nothing outside the seam the end
+  // stayed out (4.4 mm deep at rest). The backing behind the wall brings it back inside.
+  Catalog catalog;
+  catalog.items.push_back(boxItem("plate", {0.10, 0.02, 0.006}));
+  SimConfig config;
+  config.items_per_episode = 1;
+  PileSim sim(catalog, config);
+  const double wall_x = config.crate.inner_size_m / 2;
+  const Eigen::Quaterniond down(Eigen::AngleAxisd(0.9, Eigen::Vector3d::UnitY()));  // the +x end lower
+  const Eigen::Vector3d end(wall_x + 0.006, 0.0, -0.006);
+  sim.placeItems({ItemPose{0, end - down * Eigen::Vector3d(0.05, 0.0, 0.0), down}});
+  sim.settle();
+  ASSERT_EQ(sim.state().items.size(), 1u);
+  const ItemPose& after = sim.state().items[0];
+  const Eigen::Vector3d end_after = after.position_m + after.orientation * Eigen::Vector3d(0.05, 0.0, 0.0);
+  EXPECT_LT(end_after.x(), wall_x);
+  EXPECT_LE(sim.currentMaxPenetration(), 0.002);
 }
 
 TEST(Push, KnocksTheTopCubeOffAStack) {
