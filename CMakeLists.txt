@@ -26,6 +26,7 @@ find_package(GTest REQUIRED)
 find_package(Java COMPONENTS Development REQUIRED)
 include(UseJava)
 find_package(fcl REQUIRED)
+find_package(Boost 1.74 REQUIRED)  # header-only: Boost.Math's Student-t
 pkg_check_modules(ODE REQUIRED IMPORTED_TARGET ode)
 pkg_check_modules(CCD REQUIRED IMPORTED_TARGET ccd)
 pkg_check_modules(LCM REQUIRED IMPORTED_TARGET lcm)

@@ -12,71 +12,18 @@
 #include <stdexcept>
 #include <system_error>
 
+#include <boost/math/distributions/students_t.hpp>
 #include <fmt/format.h>
 #include <nlohmann/json.hpp>
 #include <unistd.h>
 
 namespace deepbin {
-namespace {
-
-// Continued fraction of the regularized incomplete beta function (modified Lentz), valid
-// and fast for x < (a + 1) / (a + b + 2).
-double incompleteBetaFraction(double a, double b, double x) {
-  constexpr double kTiny = 1e-300;
-  constexpr double kEps = 1e-16;
-  constexpr int kMaxTerms = 1000;
-  double c = 1.0;
-  double d = 1.0 - (a + b) * x / (a + 1.0);
-  if (std::abs(d) < kTiny) d = kTiny;
-  d = 1.0 / d;
-  double h = d;
-  for (int m = 1; m <= kMaxTerms; ++m) {
-    const double m2 = 2.0 * m;
-    // Even step.
-    double coeff = m * (b - m) * x / ((a + m2 - 1.0) * (a + m2));
-    d = 1.0 + coeff * d;
-    if (std::abs(d) < kTiny) d = kTiny;
-    c = 1.0 + coeff / c;
-    if (std::abs(c) < kTiny) c = kTiny;
-    d = 1.0 / d;
-    h *= d * c;
-    // Odd step.
-    coeff = -(a + m) * (a + b + m) * x / ((a + m2) * (a + m2 + 1.0));
-    d = 1.0 + coeff * d;
-    if (std::abs(d) < kTiny) d = kTiny;
-    c = 1.0 + coeff / c;
-    if (std::abs(c) < kTiny) c = kTiny;
-    d = 1.0 / d;
-    const double delta = d * c;
-    h *= delta;
-    if (std::abs(delta - 1.0) < kEps) return h;
-  }
-  throw std::runtime_error(fmt::format("incomplete beta: continued fraction did not converge (a={}, b={}, x={})", a, b, x));
-}
-
-// I_x(a, b), the regularized incomplete beta function.
-double regularizedIncompleteBeta(double a, double b, double x) {
-  if (x <= 0.0) return 0.0;
-  if (x >= 1.0) return 1.0;
-  const double log_front = std::lgamma(a + b) - std::lgamma(a) - std::lgamma(b) + a * std::log(x) + b * std::log1p(-x);
-  const double front = std::exp(log_front);
-  if (x < (a + 1.0) / (a + b + 2.0)) return front * incompleteBetaFraction(a, b, x) / a;
-  return 1.0 - front * incompleteBetaFraction(b, a, 1.0 - x) / b;
-}
-
-// P(T > t) for t >= 0.
-double studentTUpperTail(double t, double dof) {
-  const double x = dof / (dof + t * t);
-  return 0.5 * regularizedIncompleteBeta(0.5 * dof, 0.5, x);
-}
-
-}  // namespace
 
 double studentTCdf(double t, double dof) {
   if (!(dof > 0.0) || !std::isfinite(dof)) throw std::invalid_argument(fmt::format("studentTCdf: dof = {} must be > 0", dof));
   if (std::isnan(t)) throw std::invalid_argument("studentTCdf: t is NaN");
-  const double tail = studentTUpperTail(std::abs(t), dof);
-  return t >= 0.0 ? 1.0 - tail : tail;
+  if (std::isinf(t)) return t > 0.0 ? 1.0 : 0.0;
+  return boost::math::cdf(boost::math::students_t(dof), t);
 }
 
 double studentTQuantile(double p, double dof) {
@@ -84,22 +31,7 @@ double studentTQuantile(double p, double dof) {
   if (!(dof > 0.0) || !std::isfinite(dof)) {
     throw std::invalid_argument(fmt::format("studentTQuantile: dof = {} must be > 0", dof));
   }
-  if (p == 0.5) return 0.0;
-  const double tail = p > 0.5 ? 1.0 - p : p;  // find t >= 0 with P(T > t) = tail
-  double lo = 0.0;
-  double hi = 1.0;
-  while (studentTUpperTail(hi, dof) > tail) {
-    lo = hi;
-    hi *= 2.0;
-    if (hi > 1e300) throw std::runtime_error(fmt::format("studentTQuantile: no bracket for p = {}, dof = {}", p, dof));
-  }
-  // The tail is strictly decreasing in t: bisect to machine precision.
-  for (int i = 0; i < 2000 && hi - lo > 4 * std::numeric_limits<double>::epsilon() * hi; ++i) {
-    const double mid = 0.5 * (lo + hi);
-    if (studentTUpperTail(mid, dof) > tail) lo = mid; else hi = mid;
-  }
-  const double t = 0.5 * (lo + hi);
-  return p > 0.5 ? t : -t;
+  return boost::math::quantile(boost::math::students_t(dof), p);
 }
 
 double discountedReturn(const std::vector<double>& rewards, double gamma) {
