@@ -23,7 +23,7 @@ double discountedReturn(const std::vector<double>& rewards, double gamma = kDefa
 /// Quantile of Student's t distribution with `dof` > 0 degrees of freedom, p in (0, 1).
 /// Throws std::invalid_argument for arguments out of range.
 double studentTQuantile(double p, double dof);
-/// CDF of Student's t distribution (via the regularized incomplete beta function).
+/// CDF of Student's t distribution (Boost.Math).
 double studentTCdf(double t, double dof);
 
 /// Welch's unequal-variance t-test of H0: mean_a = mean_b. t = (mean_a - mean_b) /
