@@ -14,8 +14,14 @@ enum class OraclePolicy { Lowest, Highest };
 OraclePolicy parseOraclePolicy(const std::string& name);
 const char* toString(OraclePolicy policy);
 
-/// OracleRemove of the item with the smallest (Lowest) or largest (Highest) centre-of-mass
-/// z; ties broken by the smaller item id. An empty pile gives a NoCandidate action.
+/// The slot (index into state.items) of the item with the smallest (Lowest) or largest
+/// (Highest) centre-of-mass z; ties broken by the smaller item id. -1 for an empty pile.
+int chooseOracleSlot(OraclePolicy policy, const PileState& state);
+
+/// The OracleRemove action of `item`: removed unconditionally (p_grasp 1), at its centre.
+GraspAction oracleRemoveAction(const ItemPose& item);
+
+/// oracleRemoveAction of chooseOracleSlot's item; an empty pile gives a NoCandidate action.
 GraspAction chooseOracleAction(OraclePolicy policy, const PileState& state);
 
 }  // namespace deepbin

@@ -1,4 +1,5 @@
-// In-process episode loop (sim + planner + baseline/oracle policy) and its thread pool.
+// In-process episode loop (a BinPickingSession driven by a baseline/oracle/dqn policy) and its
+// pool of forked workers.
 #include "rollout/episode_runner.hpp"
 
 #include "common/hashing.hpp"
@@ -40,25 +41,12 @@ RolloutPolicy parseRolloutPolicy(const std::string& name, const std::string& che
                               "' (in-process rollouts take random, greedy, greedy_highest, lowest, highest, dqn)");
 }
 
-namespace {
-const RolloutSetup& checked(const RolloutSetup& setup) {
-  if (setup.catalog == nullptr) throw std::invalid_argument("rollout setup: no catalog");
-  if (setup.database == nullptr) throw std::invalid_argument("rollout setup: no grasp database");
-  return setup;
-}
-}  // namespace
-
-EpisodeRunner::EpisodeRunner(const RolloutSetup& setup)
-    : sim_(*checked(setup).catalog, setup.sim, setup.gripper),
-      planner_(*setup.catalog, *setup.database, setup.gripper, setup.sim.crate, setup.planner),
-      time_model_(setup.time_model) {
-  time_model_.validate();
-}
+EpisodeRunner::EpisodeRunner(const RolloutSetup& setup) : session_(setup) {}
 
 DqnAgent& EpisodeRunner::agentFor(const std::string& checkpoint) {
   if (!agent_ || agent_checkpoint_ != checkpoint) {
     agent_ = std::make_unique<DqnAgent>(
-        DqnAgent::loadCheckpoint(checkpoint, static_cast<int>(sim_.catalog().items.size())));
+        DqnAgent::loadCheckpoint(checkpoint, static_cast<int>(session_.sim().catalog().items.size())));
     agent_checkpoint_ = checkpoint;
   }
   return *agent_;
@@ -68,42 +56,39 @@ RolloutEpisode EpisodeRunner::run(const RolloutPolicy& policy, std::uint64_t see
   const auto start = std::chrono::steady_clock::now();
   RolloutEpisode out;
   std::mt19937_64 policy_rng(splitmix64(splitmix64(seed ^ 0x706f6c696379ULL) + static_cast<std::uint64_t>(episode_id)));
-  sim_.reset(seed, episode_id);
-  out.items_at_start = static_cast<int>(sim_.state().items.size());
-  EpisodeAccumulator accumulator(episode_id, sim_.config().gamma, out.items_at_start, time_model_);
+  session_.reset(seed, episode_id, policy.is_oracle ? CandidateSource::Oracle : CandidateSource::Planner);
+  out.items_at_start = session_.itemsAtStart();
   std::vector<GraspAction> actions;
-  while (!sim_.done()) {
-    const PileState& state = sim_.state();
-    GraspAction action;
+  while (!session_.done()) {
+    const PileState& state = session_.state();
+    int index = -1;  // -1: no candidate, the step that ends the episode
     if (policy.is_oracle) {
-      action = chooseOracleAction(policy.oracle, state);
+      index = chooseOracleSlot(policy.oracle, state);  // the session's oracle candidates are in slot order
     } else {
-      const std::vector<Candidate> candidates = planner_.plan(state, SearchMode::Heuristic);
-      out.candidates_per_step.push_back(static_cast<int>(candidates.size()));
       actions.clear();
-      for (const Candidate& c : candidates) actions.push_back(c.action);
+      for (const Candidate& c : session_.candidates()) actions.push_back(c.action);
       if (policy.isDqn() && !actions.empty()) {
-        action = actions[static_cast<std::size_t>(
-            agentFor(policy.checkpoint).selectAction(state, toActionFeatures(actions), /*explore=*/false))];
+        index = agentFor(policy.checkpoint).selectAction(state, toActionFeatures(actions), /*explore=*/false);
       } else {
-        action = chooseBaselineAction(policy.baseline, state, actions, policy_rng);  // none: NoCandidate
+        index = chooseBaselineCandidate(policy.baseline, state, actions, policy_rng);
       }
     }
-    accumulator.addStep(sim_.step(action));
+    session_.step(index);
   }
+  out.candidates_per_step = session_.candidatesPerStep();
   // Why the bin was not cleared: what is left, and how much of it no gripper pose in the
   // approach cone can grasp at all, whatever is around it, and how much the crate alone
   // blocks (no grasp free even with every other item gone).
-  out.items_left = static_cast<int>(sim_.state().items.size());
-  for (const ItemPose& pose : sim_.state().items) {
-    if (planner_.usableGrasps(pose).empty()) {
+  out.items_left = static_cast<int>(session_.state().items.size());
+  for (const ItemPose& pose : session_.state().items) {
+    if (session_.planner().usableGrasps(pose).empty()) {
       ++out.items_left_without_grasp_pose;
       ++out.items_left_blocked_by_crate;
-    } else if (!planner_.graspableAlone(pose)) {
+    } else if (!session_.planner().graspableAlone(pose)) {
       ++out.items_left_blocked_by_crate;
     }
   }
-  out.record = accumulator.record(std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count());
+  out.record = session_.record(std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count());
   return out;
 }
 

@@ -9,6 +9,8 @@
 #include "learner/episode_stats.hpp"
 #include "learner/oracle_policies.hpp"
 #include "planner/candidate_planner.hpp"
+#include "rollout/bin_picking_session.hpp"
+#include "rollout/rollout_setup.hpp"
 #include "sim/pile_sim.hpp"
 
 #include <cstdint>
@@ -44,35 +46,24 @@ struct RolloutEpisode {
   int items_left_blocked_by_crate = 0;    // of those: no grasp free even alone in the crate (these included)
 };
 
-/// Everything a rollout worker needs; shared read-only between threads.
-struct RolloutSetup {
-  const Catalog* catalog = nullptr;
-  const GraspDatabase* database = nullptr;
-  SimConfig sim;
-  ParallelJawGripper gripper;
-  PlannerConfig planner;
-  SearchMode search = SearchMode::Heuristic;
-  RobotTimeModel time_model;  // [metrics]: the records' robot_time_s
-};
-
 class EpisodeRunner {
  public:
   /// Throws std::invalid_argument for a missing catalog/database or a bad config.
   explicit EpisodeRunner(const RolloutSetup& setup);
-  /// Runs episode `episode_id` of `seed` to its end. The random policy draws from a
-  /// generator seeded from (seed, episode_id) only. A dqn policy's checkpoint is loaded on
-  /// first use (and again when the path changes); throws CheckpointError for a bad file or
-  /// one trained on a catalog of another size.
+  /// Runs episode `episode_id` of `seed` to its end on a BinPickingSession: the policy
+  /// chooses a candidate index at each state (the oracles among the session's oracle
+  /// removals). The random policy draws from a generator seeded from (seed, episode_id) only.
+  /// A dqn policy's checkpoint is loaded on first use (and again when the path changes);
+  /// throws CheckpointError for a bad file or one trained on a catalog of another size.
   RolloutEpisode run(const RolloutPolicy& policy, std::uint64_t seed, std::int64_t episode_id);
-  PileSim& sim() { return sim_; }
-  CandidatePlanner& planner() { return planner_; }
+  PileSim& sim() { return session_.sim(); }
+  CandidatePlanner& planner() { return session_.planner(); }
+  BinPickingSession& session() { return session_; }
 
  private:
   DqnAgent& agentFor(const std::string& checkpoint);
 
-  PileSim sim_;
-  CandidatePlanner planner_;
-  RobotTimeModel time_model_;
+  BinPickingSession session_;
   std::unique_ptr<DqnAgent> agent_;
   std::string agent_checkpoint_;
 };
