@@ -1,5 +1,6 @@
 // OSMesa context + legacy GL drawing. Shading is computed here per face (flat), so the
-// colour of a face is exactly litColor(); GL only rasterises and depth-tests.
+// colour of a face is exactly litColor(); GL only rasterises and depth-tests. The depth image
+// reads the z-buffer back (glReadPixels, float) and undoes the perspective mapping.
 #include "render/offscreen_renderer.hpp"
 
 #include <GL/osmesa.h>
@@ -98,7 +99,7 @@ Eigen::Vector2d projectToPixel(const Camera& camera, int width_px, int height_px
   return {(ndc.x() + 1.0) * 0.5 * width_px, (1.0 - ndc.y()) * 0.5 * height_px};
 }
 
-Image OffscreenRenderer::render(const Scene& scene) {
+void OffscreenRenderer::draw(const Scene& scene, bool depth_only) {
   validateCamera(scene.camera);
   makeCurrent();
   glViewport(0, 0, width_, height_);
@@ -123,9 +124,12 @@ Image OffscreenRenderer::render(const Scene& scene) {
   for (const DrawItem& item : scene.items) {
     if (!item.always_on_top) order.push_back(&item);
   }
-  for (const DrawItem& item : scene.items) {
-    if (item.always_on_top) order.push_back(&item);
+  if (!depth_only) {
+    for (const DrawItem& item : scene.items) {
+      if (item.always_on_top) order.push_back(&item);
+    }
   }
+  glColorMask(!depth_only, !depth_only, !depth_only, !depth_only);
   for (const DrawItem* item_ptr : order) {
     const DrawItem& item = *item_ptr;
     if (!item.mesh) throw RenderError("Scene: a DrawItem has no mesh");
@@ -148,15 +152,17 @@ Image OffscreenRenderer::render(const Scene& scene) {
       const double length = normal.norm();
       if (!(length > 0.0)) continue;  // degenerate
       normal /= length;
-      if (normal.dot(scene.camera.eye_m - a) < 0.0) normal = -normal;  // two-sided
-      const Eigen::Vector3f lit = litColor(scene.lighting, item.color_rgb, normal);
-      glColor3f(lit.x(), lit.y(), lit.z());
+      if (!depth_only) {
+        if (normal.dot(scene.camera.eye_m - a) < 0.0) normal = -normal;  // two-sided
+        const Eigen::Vector3f lit = litColor(scene.lighting, item.color_rgb, normal);
+        glColor3f(lit.x(), lit.y(), lit.z());
+      }
       glVertex3d(a.x(), a.y(), a.z());
       glVertex3d(b.x(), b.y(), b.z());
       glVertex3d(c.x(), c.y(), c.z());
     }
     glEnd();
-    if (item.wireframe_overlay) {
+    if (item.wireframe_overlay && !depth_only) {
       glEnable(GL_POLYGON_OFFSET_LINE);
       glPolygonOffset(-1.0f, -1.0f);
       glPolygonMode(GL_FRONT_AND_BACK, GL_LINE);
@@ -172,10 +178,14 @@ Image OffscreenRenderer::render(const Scene& scene) {
     }
     glEnable(GL_DEPTH_TEST);
   }
+  glColorMask(GL_TRUE, GL_TRUE, GL_TRUE, GL_TRUE);
   glFinish();
   const GLenum error = glGetError();
   if (error != GL_NO_ERROR) throw RenderError(fmt::format("OffscreenRenderer: GL error 0x{:x}", error));
+}
 
+Image OffscreenRenderer::render(const Scene& scene) {
+  draw(scene, /*depth_only=*/false);
   Image image(width_, height_);
   for (int y = 0; y < height_; ++y) {
     const std::uint8_t* src = context_->rgba.data() + static_cast<std::size_t>(height_ - 1 - y) * width_ * 4;  // flip
@@ -187,6 +197,35 @@ Image OffscreenRenderer::render(const Scene& scene) {
     }
   }
   return image;
+}
+
+DepthImage OffscreenRenderer::renderDepth(const Scene& scene) {
+  draw(scene, /*depth_only=*/true);
+  std::vector<float> window(static_cast<std::size_t>(width_) * height_);  // [0, 1], row 0 at the bottom
+  glPixelStorei(GL_PACK_ALIGNMENT, 1);
+  glReadPixels(0, 0, width_, height_, GL_DEPTH_COMPONENT, GL_FLOAT, window.data());
+  const GLenum error = glGetError();
+  if (error != GL_NO_ERROR) throw RenderError(fmt::format("OffscreenRenderer: GL error 0x{:x} reading depth", error));
+  // Window depth d (glDepthRange 0..1) -> NDC z = 2d - 1 -> eye-space distance along the axis.
+  const double n = scene.camera.near_m, f = scene.camera.far_m;
+  DepthImage out;
+  out.width = width_;
+  out.height = height_;
+  out.depth_m.resize(window.size());
+  for (int y = 0; y < height_; ++y) {
+    const float* src = window.data() + static_cast<std::size_t>(height_ - 1 - y) * width_;  // flip
+    float* dst = out.depth_m.data() + static_cast<std::size_t>(y) * width_;
+    for (int x = 0; x < width_; ++x) {
+      const double d = src[x];
+      if (!(d < 1.0)) {
+        dst[x] = 0.0f;  // the cleared value: nothing drawn here
+        continue;
+      }
+      const double ndc = 2.0 * d - 1.0;
+      dst[x] = static_cast<float>(2.0 * f * n / (f + n - ndc * (f - n)));
+    }
+  }
+  return out;
 }
 
 }  // namespace deepbin::render

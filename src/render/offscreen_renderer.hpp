@@ -1,6 +1,7 @@
 // Offscreen rasterisation of a list of coloured triangle meshes with OSMesa (Mesa's
 // software GL, no display, no GPU): perspective camera, one directional light + ambient,
-// flat (per-face) shading. Legacy fixed-function GL; one context per renderer object.
+// flat (per-face) shading; or the depth of the same scene in metres. Legacy fixed-function
+// GL; one context per renderer object.
 #pragma once
 
 #include "geometry/mesh.hpp"
@@ -51,6 +52,14 @@ struct Scene {
   std::vector<std::shared_ptr<const TriangleMesh>> owned_meshes;
 };
 
+/// Depth along the camera's optical axis [m] per pixel, row-major, row 0 at the top; 0 where
+/// nothing was drawn (no surface between near_m and far_m).
+struct DepthImage {
+  int width = 0;
+  int height = 0;
+  std::vector<float> depth_m;  // (height x width)
+};
+
 class RenderError : public std::runtime_error {
  public:
   using std::runtime_error::runtime_error;
@@ -69,6 +78,10 @@ class OffscreenRenderer {
   /// calling thread first, so a renderer may be created on one thread and used on another
   /// (never by two at once).
   Image render(const Scene& scene);
+  /// Draws the scene's depth-tested items (not the always-on-top marks, not wireframes) and
+  /// returns their depth: the z-buffer turned back into metres along the optical axis. For a
+  /// camera looking straight down from eye height h, a surface at height z reads h - z.
+  DepthImage renderDepth(const Scene& scene);
 
   int width() const { return width_; }
   int height() const { return height_; }
@@ -78,6 +91,8 @@ class OffscreenRenderer {
  private:
   struct Context;
   void makeCurrent();
+  /// Clears and rasterises `scene` (depth only: no colours, no marks, no wireframes).
+  void draw(const Scene& scene, bool depth_only);
   int width_, height_;
   std::unique_ptr<Context> context_;
 };

@@ -34,6 +34,22 @@ Camera cameraFor(CameraView view, const CrateConfig& crate) {
   return camera;
 }
 
+Camera overheadDepthCamera(const CrateConfig& crate, double height_m) {
+  const double half_outer = crate.inner_size_m / 2.0 + crate.wall_m;
+  if (!(height_m > crate.inner_size_m + 0.05) || !(height_m < 1.9)) {
+    throw std::invalid_argument(fmt::format("overheadDepthCamera: height {} m must be above the crate rim + 5 cm "
+                                            "({} m) and below 1.9 m", height_m, crate.inner_size_m + 0.05));
+  }
+  Camera camera;
+  camera.eye_m = {0.0, 0.0, height_m};
+  camera.target_m = {0.0, 0.0, 0.0};
+  camera.up = {0.0, 1.0, 0.0};
+  camera.vertical_fov_rad = 2.0 * std::atan(1.05 * half_outer / (height_m - crate.inner_size_m));  // the rim
+  camera.near_m = 0.05;
+  camera.far_m = 2.0;
+  return camera;
+}
+
 TriangleMesh boxMesh(const Eigen::Vector3d& size_m, const Eigen::Vector3d& center_m) {
   TriangleMesh mesh;
   const Eigen::Vector3d h = size_m / 2.0;
@@ -242,6 +258,12 @@ Image PileRenderer::render(const PileState& pile, const SnapshotMarks& marks, Ca
   Image image = renderer_.render(buildScene(pile, marks, view));
   if (marks.grasp_failed) drawBorder(image, colors::kFailedBorder, std::max(3, image.width / 80));
   return image;
+}
+
+DepthImage PileRenderer::renderDepth(const PileState& pile, const Camera& camera) {
+  Scene scene = buildScene(pile, SnapshotMarks{}, CameraView::Top);
+  scene.camera = camera;
+  return renderer_.renderDepth(scene);
 }
 
 PileState pileWithout(const PileState& before, const StepResult& result) {

@@ -23,6 +23,11 @@ CameraView cameraViewFromString(const std::string& name);
 /// image right = crate +x, image up = crate +y.
 Camera cameraFor(CameraView view, const CrateConfig& crate);
 
+/// The fixed depth camera of the Python environment's depth observation: straight down from
+/// `height_m` above the crate floor's centre, image right = crate +x, image up = crate +y, the
+/// field of view just covering the crate's rim (5% margin); near 0.05 m, far 2 m.
+Camera overheadDepthCamera(const CrateConfig& crate, double height_m = 0.5);
+
 /// An axis-aligned box mesh with full edge lengths `size_m`, centred at `center_m`.
 TriangleMesh boxMesh(const Eigen::Vector3d& size_m, const Eigen::Vector3d& center_m = Eigen::Vector3d::Zero());
 /// A closed cylinder along z (radius, full length), centred at `center_m`, `segments` sides.
@@ -75,6 +80,8 @@ class PileRenderer {
   /// The scene of `pile` (throws std::out_of_range naming an item id not in the catalog).
   Scene buildScene(const PileState& pile, const SnapshotMarks& marks, CameraView view) const;
   Image render(const PileState& pile, const SnapshotMarks& marks, CameraView view);
+  /// The depth of the crate and the items of `pile` seen by `camera` (no marks).
+  DepthImage renderDepth(const PileState& pile, const Camera& camera);
   OffscreenRenderer& renderer() { return renderer_; }
 
  private:
