@@ -1,6 +1,7 @@
 # deepbin: learning to clear a deep bin of piled items (ODE physics, FCL planning,
 # Eigen Q-learning, LCM between processes). One library per src/ folder, dependencies
-# one way: geometry <- catalog <- gripper, sim <- graspdb <- planner; learner; transport (LCM edge).
+# one way: geometry <- catalog <- gripper, sim <- graspdb <- planner; learner; transport (LCM edge);
+# rollout (in-process episodes) <- python (the Gymnasium environment).
 cmake_minimum_required(VERSION 3.22)
 project(deepbin LANGUAGES C CXX)
 
@@ -8,6 +9,8 @@ set(CMAKE_CXX_STANDARD 17)
 set(CMAKE_CXX_STANDARD_REQUIRED ON)
 set(CMAKE_CXX_EXTENSIONS OFF)
 set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+# The libraries are linked into the Python module (a shared object) as well.
+set(CMAKE_POSITION_INDEPENDENT_CODE ON)
 if(NOT CMAKE_BUILD_TYPE)
   set(CMAKE_BUILD_TYPE Release)
 endif()
@@ -55,3 +58,8 @@ endif()
 
 enable_testing()
 add_subdirectory(tests)
+# The Python package (python/): pybind11 module, lcm-gen Python types, its tests.
+option(DEEPBIN_PYTHON "Build the Python package in python/ (needs pybind11-dev and Python headers)" ON)
+if(DEEPBIN_PYTHON)
+  add_subdirectory(python)
+endif()

@@ -513,6 +513,7 @@ struct EpisodesBenchOptions {
   std::string graspdb_cache;   // empty: build the database in memory
   std::string config_path;
   std::string checkpoint;      // the dqn policy's
+  std::string episodes_out;    // non-empty: write each policy's episodes as <dir>/<policy>.csv
   deepbin::RunConfig run;
 };
 
@@ -571,6 +572,10 @@ nlohmann::json benchEpisodes(const EpisodesBenchOptions& opt) {
       if (!e.candidates_per_step.empty()) first_candidates.push_back(e.candidates_per_step.front());
     }
     const deepbin::EvaluationSummary s = deepbin::summarize(records, wall);
+    if (!opt.episodes_out.empty()) {
+      std::filesystem::create_directories(opt.episodes_out);
+      deepbin::writeEpisodesCsv(std::filesystem::path(opt.episodes_out) / (name + ".csv"), records);
+    }
     double first_mean = 0;
     for (double c : first_candidates) first_mean += c / std::max<std::size_t>(1, first_candidates.size());
     out["policies"][name] = {{"mean_return", s.mean_return},
@@ -692,6 +697,8 @@ int main(int argc, char** argv) {
   episodes_cmd->add_option("--config", episodes.config_path, "run config file (TOML; default: every default)");
   episodes_cmd->add_option("--checkpoint", episodes.checkpoint,
                            "DQN checkpoint: adds the dqn policy (greedy over its q, as eval --policy dqn)");
+  episodes_cmd->add_option("--episodes-out", episodes.episodes_out,
+                           "folder for each policy's episodes as <policy>.csv (episodes.csv's columns)");
   CLI11_PARSE(app, argc, argv);
   spdlog::set_level(verbose ? spdlog::level::debug : spdlog::level::warn);
   // Config file, then the options given on the command line; a bad file: its error and exit code 2.
