@@ -1,0 +1,157 @@
+#!/usr/bin/env python3
+"""``./deepbin bench python``: the Python environment's speed, printed as one JSON object.
+
+- ``python_vs_cpp``: env steps per second driving BinPickingEnv from Python against the C++
+  rollouts (EpisodeRunner, as ``bench episodes``) of the same episodes in the same process,
+  for greedy_highest (planner candidates) and highest (oracle removals, the cheapest steps);
+  the ratio's target is >= 0.8. The returns are compared too (they must be equal).
+- ``vector``: sub-env steps per second of gymnasium.vector.AsyncVectorEnv with 2 envs
+  (one process each) against one env in this process; the speed-up's target is >= 1.6 on two
+  free cores.
+- ``depth``: milliseconds per depth image (OSMesa) by size, and steps per second with
+  obs_mode "state+depth" against "state" on the same episodes.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import time
+
+import gymnasium
+import numpy as np
+
+import deepbin
+from deepbin import policies
+from deepbin.envs import BinPickingEnv
+
+
+def python_episodes(env, policy: str, seed: int, episode_ids) -> tuple[int, list[float], float]:
+    """Steps (counted as the C++ records count them), discounted returns and wall time."""
+    choose = policies.DETERMINISTIC[policy]
+    steps, returns = 0, []
+    start = time.perf_counter()
+    for episode_id in episode_ids:
+        obs, _ = env.reset(seed=seed, options={"episode_id": episode_id})
+        total, weight = 0.0, 1.0
+        while True:
+            obs, reward, terminated, truncated, info = env.step(choose(obs))
+            total += weight * reward
+            weight *= env.gamma
+            steps += 2 if info["no_candidate_step"] else 1
+            if terminated or truncated:
+                break
+        returns.append(total)
+    return steps, returns, time.perf_counter() - start
+
+
+def cpp_episodes(env, policy: str, seed: int, episode_ids) -> tuple[int, list[float], float]:
+    start = time.perf_counter()
+    records = env.simulator.run_episodes(policy, seed, episode_ids[0], len(episode_ids), 1)
+    wall = time.perf_counter() - start
+    return sum(r["steps"] for r in records), [r["discounted_return"] for r in records], wall
+
+
+def bench_python_vs_cpp(policy: str, episodes: int, seed: int) -> dict:
+    env = BinPickingEnv(action_set=policies.ACTION_SET[policy])
+    ids = list(range(1, episodes + 1))
+    # Alternate the two, twice, and keep each one's faster round (the machine is shared).
+    best = {"python": None, "cpp": None}
+    returns = {}
+    for _ in range(2):
+        for kind, run in (("cpp", cpp_episodes), ("python", python_episodes)):
+            steps, rets, wall = run(env, policy, seed, ids)
+            returns[kind] = rets
+            if best[kind] is None or wall < best[kind][1]:
+                best[kind] = (steps, wall)
+    env.close()
+    py_rate = best["python"][0] / best["python"][1]
+    cpp_rate = best["cpp"][0] / best["cpp"][1]
+    return {"policy": policy, "episodes": episodes, "steps": best["cpp"][0],
+            "python_steps_per_s": py_rate, "cpp_steps_per_s": cpp_rate, "ratio": py_rate / cpp_rate,
+            "same_steps": best["python"][0] == best["cpp"][0], "same_returns": returns["python"] == returns["cpp"]}
+
+
+def make_env():
+    return BinPickingEnv()
+
+
+def vector_rate(num_envs: int, steps: int, seed: int) -> float:
+    """Sub-env steps (not counting autoreset steps) per second."""
+    if num_envs == 1:
+        env = make_env()
+        obs, _ = env.reset(seed=seed)
+        start, done_steps = time.perf_counter(), 0
+        while done_steps < steps:
+            obs, _, terminated, truncated, _ = env.step(policies.greedy_highest(obs))
+            done_steps += 1
+            if terminated or truncated:
+                obs, _ = env.reset()
+        wall = time.perf_counter() - start
+        env.close()
+        return done_steps / wall
+    vector = gymnasium.vector.AsyncVectorEnv([make_env] * num_envs)
+    obs, _ = vector.reset(seed=[seed + i for i in range(num_envs)])
+    resetting = np.zeros(num_envs, dtype=bool)
+    start, done_steps = time.perf_counter(), 0
+    while done_steps < steps * num_envs:
+        actions = np.array([policies.greedy_highest({k: v[i] for k, v in obs.items()}) for i in range(num_envs)])
+        obs, _, terminated, truncated, _ = vector.step(actions)
+        done_steps += int((~resetting).sum())  # next-step autoreset: a resetting sub-env took no action
+        resetting = terminated | truncated
+    wall = time.perf_counter() - start
+    vector.close()
+    return done_steps / wall
+
+
+def bench_vector(steps: int, seed: int) -> dict:
+    one = vector_rate(1, steps, seed)
+    two = vector_rate(2, steps, seed)
+    return {"steps_per_env": steps, "one_env_steps_per_s": one, "async_2_envs_steps_per_s": two,
+            "speedup": two / one, "cores": os.cpu_count(), "load_average_1min": os.getloadavg()[0]}
+
+
+def bench_depth(depth_steps: int, episodes: int, seed: int) -> dict:
+    env = BinPickingEnv()
+    env.reset(seed=seed, options={"episode_id": 1})
+    sizes = {}
+    for height, width in [(64, 64), (128, 128), (224, 224), (480, 640)]:
+        env.simulator.render_depth(width, height, 0.5)  # the context for this size
+        start = time.perf_counter()
+        for _ in range(depth_steps):
+            env.simulator.render_depth(width, height, 0.5)
+        sizes[f"{height}x{width}"] = 1000.0 * (time.perf_counter() - start) / depth_steps
+    env.close()
+    ids = list(range(1, episodes + 1))
+    rates = {}
+    for mode in ("state", "state+depth"):
+        env = BinPickingEnv(obs_mode=mode, depth_shape=(128, 128))
+        steps, _, wall = python_episodes(env, "greedy_highest", seed, ids)
+        rates[mode] = steps / wall
+        env.close()
+    return {"ms_per_depth_image": sizes, "state_steps_per_s": rates["state"],
+            "state_depth_128_steps_per_s": rates["state+depth"],
+            "depth_slowdown": rates["state"] / rates["state+depth"]}
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description="deepbin's Python environment benchmarks (one JSON object)")
+    parser.add_argument("--episodes", type=int, default=20, help="episodes per measurement (default 20)")
+    parser.add_argument("--seed", type=int, default=1, help="seed of the piles (default 1)")
+    parser.add_argument("--vector-steps", type=int, default=150, help="steps per sub-env in the vector bench (150)")
+    parser.add_argument("--depth-steps", type=int, default=200, help="timed depth images per size (200)")
+    args = parser.parse_args()
+    for name in ("episodes", "vector_steps", "depth_steps"):
+        if getattr(args, name) < 1:
+            parser.error(f"--{name.replace('_', '-')} must be >= 1, got {getattr(args, name)}")
+    out = {"benchmark": "python", "seed": args.seed, "deepbin_version": deepbin.__version__,
+           "gymnasium_version": gymnasium.__version__,
+           "python_vs_cpp": [bench_python_vs_cpp(p, args.episodes, args.seed) for p in ("greedy_highest", "highest")],
+           "vector": bench_vector(args.vector_steps, args.seed),
+           "depth": bench_depth(args.depth_steps, max(2, args.episodes // 4), args.seed)}
+    print(json.dumps(out, indent=2))
+
+
+if __name__ == "__main__":
+    main()
