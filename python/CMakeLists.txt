@@ -91,3 +91,5 @@ foreach(test_file ${py_tests})
     SKIP_RETURN_CODE 77 TIMEOUT 900
     ENVIRONMENT "PYTHONPATH=${DEEPBIN_PY_STAGE};DEEPBIN_BUILD_DIR=${CMAKE_BINARY_DIR};DEEPBIN_SOURCE_DIR=${PROJECT_SOURCE_DIR};DEEPBIN_SHARED_DIR=${DEEPBIN_SHARED_DIR}")
 endforeach()
+# The longest first, so that ctest -j does not end on it alone (about 2.5 min: 200 episodes).
+set_tests_properties(python.test_parity PROPERTIES COST 10000)

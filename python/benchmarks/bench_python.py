@@ -7,7 +7,8 @@
   the ratio's target is >= 0.8. The returns are compared too (they must be equal).
 - ``vector``: sub-env steps per second of gymnasium.vector.AsyncVectorEnv with 2 envs
   (one process each) against one env in this process; the speed-up's target is >= 1.6 on two
-  free cores.
+  free cores. Both run the same episodes; the CPU seconds of every process and the load average
+  are printed beside, since a machine shared while it runs gives less.
 - ``depth``: milliseconds per depth image (OSMesa) by size, and steps per second with
   obs_mode "state+depth" against "state" on the same episodes.
 """
@@ -77,39 +78,62 @@ def make_env():
     return BinPickingEnv()
 
 
-def vector_rate(num_envs: int, steps: int, seed: int) -> float:
-    """Sub-env steps (not counting autoreset steps) per second."""
+def process_cpu_s(pid: int) -> float:
+    """User + system CPU seconds of a process so far (/proc/PID/stat)."""
+    fields = open(f"/proc/{pid}/stat").read().rsplit(")", 1)[1].split()
+    return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
+
+
+def vector_run(num_envs: int, vector_steps: int, seed: int) -> dict:
+    """``vector_steps`` calls per sub-env i (seed + i) in Gymnasium's next-step autoreset way (the
+    call after an episode's end resets it), in one AsyncVectorEnv, or (num_envs = 1) all of them
+    one after the other in one env in this process: the same work either way. Returns the steps
+    taken (resets not counted), the wall time, and the CPU seconds of this process and of each
+    worker."""
     if num_envs == 1:
         env = make_env()
-        obs, _ = env.reset(seed=seed)
-        start, done_steps = time.perf_counter(), 0
-        while done_steps < steps:
-            obs, _, terminated, truncated, _ = env.step(policies.greedy_highest(obs))
-            done_steps += 1
-            if terminated or truncated:
-                obs, _ = env.reset()
-        wall = time.perf_counter() - start
+        start, cpu0, steps = time.perf_counter(), time.process_time(), 0
+        for i in range(2):
+            obs, _ = env.reset(seed=seed + i)
+            resetting = False
+            for _ in range(vector_steps):
+                if resetting:
+                    obs, _ = env.reset()
+                    resetting = False
+                    continue
+                obs, _, terminated, truncated, _ = env.step(policies.greedy_highest(obs))
+                steps += 1
+                resetting = terminated or truncated
+        out = {"steps": steps, "wall_s": time.perf_counter() - start, "main_cpu_s": time.process_time() - cpu0,
+               "worker_cpu_s": []}
         env.close()
-        return done_steps / wall
+        return out
     vector = gymnasium.vector.AsyncVectorEnv([make_env] * num_envs)
     obs, _ = vector.reset(seed=[seed + i for i in range(num_envs)])
+    workers = [p.pid for p in vector.processes]
     resetting = np.zeros(num_envs, dtype=bool)
-    start, done_steps = time.perf_counter(), 0
-    while done_steps < steps * num_envs:
+    start, cpu0, steps = time.perf_counter(), time.process_time(), 0
+    workers_cpu0 = [process_cpu_s(pid) for pid in workers]
+    for _ in range(vector_steps):
         actions = np.array([policies.greedy_highest({k: v[i] for k, v in obs.items()}) for i in range(num_envs)])
         obs, _, terminated, truncated, _ = vector.step(actions)
-        done_steps += int((~resetting).sum())  # next-step autoreset: a resetting sub-env took no action
+        steps += int((~resetting).sum())  # a resetting sub-env took no action
         resetting = terminated | truncated
-    wall = time.perf_counter() - start
+    out = {"steps": steps, "wall_s": time.perf_counter() - start, "main_cpu_s": time.process_time() - cpu0,
+           "worker_cpu_s": [process_cpu_s(pid) - c0 for pid, c0 in zip(workers, workers_cpu0)]}
     vector.close()
-    return done_steps / wall
+    return out
 
 
-def bench_vector(steps: int, seed: int) -> dict:
-    one = vector_rate(1, steps, seed)
-    two = vector_rate(2, steps, seed)
-    return {"steps_per_env": steps, "one_env_steps_per_s": one, "async_2_envs_steps_per_s": two,
-            "speedup": two / one, "cores": os.cpu_count(), "load_average_1min": os.getloadavg()[0]}
+def bench_vector(vector_steps: int, seed: int) -> dict:
+    one = vector_run(1, vector_steps, seed)
+    two = vector_run(2, vector_steps, seed)
+    rate_one, rate_two = one["steps"] / one["wall_s"], two["steps"] / two["wall_s"]
+    return {"calls_per_env": vector_steps, "steps": one["steps"], "same_steps": one["steps"] == two["steps"],
+            "one_env_steps_per_s": rate_one, "async_2_envs_steps_per_s": rate_two, "speedup": rate_two / rate_one,
+            "one_env_cpu_s": one["main_cpu_s"], "async_main_cpu_s": two["main_cpu_s"],
+            "async_worker_cpu_s": two["worker_cpu_s"],
+            "cores": os.cpu_count(), "load_average_1min": os.getloadavg()[0]}
 
 
 def bench_depth(depth_steps: int, episodes: int, seed: int) -> dict:
@@ -139,7 +163,7 @@ def main() -> None:
     parser = argparse.ArgumentParser(description="deepbin's Python environment benchmarks (one JSON object)")
     parser.add_argument("--episodes", type=int, default=20, help="episodes per measurement (default 20)")
     parser.add_argument("--seed", type=int, default=1, help="seed of the piles (default 1)")
-    parser.add_argument("--vector-steps", type=int, default=150, help="steps per sub-env in the vector bench (150)")
+    parser.add_argument("--vector-steps", type=int, default=150, help="calls per sub-env in the vector bench (150)")
     parser.add_argument("--depth-steps", type=int, default=200, help="timed depth images per size (200)")
     args = parser.parse_args()
     for name in ("episodes", "vector_steps", "depth_steps"):
