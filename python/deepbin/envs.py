@@ -178,6 +178,7 @@ class BinPickingEnv(gymnasium.Env):
         self._episode_over = True
         self._depth_rng = None
         self._pending_no_candidate = False
+        self._empty_at_reset = False
 
     # ----------------------------------------------------------------------------------
     def reset(self, *, seed: int | None = None, options: dict | None = None):
@@ -214,6 +215,9 @@ class BinPickingEnv(gymnasium.Env):
         self._next_episode = episode_id + 1
         self._episode_over = False
         self._depth_rng = np.random.Generator(np.random.PCG64(np.random.SeedSequence([self._seed, episode_id, 0xDE97])))
+        # Over before it began (no item in the crate): the next step only reports the end. A
+        # state with items but no candidate: the next step is the MDP's no-candidate step.
+        self._empty_at_reset = self._core.done
         self._pending_no_candidate = self._core.num_candidates == 0
         obs = self._observation()
         info = self._info(None, False)
@@ -224,6 +228,13 @@ class BinPickingEnv(gymnasium.Env):
         if self._episode_over:
             raise RuntimeError("step: the episode is over (terminated or truncated); call reset() first")
         index = self._check_action(action)
+        if self._empty_at_reset:
+            self._episode_over = True
+            self._pending_no_candidate = False
+            result = {"reward": 0.0, "done": True, "termination": "crate_empty", "action_kind": "no_candidate",
+                      "target_item_id": -1, "p_grasp": 0.0, "grasp_succeeded": False, "removed_ids": [],
+                      "fell_out_ids": []}
+            return self._observation(), 0.0, True, False, self._info(result, False)
         # A state without candidates (only at a reset: after a step it ends the episode at once)
         # takes any action as the MDP's no-candidate step.
         result = self._core.step(-1 if self._pending_no_candidate else index)

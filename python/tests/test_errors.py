@@ -141,3 +141,18 @@ def test_bad_reset_options(env):
         env.reset(seed=1, options={"pile": [(0, (0, 0, 0.02))]})
     obs, _ = env.reset(seed=1)  # still usable
     assert obs["item_mask"].sum() > 0
+
+
+def test_policies_refuse_the_other_action_set(env):
+    from deepbin import policies
+    obs, _ = env.reset(seed=4)  # planner candidates
+    with pytest.raises(ValueError, match="action_set='oracle'"):
+        policies.lowest(obs)
+    oracle = BinPickingEnv(action_set="oracle")
+    obs, _ = oracle.reset(seed=4)
+    with pytest.raises(ValueError, match="oracle removals"):
+        policies.greedy(obs)
+    # No candidate at all: the no-candidate step's index.
+    empty = {key: np.zeros_like(value) for key, value in obs.items()}
+    assert policies.greedy(empty) == policies.highest(empty) == policies.random(empty, np.random.default_rng(0)) == 0
+    oracle.close()

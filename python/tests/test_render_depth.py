@@ -1,6 +1,7 @@
 """render() and the depth observation on constructed piles of boxes of known size: the crate's
 floor, wall tops and the background are where the camera puts them, box tops read their known
-heights within a millimetre, and the depth noise is seeded and Gaussian."""
+heights within a millimetre, the depth noise is seeded and Gaussian; and a constructed pile with
+no candidate (or no item) ends at the first step, whatever its action."""
 
 from __future__ import annotations
 
@@ -110,3 +111,25 @@ def test_depth_noise_is_seeded_and_gaussian(box_catalog, tmp_path):
     assert 0.0018 < diff.std() < 0.0022
     for env in (clean, noisy, again):
         env.close()
+
+
+def test_piles_without_candidates_and_without_items_end_at_the_first_step(box_catalog, tmp_path):
+    config = tmp_path / "no_pushes.toml"
+    config.write_text("[planner]\npushes = false\n")
+    env = BinPickingEnv(catalog=str(box_catalog), items=3, config=str(config), graspdb_cache=str(tmp_path / "b.bin"))
+    # box_a pressed into a corner of the crate: the fingers fit beside it along neither axis.
+    half_x, half_y, half_z = (v / 2 for v in BOXES["box_a"])
+    inner = env.simulator.crate_inner_size_m / 2
+    corner = [("box_a", -(inner - half_x), -(inner - half_y), half_z, 0.0)]
+    obs, info = env.reset(seed=1, options={"pile": pile_for(env, corner)})
+    assert info["num_candidates"] == 0 and obs["action_mask"].sum() == 0 and obs["item_mask"].sum() == 1
+    assert env.action_space.sample() == 0  # nothing legal: Gymnasium's sample gives the start
+    _, reward, terminated, truncated, info = env.step(2)  # any action in range: the no-candidate step
+    assert (reward, terminated, truncated, info["termination"]) == (0.0, True, False, "no_candidate")
+    assert info["episode_record"]["steps"] == 1
+    obs, info = env.reset(seed=1, options={"pile": []})
+    assert obs["item_mask"].sum() == 0 and info["items_at_start"] == 0
+    _, reward, terminated, truncated, info = env.step(0)
+    assert (reward, terminated, truncated, info["termination"]) == (0.0, True, False, "crate_empty")
+    assert info["clearance"] == 1.0  # as the C++ record has it for an empty crate
+    env.close()

@@ -74,6 +74,7 @@ def test_async_vector_env_matches_single_envs():
 def test_closed_env_leaves_nothing_behind(tmp_path, monkeypatch):
     # A private build folder (its grasp database cache copied in) and temporary folder, so that
     # what other tests do meanwhile does not show up here.
+    BinPickingEnv().close()  # the shared cache file exists after this (built if missing)
     build = tmp_path / "build"
     (build / "graspdb").mkdir(parents=True)
     shutil.copy(deepbin.paths.graspdb_cache_path(), build / "graspdb" / "builtin.bin")
