@@ -208,6 +208,7 @@ class BinPickingEnv(gymnasium.Env):
             raise ValueError(f"reset: options['episode_id'] must be an integer >= 0, got {episode_id!r}")
         episode_id = int(episode_id)
         oracle = self.action_set == "oracle"
+        self._episode_over = True  # until the new episode has started (a reset that raises starts none)
         if "pile" in options:
             self._core.place_pile(options["pile"], episode_id, oracle)
         else:

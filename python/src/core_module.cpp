@@ -130,7 +130,7 @@ class Simulator {
  public:
   Simulator(const std::string& config_path, const std::string& catalog_dir, int items, const std::string& graspdb_cache,
             int build_threads)
-      : config_(loadRunConfigOrDefaults(config_path)), catalog_dir_(catalog_dir) {
+      : config_(loadRunConfigOrDefaults(config_path)) {
     if (items < 0) throw py::value_error(fmt::format("items must be >= 1 (0: the config's), got {}", items));
     if (items > 0) config_.sim.items_per_episode = items;
     config_.sim.validate();
@@ -385,7 +385,6 @@ class Simulator {
   }
 
   RunConfig config_;
-  std::string catalog_dir_;
   std::unique_ptr<Catalog> catalog_;
   std::unique_ptr<GraspDatabase> database_;
   bool graspdb_rebuilt_ = true;

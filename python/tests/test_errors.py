@@ -127,6 +127,11 @@ def test_bad_constructor_options(kwargs, match):
 
 
 def test_bad_reset_options(env):
+    env.reset(seed=1)
+    with pytest.raises(ValueError, match="not in the catalog"):
+        env.reset(seed=1, options={"pile": [(10_000, (0, 0, 0.02), (1, 0, 0, 0))]})
+    with pytest.raises(RuntimeError, match="call reset"):  # the failed reset started no episode
+        env.step(0)
     with pytest.raises(ValueError, match="unknown options"):
         env.reset(seed=1, options={"episode": 3})
     with pytest.raises(ValueError, match="episode_id"):
