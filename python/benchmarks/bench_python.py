@@ -5,10 +5,12 @@
   rollouts (EpisodeRunner, as ``bench episodes``) of the same episodes in the same process,
   for greedy_highest (planner candidates) and highest (oracle removals, the cheapest steps);
   the ratio's target is >= 0.8. The returns are compared too (they must be equal).
-- ``vector``: sub-env steps per second of gymnasium.vector.AsyncVectorEnv with 2 envs
-  (one process each) against one env in this process; the speed-up's target is >= 1.6 on two
-  free cores. Both run the same episodes; the CPU seconds of every process and the load average
-  are printed beside, since a machine shared while it runs gives less.
+- ``vector``: sub-env steps per second of gymnasium.vector.AsyncVectorEnv with 2 (and 4) envs,
+  one process each, against one env in this process doing the same episodes; the 2-env
+  speed-up's target is >= 1.6 on two free cores. Beside it: the CPU seconds of every process,
+  the load average (a machine shared while it runs gives less), and the most that lockstep
+  stepping allows with this env's step times on two free cores (``lockstep_bound_2_envs``,
+  ``lockstep_bound_4_envs_2_cores``).
 - ``depth``: milliseconds per depth image (OSMesa) by size, and steps per second with
   obs_mode "state+depth" against "state" on the same episodes.
 """
@@ -84,16 +86,16 @@ def process_cpu_s(pid: int) -> float:
     return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
 
 
-def vector_run(num_envs: int, vector_steps: int, seed: int) -> dict:
-    """``vector_steps`` calls per sub-env i (seed + i) in Gymnasium's next-step autoreset way (the
-    call after an episode's end resets it), in one AsyncVectorEnv, or (num_envs = 1) all of them
-    one after the other in one env in this process: the same work either way. Returns the steps
-    taken (resets not counted), the wall time, and the CPU seconds of this process and of each
-    worker."""
+def vector_run(num_envs: int, vector_steps: int, seed: int, streams: int) -> dict:
+    """``vector_steps`` calls per sub-env stream i (seed + i, i < streams) in Gymnasium's
+    next-step autoreset way (the call after an episode's end resets it), in one AsyncVectorEnv
+    of ``streams`` envs, or (num_envs = 1) all streams one after the other in one env in this
+    process: the same work either way. Returns the steps taken (resets not counted), the wall
+    time, the CPU seconds of this process and of each worker, and (one env) each step's wall time."""
     if num_envs == 1:
         env = make_env()
-        start, cpu0, steps = time.perf_counter(), time.process_time(), 0
-        for i in range(2):
+        start, cpu0, steps, step_s = time.perf_counter(), time.process_time(), 0, []
+        for i in range(streams):
             obs, _ = env.reset(seed=seed + i)
             resetting = False
             for _ in range(vector_steps):
@@ -101,13 +103,16 @@ def vector_run(num_envs: int, vector_steps: int, seed: int) -> dict:
                     obs, _ = env.reset()
                     resetting = False
                     continue
+                t0 = time.perf_counter()
                 obs, _, terminated, truncated, _ = env.step(policies.greedy_highest(obs))
+                step_s.append(time.perf_counter() - t0)
                 steps += 1
                 resetting = terminated or truncated
         out = {"steps": steps, "wall_s": time.perf_counter() - start, "main_cpu_s": time.process_time() - cpu0,
-               "worker_cpu_s": []}
+               "worker_cpu_s": [], "step_s": step_s}
         env.close()
         return out
+    assert num_envs == streams
     vector = gymnasium.vector.AsyncVectorEnv([make_env] * num_envs)
     obs, _ = vector.reset(seed=[seed + i for i in range(num_envs)])
     workers = [p.pid for p in vector.processes]
@@ -125,15 +130,44 @@ def vector_run(num_envs: int, vector_steps: int, seed: int) -> dict:
     return out
 
 
+def lockstep_bound(step_s: list[float]) -> float:
+    """The speed-up 2 envs stepped in lockstep (each vector step waits for the slower one) can
+    reach on 2 free cores with no overhead at all: 2 mean(t) / E[max(t, t')] over pairs of this
+    env's step times (failed grasps take ~2 ms, lifts and pushes ~10-15 ms)."""
+    t = np.sort(np.asarray(step_s))
+    n = t.size
+    expected_max = float(np.sum(t * (2 * np.arange(1, n + 1) - 1)) / n**2)  # over all ordered pairs
+    return 2.0 * float(t.mean()) / expected_max
+
+
+def lockstep_bound_on_cores(step_s: list[float], envs: int, cores: int, draws: int = 20000) -> float:
+    """The same for ``envs`` envs on ``cores`` cores: a vector step takes at least
+    max(longest step, sum of the steps / cores); sampled from this env's step times with an
+    owned, seeded generator."""
+    t = np.asarray(step_s)
+    rng = np.random.default_rng(12345)
+    batches = t[rng.integers(0, t.size, size=(draws, envs))]
+    makespan = np.maximum(batches.max(axis=1), batches.sum(axis=1) / cores)
+    return envs * float(t.mean()) / float(makespan.mean())
+
+
 def bench_vector(vector_steps: int, seed: int) -> dict:
-    one = vector_run(1, vector_steps, seed)
-    two = vector_run(2, vector_steps, seed)
-    rate_one, rate_two = one["steps"] / one["wall_s"], two["steps"] / two["wall_s"]
-    return {"calls_per_env": vector_steps, "steps": one["steps"], "same_steps": one["steps"] == two["steps"],
-            "one_env_steps_per_s": rate_one, "async_2_envs_steps_per_s": rate_two, "speedup": rate_two / rate_one,
-            "one_env_cpu_s": one["main_cpu_s"], "async_main_cpu_s": two["main_cpu_s"],
-            "async_worker_cpu_s": two["worker_cpu_s"],
-            "cores": os.cpu_count(), "load_average_1min": os.getloadavg()[0]}
+    out = {"calls_per_env": vector_steps, "cores": os.cpu_count()}
+    for n in (2, 4):
+        one = vector_run(1, vector_steps, seed, n)
+        many = vector_run(n, vector_steps, seed, n)
+        rate_one, rate_many = one["steps"] / one["wall_s"], many["steps"] / many["wall_s"]
+        out[f"async_{n}_envs"] = {
+            "steps": one["steps"], "same_steps": one["steps"] == many["steps"],
+            "one_env_steps_per_s": rate_one, "async_steps_per_s": rate_many, "speedup": rate_many / rate_one,
+            "one_env_cpu_s": one["main_cpu_s"], "async_main_cpu_s": many["main_cpu_s"],
+            "async_worker_cpu_s": many["worker_cpu_s"]}
+        if n == 2:
+            out["lockstep_bound_2_envs"] = lockstep_bound(one["step_s"])
+        else:
+            out[f"lockstep_bound_{n}_envs_2_cores"] = lockstep_bound_on_cores(one["step_s"], n, 2)
+    out["load_average_1min"] = os.getloadavg()[0]
+    return out
 
 
 def bench_depth(depth_steps: int, episodes: int, seed: int) -> dict:

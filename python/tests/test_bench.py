@@ -20,5 +20,8 @@ def test_bench_python_prints_its_json():
     for r in result["python_vs_cpp"]:
         assert r["same_steps"] and r["same_returns"] and r["steps"] > 0
         assert r["python_steps_per_s"] > 0 and r["cpp_steps_per_s"] > 0
-    assert result["vector"]["same_steps"] and result["vector"]["steps"] > 0
+    for n in (2, 4):
+        assert result["vector"][f"async_{n}_envs"]["same_steps"] and result["vector"][f"async_{n}_envs"]["steps"] > 0
+    assert 1.0 <= result["vector"]["lockstep_bound_2_envs"] <= 2.0
+    assert 1.0 <= result["vector"]["lockstep_bound_4_envs_2_cores"] <= 2.0
     assert set(result["depth"]["ms_per_depth_image"]) == {"64x64", "128x128", "224x224", "480x640"}
