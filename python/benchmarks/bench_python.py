@@ -10,7 +10,8 @@
   speed-up's target is >= 1.6 on two free cores. Beside it: the CPU seconds of every process,
   the load average (a machine shared while it runs gives less), and the most that lockstep
   stepping allows with this env's step times on two free cores (``lockstep_bound_2_envs``,
-  ``lockstep_bound_4_envs_2_cores``).
+  ``lockstep_bound_4_envs_2_cores``), and what two env processes running on their own get from
+  this machine (``independent_2_processes_speedup``: its ceiling for any vector env).
 - ``depth``: milliseconds per depth image (OSMesa) by size, and steps per second with
   obs_mode "state+depth" against "state" on the same episodes.
 """
@@ -19,6 +20,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import multiprocessing
 import os
 import time
 
@@ -151,6 +153,36 @@ def lockstep_bound_on_cores(step_s: list[float], envs: int, cores: int, draws: i
     return envs * float(t.mean()) / float(makespan.mean())
 
 
+def _independent_worker(seed: int, episodes: int) -> None:
+    env = make_env()
+    for episode_id in range(1, episodes + 1):
+        obs, _ = env.reset(seed=seed, options={"episode_id": episode_id})
+        while True:
+            obs, _, terminated, truncated, _ = env.step(policies.greedy_highest(obs))
+            if terminated or truncated:
+                break
+    env.close()
+
+
+def independent_processes_speedup(seed: int, episodes: int) -> float:
+    """The machine's own ceiling for two envs: two processes each running the same episodes on
+    their own (no lockstep, no pipes), against one: 2 x wall(one) / wall(two)."""
+    context = multiprocessing.get_context("fork")
+
+    def wall(count: int) -> float:
+        processes = [context.Process(target=_independent_worker, args=(seed, episodes)) for _ in range(count)]
+        start = time.perf_counter()
+        for p in processes:
+            p.start()
+        for p in processes:
+            p.join()
+            if p.exitcode != 0:
+                raise RuntimeError(f"benchmark worker exited with {p.exitcode}")
+        return time.perf_counter() - start
+
+    return 2.0 * wall(1) / wall(2)
+
+
 def bench_vector(vector_steps: int, seed: int) -> dict:
     out = {"calls_per_env": vector_steps, "cores": os.cpu_count()}
     for n in (2, 4):
@@ -166,6 +198,7 @@ def bench_vector(vector_steps: int, seed: int) -> dict:
             out["lockstep_bound_2_envs"] = lockstep_bound(one["step_s"])
         else:
             out[f"lockstep_bound_{n}_envs_2_cores"] = lockstep_bound_on_cores(one["step_s"], n, 2)
+    out["independent_2_processes_speedup"] = independent_processes_speedup(seed, 6)
     out["load_average_1min"] = os.getloadavg()[0]
     return out
 
@@ -181,12 +214,17 @@ def bench_depth(depth_steps: int, episodes: int, seed: int) -> dict:
             env.simulator.render_depth(width, height, 0.5)
         sizes[f"{height}x{width}"] = 1000.0 * (time.perf_counter() - start) / depth_steps
     env.close()
-    ids = list(range(1, episodes + 1))
-    rates = {}
-    for mode in ("state", "state+depth"):
-        env = BinPickingEnv(obs_mode=mode, depth_shape=(128, 128))
-        steps, _, wall = python_episodes(env, "greedy_highest", seed, ids)
-        rates[mode] = steps / wall
+    # The same episodes with and without the depth image, interleaved episode by episode so
+    # that a change of load on a shared machine hits both alike.
+    envs = {mode: BinPickingEnv(obs_mode=mode, depth_shape=(128, 128)) for mode in ("state", "state+depth")}
+    totals = {mode: [0, 0.0] for mode in envs}
+    for episode_id in range(1, episodes + 1):
+        for mode, env in envs.items():
+            steps, _, wall = python_episodes(env, "greedy_highest", seed, [episode_id])
+            totals[mode][0] += steps
+            totals[mode][1] += wall
+    rates = {mode: steps / wall for mode, (steps, wall) in totals.items()}
+    for env in envs.values():
         env.close()
     return {"ms_per_depth_image": sizes, "state_steps_per_s": rates["state"],
             "state_depth_128_steps_per_s": rates["state+depth"],
@@ -207,7 +245,7 @@ def main() -> None:
            "gymnasium_version": gymnasium.__version__,
            "python_vs_cpp": [bench_python_vs_cpp(p, args.episodes, args.seed) for p in ("greedy_highest", "highest")],
            "vector": bench_vector(args.vector_steps, args.seed),
-           "depth": bench_depth(args.depth_steps, max(2, args.episodes // 4), args.seed)}
+           "depth": bench_depth(args.depth_steps, max(2, args.episodes // 2), args.seed)}
     print(json.dumps(out, indent=2))
 
 

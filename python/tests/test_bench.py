@@ -24,4 +24,5 @@ def test_bench_python_prints_its_json():
         assert result["vector"][f"async_{n}_envs"]["same_steps"] and result["vector"][f"async_{n}_envs"]["steps"] > 0
     assert 1.0 <= result["vector"]["lockstep_bound_2_envs"] <= 2.0
     assert 1.0 <= result["vector"]["lockstep_bound_4_envs_2_cores"] <= 2.0
+    assert result["vector"]["independent_2_processes_speedup"] > 0
     assert set(result["depth"]["ms_per_depth_image"]) == {"64x64", "128x128", "224x224", "480x640"}
