@@ -2,7 +2,8 @@
 // and removals and measures settling and interpenetration on a catalog; `deepbin_bench
 // planner` builds the grasp database and times the candidate search on reset piles.
 // `deepbin_bench learner` times DQN updates (batch 50, MLP 200-10, target max over the next
-// candidates) for both feature kinds, one action choice, and replay bytes per transition.
+// candidates) for every feature kind, counts their multiply-adds (flops_per_update,
+// gflops_per_s), one action choice, and replay bytes per transition.
 // `deepbin_bench render` times one snapshot (render + PNG) and counts frames dropped at full speed.
 #include "catalog/catalog.hpp"
 #include "config/run_catalog.hpp"
@@ -23,6 +24,8 @@
 #include <filesystem>
 #include <chrono>
 #include <cmath>
+#include <cstdint>
+#include <cstdio>
 #include <ctime>
 #include <cstdlib>
 #include <iostream>
@@ -296,9 +299,45 @@ struct LearnerBenchOptions {
   int items = 10;              // items per synthetic state (next state: items - 1)
   int catalog_size = 96;
   std::uint64_t seed = 1;
-  std::string features = "both";  // simple | complete | both
+  std::string features = "all";   // simple | complete | stack | both (simple, complete) | all
   bool adam = true;               // also time Adam updates
 };
+
+// Floating-point operations of one DQN update (MLP h1-h2-1, SGD or Adam), counting each
+// multiply-add the model's code performs as 2 flops (a lone multiply, e.g. w3 * dq, as 2 as
+// well) and nothing else: no bias adds, ReLUs, the target max, the loss, or the optimizer's
+// per-parameter step (SGD folds it into the gradient products; Adam's dense pass over all
+// parameters is memory-bound and not counted). The first layer is counted as evaluated,
+// sparse: nnz(state) columns per distinct state, action_dim columns per sample.
+//   online forward    B (nnz h1 + a h1 + h1 h2 + h2)
+//   target forward    B nnz' h1 + B C (a h1 + h1 h2 + h2)        (C candidates per next state)
+//   backward          B (h2 [D2] + h1 h2 [D1] + h2 [g w3] + h2 h1 [g W2] + a h1 [g W1 action]
+//                        + nnz h1 [g W1 state])
+// with B the batch, a the action block, nnz / nnz' the non-zeros of a state / next state.
+double flopsPerUpdate(int batch, int h1, int h2, int action_dim, int nnz_state, int nnz_next, int candidates) {
+  const double b = batch, a = action_dim;
+  const double forward = b * (nnz_state * h1 + a * h1 + static_cast<double>(h1) * h2 + h2);
+  const double target = b * nnz_next * h1 + b * candidates * (a * h1 + static_cast<double>(h1) * h2 + h2);
+  const double backward = b * (h2 + static_cast<double>(h1) * h2 + h2 + static_cast<double>(h2) * h1 + a * h1 +
+                               static_cast<double>(nnz_state) * h1);
+  return 2.0 * (forward + target + backward);
+}
+
+// Non-zeros of a state block with `items` items (q_features.hpp).
+int stateNonZeros(deepbin::FeatureKind kind, int items) { return kind == deepbin::FeatureKind::Complete ? 8 * items : items; }
+
+// FNV-1a-64 of a float vector's bytes, as hex: equal figures from two builds mean bit-identical training.
+std::string fnv1aHex(const Eigen::VectorXf& v) {
+  std::uint64_t h = 1469598103934665603ull;
+  const auto* bytes = reinterpret_cast<const unsigned char*>(v.data());
+  for (std::size_t i = 0; i < sizeof(float) * static_cast<std::size_t>(v.size()); ++i) {
+    h ^= bytes[i];
+    h *= 1099511628211ull;
+  }
+  char text[17];
+  std::snprintf(text, sizeof text, "%016llx", static_cast<unsigned long long>(h));
+  return text;
+}
 
 // Synthetic pile: `items` distinct catalog ids at random poses in a 0.3 m crate.
 deepbin::PileState syntheticPile(std::mt19937_64& rng, int catalog_size, int items) {
@@ -364,8 +403,12 @@ nlohmann::ordered_json benchLearner(const LearnerBenchOptions& opt) {
   }
   const deepbin::PileState select_state = syntheticPile(rng, opt.catalog_size, opt.items);
   const auto select_candidates = syntheticCandidates(rng, select_state);
-  for (const auto features : {deepbin::FeatureKind::Simple, deepbin::FeatureKind::Complete}) {
-    if (opt.features != "both" && deepbin::parseFeatureKind(opt.features) != features) continue;
+  const deepbin::DqnConfig table1;
+  for (const auto features : {deepbin::FeatureKind::Simple, deepbin::FeatureKind::Complete, deepbin::FeatureKind::Stack}) {
+    if (opt.features == "both" ? features == deepbin::FeatureKind::Stack
+                               : opt.features != "all" && deepbin::parseFeatureKind(opt.features) != features) {
+      continue;
+    }
     for (const auto& [optimizer, prioritized] : {std::pair{deepbin::OptimizerKind::Sgd, false},
                                                   std::pair{deepbin::OptimizerKind::Adam, false},
                                                   std::pair{deepbin::OptimizerKind::Adam, true}}) {
@@ -388,6 +431,14 @@ nlohmann::ordered_json benchLearner(const LearnerBenchOptions& opt) {
       // Per CPU second of this thread (one core), and per wall second (lower when others share the core).
       out["updates_per_s_" + key] = opt.updates / update_cpu_s;
       out["updates_per_wall_s_" + key] = opt.updates / update_s;
+      // Every synthetic next state has items - 1 items and as many candidates, none is terminal.
+      const double flops = flopsPerUpdate(table1.batch_size, table1.hidden1, table1.hidden2,
+                                          agent.featureSpec().actionDim(), stateNonZeros(features, opt.items),
+                                          stateNonZeros(features, opt.items - 1), opt.items - 1);
+      out["flops_per_update_" + key] = flops;
+      out["gflops_per_s_" + key] = 1e-9 * flops * opt.updates / update_cpu_s;
+      // Same options and build inputs => same figure iff the training is bit-identical.
+      out["parameters_fnv1a_" + key] = fnv1aHex(agent.online().parameters());
       if (optimizer == deepbin::OptimizerKind::Sgd) {
         out["input_dim_" + std::string(deepbin::toString(features))] = agent.online().shape().inputDim();
         out["parameters_" + std::string(deepbin::toString(features))] = agent.online().parameterCount();
@@ -395,7 +446,8 @@ nlohmann::ordered_json benchLearner(const LearnerBenchOptions& opt) {
         const double cpu1 = threadCpuSeconds();
         for (int i = 0; i < opt.selects; ++i) sink += agent.selectAction(select_state, select_candidates, false);
         const double select_ms = 1e3 * (threadCpuSeconds() - cpu1) / opt.selects;  // CPU time
-        out[features == deepbin::FeatureKind::Simple ? "select_ms" : "select_ms_complete"] = select_ms;
+        out[features == deepbin::FeatureKind::Simple ? std::string("select_ms")
+                                                     : "select_ms_" + std::string(deepbin::toString(features))] = select_ms;
         if (sink < 0) out["sink"] = sink;
         if (features == deepbin::FeatureKind::Simple) {
           out["replay_bytes_per_transition"] = agent.replay().bytesPerTransition();
@@ -669,8 +721,8 @@ int main(int argc, char** argv) {
   learner_cmd->add_option("--fill", learner.fill, "synthetic transitions added to replay first")->check(CLI::Range(1, 100000000));
   learner_cmd->add_option("--items", learner.items, "items per synthetic state")->check(CLI::Range(2, 10));
   learner_cmd->add_option("--seed", learner.seed, "seed");
-  learner_cmd->add_option("--features", learner.features, "simple, complete or both")
-      ->check(CLI::IsMember({"simple", "complete", "both"}));
+  learner_cmd->add_option("--features", learner.features, "simple, complete, stack, both (simple and complete) or all")
+      ->check(CLI::IsMember({"simple", "complete", "stack", "both", "all"}));
   learner_cmd->add_flag("!--no-adam", learner.adam, "skip the Adam timings");
   RenderBenchOptions render;
   CLI::App* render_cmd = app.add_subcommand("render", "snapshot render + PNG time, frames dropped at full simulation speed");
