@@ -331,7 +331,7 @@ void DqnAgent::computeTargets(const std::vector<int>& slots, Member& member) {
     const int s = features_.addState(next_batch_, items_scratch_.data(), items);
     for (int k = 0; k < replay_.nextCandidateCount(slot); ++k) {
       const ActionFeatures a = replay_.nextCandidate(slot, k);
-      features_.addSample(next_batch_, s, a, FeatureBuilder::target(items_scratch_.data(), items, a.item_id));
+      features_.addSample(next_batch_, s, a, features_.targetFor(items_scratch_.data(), items, a.item_id));
       next_sample_owner_.push_back(i);
     }
   }
@@ -399,7 +399,7 @@ double DqnAgent::learnMember(Member& member) {
     const int items = replay_.stateItems(slots[i], false, items_scratch_.data());
     const int s = features_.addState(batch_, items_scratch_.data(), items);
     const ActionFeatures a = replay_.action(slots[i]);
-    features_.addSample(batch_, s, a, FeatureBuilder::target(items_scratch_.data(), items, a.item_id));
+    features_.addSample(batch_, s, a, features_.targetFor(items_scratch_.data(), items, a.item_id));
   }
   QModel& online = member.online;
   online.forward(batch_, q_);

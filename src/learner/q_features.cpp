@@ -205,16 +205,35 @@ TargetInfo FeatureBuilder::target(const ItemPose* items, int item_count, int ite
   TargetInfo info;
   info.z_m = self.position_m.z();
   double top = info.z_m;
+  // Squared distances decide all but a band of relative width 1e-9 around the radius, where
+  // the norm itself decides (so the counts are those of norm() <= kStackRadiusM, bit for bit).
+  constexpr double kRadius2 = kStackRadiusM * kStackRadiusM;
   for (int i = 0; i < item_count; ++i) {
     const ItemPose& p = items[i];
     if (&p == &self) continue;
     top = std::max(top, p.position_m.z());
     if (p.position_m.z() <= info.z_m) continue;
     ++info.above;
-    if ((p.position_m.head<2>() - self.position_m.head<2>()).norm() <= kStackRadiusM) ++info.above_near;
+    const Eigen::Vector2d d = p.position_m.head<2>() - self.position_m.head<2>();
+    const double d2 = d.squaredNorm();
+    if (d2 < kRadius2 * (1.0 - 1e-9) || (d2 <= kRadius2 * (1.0 + 1e-9) && d.norm() <= kStackRadiusM)) ++info.above_near;
   }
   info.below_top_m = top - info.z_m;
   return info;
+}
+
+TargetInfo FeatureBuilder::targetFor(const ItemPose* items, int item_count, int item_id) const {
+  switch (spec_.kind) {
+    case FeatureKind::Stack: return target(items, item_count, item_id);
+    case FeatureKind::Simple: {
+      TargetInfo info;
+      info.z_m = findItem(items, item_count, item_id).position_m.z();
+      return info;
+    }
+    case FeatureKind::Complete: break;
+  }
+  findItem(items, item_count, item_id);  // the same check (phi_complete's action block has no target field)
+  return TargetInfo{};
 }
 
 FeatureBatch FeatureBuilder::build(const PileState& state, const std::vector<ActionFeatures>& candidates) {

@@ -120,6 +120,9 @@ class FeatureBuilder {
   static double targetZ(const ItemPose* items, int item_count, int item_id);
   /// The first item with `item_id` and the items above it; throws like targetZ.
   static TargetInfo target(const ItemPose* items, int item_count, int item_id);
+  /// What addSample() reads of target() for this spec's kind, the rest left 0 (the same
+  /// features, at a fraction of the cost for phi_simple and phi_complete); throws like targetZ.
+  TargetInfo targetFor(const ItemPose* items, int item_count, int item_id) const;
 
   /// Convenience: a batch with one state and one sample per candidate.
   FeatureBatch build(const PileState& state, const std::vector<ActionFeatures>& candidates);

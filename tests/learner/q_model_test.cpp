@@ -115,6 +115,56 @@ TEST(Features, StackCountsTheItemsAboveTheTarget) {
   EXPECT_THROW(parseFeatureKind("support"), std::invalid_argument);
 }
 
+// The near-count's squared-distance shortcut counts exactly what norm() <= kStackRadiusM
+// counts, also for centres at the radius and just either side of it; targetFor() gives the
+// fields its kind's action block reads (all for phi_stack, z for phi_simple) and the same throws.
+TEST(Features, TargetForEqualsTargetOnWhatTheKindReads) {
+  auto nearByNorm = [](const PileState& s, int index) {
+    int near = 0;
+    const ItemPose& self = s.items[index];
+    for (const ItemPose& p : s.items) {
+      if (&p != &self && p.position_m.z() > self.position_m.z() &&
+          (p.position_m.head<2>() - self.position_m.head<2>()).norm() <= kStackRadiusM) {
+        ++near;
+      }
+    }
+    return near;
+  };
+  std::mt19937_64 rng(5);
+  const FeatureBuilder stack(FeatureSpec{FeatureKind::Stack, 40, 10});
+  const FeatureBuilder simple(FeatureSpec{FeatureKind::Simple, 40, 10});
+  const FeatureBuilder complete(FeatureSpec{FeatureKind::Complete, 40, 10});
+  int boundary_pairs = 0;
+  for (int trial = 0; trial < 300; ++trial) {
+    PileState s = randomState(rng, 40, 10);
+    // Put some centres at the radius from item 0, exactly or one ulp-ish aside.
+    std::uniform_real_distribution<double> angle(0.0, 2.0 * M_PI);
+    for (int i = 1; i < 4; ++i) {
+      const double a = angle(rng), r = kStackRadiusM * (1.0 + (i - 2) * 1e-15);
+      s.items[i].position_m.head<2>() = s.items[0].position_m.head<2>() + r * Eigen::Vector2d(std::cos(a), std::sin(a));
+      s.items[i].position_m.z() = s.items[0].position_m.z() + 0.01 * i;
+      ++boundary_pairs;
+    }
+    if (trial % 2) s.items[1].position_m.head<2>() = s.items[0].position_m.head<2>() + Eigen::Vector2d(kStackRadiusM, 0.0);
+    for (int k = 0; k < 10; ++k) {
+      const int id = s.items[k].item_id;
+      const TargetInfo expected = FeatureBuilder::target(s.items.data(), 10, id);
+      EXPECT_EQ(expected.above_near, nearByNorm(s, k));
+      const TargetInfo got = stack.targetFor(s.items.data(), 10, id);
+      EXPECT_EQ(got.z_m, expected.z_m);
+      EXPECT_EQ(got.below_top_m, expected.below_top_m);
+      EXPECT_EQ(got.above, expected.above);
+      EXPECT_EQ(got.above_near, expected.above_near);
+      EXPECT_EQ(simple.targetFor(s.items.data(), 10, id).z_m, expected.z_m);
+    }
+  }
+  EXPECT_EQ(boundary_pairs, 900);
+  const PileState s = randomState(rng, 40, 3);  // ids < 40: item 40 is not in it
+  for (const FeatureBuilder* b : {&stack, &simple, &complete}) {
+    EXPECT_THROW(b->targetFor(s.items.data(), 3, 40), std::invalid_argument);
+  }
+}
+
 // Slot order on many ties (equal z, repeated ids) equals std::stable_sort by (z desc, id asc),
 // for the counting path (<= 32 items) and the insertion path (more).
 TEST(Features, SlotOrderEqualsStableSortWithTies) {
