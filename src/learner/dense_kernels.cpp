@@ -47,6 +47,26 @@ void denseReluPortable(const float* w_rows, const float* bias, const float* x, i
   }
 }
 
+void projectReluBatchPortable(const float* const* bases, const float* const* columns, const float* coeffs, int k,
+                              int count, float* out, long out_stride, int n) {
+  for (int j = 0; j < count; ++j) {
+    projectReluPortable(bases[j], columns, coeffs + static_cast<long>(j) * k, k, out + j * out_stride, n);
+  }
+}
+
+void denseReluBatchPortable(const float* w_rows, const float* bias, const float* x, long x_stride, int n_in, int n_out,
+                            int count, float* out, long out_stride) {
+  for (int j = 0; j < count; ++j) denseReluPortable(w_rows, bias, x + j * x_stride, n_in, n_out, out + j * out_stride);
+}
+
+void mlpQBatchPortable(const float* const* bases, const float* const* columns, const float* coeffs, int k, int count,
+                       int n1, const float* w2_rows, const float* b2, const float* w3, float b3, int n2, float* h1,
+                       float* q) {
+  for (int j = 0; j < count; ++j) {
+    q[j] = mlpQPortable(bases[j], columns, coeffs + static_cast<long>(j) * k, k, n1, w2_rows, b2, w3, b3, n2, h1);
+  }
+}
+
 void gatherAxpyPortable(const float* matrix, const int* columns, const float* values, int count, float* y, int n) {
   for (int k = 0; k < count; ++k) axpyPortable(values[k], matrix + static_cast<std::size_t>(columns[k]) * n, y, n);
 }
@@ -206,6 +226,138 @@ __attribute__((target("avx2,fma"))) float mlpQAvx2(const float* base, const floa
   return q;
 }
 
+// projectReluAvx2 for samples a and b at once (each column chunk loaded once); per element the
+// same operations in the same order as projectReluAvx2.
+__attribute__((target("avx2,fma"))) void projectReluPairAvx2(const float* base_a, const float* base_b,
+                                                             const float* const* columns, const float* coeffs_a,
+                                                             const float* coeffs_b, int k, float* out_a, float* out_b,
+                                                             int n) {
+  const __m256 zero = _mm256_setzero_ps();
+  int i = 0;
+  for (; i + 8 <= n; i += 8) {
+    __m256 va = _mm256_loadu_ps(base_a + i);
+    __m256 vb = _mm256_loadu_ps(base_b + i);
+    for (int c = 0; c < k; ++c) {
+      const __m256 column = _mm256_loadu_ps(columns[c] + i);
+      va = _mm256_fmadd_ps(_mm256_set1_ps(coeffs_a[c]), column, va);
+      vb = _mm256_fmadd_ps(_mm256_set1_ps(coeffs_b[c]), column, vb);
+    }
+    _mm256_storeu_ps(out_a + i, _mm256_max_ps(va, zero));
+    _mm256_storeu_ps(out_b + i, _mm256_max_ps(vb, zero));
+  }
+  for (; i < n; ++i) {
+    float va = base_a[i], vb = base_b[i];
+    for (int c = 0; c < k; ++c) va += coeffs_a[c] * columns[c][i];
+    for (int c = 0; c < k; ++c) vb += coeffs_b[c] * columns[c][i];
+    out_a[i] = std::max(va, 0.0f);
+    out_b[i] = std::max(vb, 0.0f);
+  }
+}
+
+// rowDotsAvx2<R> for inputs a and b at once: each weight chunk loaded once for both (2 R
+// accumulators); per sum the same operations in the same order as rowDotsAvx2.
+template <int R>
+__attribute__((target("avx2,fma"))) void rowDotsPairAvx2(const float* w_rows, int r0, const float* xa, const float* xb,
+                                                         int n1, float* sums_a, float* sums_b) {
+  __m256 acc_a[R], acc_b[R];
+  for (int r = 0; r < R; ++r) acc_a[r] = acc_b[r] = _mm256_setzero_ps();
+  int i = 0;
+  for (; i + 8 <= n1; i += 8) {
+    const __m256 va = _mm256_loadu_ps(xa + i), vb = _mm256_loadu_ps(xb + i);
+    for (int r = 0; r < R; ++r) {
+      const __m256 w = _mm256_loadu_ps(w_rows + static_cast<long>(r0 + r) * n1 + i);
+      acc_a[r] = _mm256_fmadd_ps(w, va, acc_a[r]);
+      acc_b[r] = _mm256_fmadd_ps(w, vb, acc_b[r]);
+    }
+  }
+  for (int r = 0; r < R; ++r) {
+    const float* row = w_rows + static_cast<long>(r0 + r) * n1;
+    float s = horizontalSum(acc_a[r]);
+    for (int t = i; t < n1; ++t) s += row[t] * xa[t];
+    sums_a[r] = s;
+    float u = horizontalSum(acc_b[r]);
+    for (int t = i; t < n1; ++t) u += row[t] * xb[t];
+    sums_b[r] = u;
+  }
+}
+
+__attribute__((target("avx2,fma"))) void rowDotsPairGroupAvx2(const float* w_rows, int r0, int rows, const float* xa,
+                                                              const float* xb, int n1, float* sums_a, float* sums_b) {
+  switch (rows) {
+    case 1: return rowDotsPairAvx2<1>(w_rows, r0, xa, xb, n1, sums_a, sums_b);
+    case 2: return rowDotsPairAvx2<2>(w_rows, r0, xa, xb, n1, sums_a, sums_b);
+    case 3: return rowDotsPairAvx2<3>(w_rows, r0, xa, xb, n1, sums_a, sums_b);
+    case 4: return rowDotsPairAvx2<4>(w_rows, r0, xa, xb, n1, sums_a, sums_b);
+    case 5: return rowDotsPairAvx2<5>(w_rows, r0, xa, xb, n1, sums_a, sums_b);
+    default: return rowDotsPairAvx2<6>(w_rows, r0, xa, xb, n1, sums_a, sums_b);
+  }
+}
+
+// denseReluAvx2 for inputs a and b: rows in groups of at most 6 (2 x 6 accumulators, the two
+// inputs and a weight chunk in the 16 ymm registers), as evenly sized as possible.
+__attribute__((target("avx2,fma"))) void denseReluPairAvx2(const float* w_rows, const float* bias, const float* xa,
+                                                           const float* xb, int n_in, int n_out, float* out_a,
+                                                           float* out_b) {
+  constexpr int kMaxGroup = 6;
+  const int groups = (n_out + kMaxGroup - 1) / kMaxGroup;
+  for (int g = 0, r0 = 0; g < groups; ++g) {
+    const int rows = (n_out - r0) / (groups - g);  // the remaining rows spread over the remaining groups
+    rowDotsPairGroupAvx2(w_rows, r0, rows, xa, xb, n_in, out_a + r0, out_b + r0);
+    r0 += rows;
+  }
+  for (int r = 0; r < n_out; ++r) out_a[r] = std::max(bias[r] + out_a[r], 0.0f);
+  for (int r = 0; r < n_out; ++r) out_b[r] = std::max(bias[r] + out_b[r], 0.0f);
+}
+
+__attribute__((target("avx2,fma"))) void projectReluBatchAvx2(const float* const* bases, const float* const* columns,
+                                                              const float* coeffs, int k, int count, float* out,
+                                                              long out_stride, int n) {
+  int j = 0;
+  for (; j + 2 <= count; j += 2) {
+    projectReluPairAvx2(bases[j], bases[j + 1], columns, coeffs + static_cast<long>(j) * k,
+                        coeffs + static_cast<long>(j + 1) * k, k, out + j * out_stride, out + (j + 1) * out_stride, n);
+  }
+  if (j < count) projectReluAvx2(bases[j], columns, coeffs + static_cast<long>(j) * k, k, out + j * out_stride, n);
+}
+
+__attribute__((target("avx2,fma"))) void denseReluBatchAvx2(const float* w_rows, const float* bias, const float* x,
+                                                            long x_stride, int n_in, int n_out, int count, float* out,
+                                                            long out_stride) {
+  int j = 0;
+  for (; j + 2 <= count; j += 2) {
+    denseReluPairAvx2(w_rows, bias, x + j * x_stride, x + (j + 1) * x_stride, n_in, n_out, out + j * out_stride,
+                      out + (j + 1) * out_stride);
+  }
+  if (j < count) denseReluAvx2(w_rows, bias, x + j * x_stride, n_in, n_out, out + j * out_stride);
+}
+
+__attribute__((target("avx2,fma"))) void mlpQBatchAvx2(const float* const* bases, const float* const* columns,
+                                                       const float* coeffs, int k, int count, int n1,
+                                                       const float* w2_rows, const float* b2, const float* w3, float b3,
+                                                       int n2, float* h1, float* q) {
+  constexpr int kMaxOutputs = 64;  // as mlpQAvx2: the head adds w3[r] h2[r] in the order r = 0, 1, ...
+  float h2a[kMaxOutputs], h2b[kMaxOutputs];
+  float* h1a = h1;
+  float* h1b = h1 + n1;
+  int j = 0;
+  for (; j + 2 <= count; j += 2) {
+    projectReluPairAvx2(bases[j], bases[j + 1], columns, coeffs + static_cast<long>(j) * k,
+                        coeffs + static_cast<long>(j + 1) * k, k, h1a, h1b, n1);
+    float qa = b3, qb = b3;
+    for (int r0 = 0; r0 < n2; r0 += kMaxOutputs) {
+      const int rows = std::min(kMaxOutputs, n2 - r0);
+      denseReluPairAvx2(w2_rows + static_cast<long>(r0) * n1, b2 + r0, h1a, h1b, n1, rows, h2a, h2b);
+      for (int r = 0; r < rows; ++r) qa += w3[r0 + r] * h2a[r];
+      for (int r = 0; r < rows; ++r) qb += w3[r0 + r] * h2b[r];
+    }
+    q[j] = qa;
+    q[j + 1] = qb;
+  }
+  if (j < count) {
+    q[j] = mlpQAvx2(bases[j], columns, coeffs + static_cast<long>(j) * k, k, n1, w2_rows, b2, w3, b3, n2, h1a);
+  }
+}
+
 __attribute__((target("avx2,fma"))) void adamStepAvx2(float* p, float* m, float* v, const float* g, int n, float beta1,
                                                       float beta2, float step_size, float eps_hat) {
   const __m256 b1 = _mm256_set1_ps(beta1), c1 = _mm256_set1_ps(1.0f - beta1);
@@ -242,6 +394,30 @@ float mlpQ(const float* base, const float* const* columns, const float* coeffs, 
   if (kAvx2) return mlpQAvx2(base, columns, coeffs, k, n1, w2_rows, b2, w3, b3, n2, h1_scratch);
 #endif
   return mlpQPortable(base, columns, coeffs, k, n1, w2_rows, b2, w3, b3, n2, h1_scratch);
+}
+
+void projectReluBatch(const float* const* bases, const float* const* columns, const float* coeffs, int k, int count,
+                      float* out, long out_stride, int n) {
+#ifdef DEEPBIN_HAVE_AVX2_PATH
+  if (kAvx2) return projectReluBatchAvx2(bases, columns, coeffs, k, count, out, out_stride, n);
+#endif
+  projectReluBatchPortable(bases, columns, coeffs, k, count, out, out_stride, n);
+}
+
+void denseReluBatch(const float* w_rows, const float* bias, const float* x, long x_stride, int n_in, int n_out, int count,
+                    float* out, long out_stride) {
+#ifdef DEEPBIN_HAVE_AVX2_PATH
+  if (kAvx2) return denseReluBatchAvx2(w_rows, bias, x, x_stride, n_in, n_out, count, out, out_stride);
+#endif
+  denseReluBatchPortable(w_rows, bias, x, x_stride, n_in, n_out, count, out, out_stride);
+}
+
+void mlpQBatch(const float* const* bases, const float* const* columns, const float* coeffs, int k, int count, int n1,
+               const float* w2_rows, const float* b2, const float* w3, float b3, int n2, float* h1_scratch, float* q) {
+#ifdef DEEPBIN_HAVE_AVX2_PATH
+  if (kAvx2) return mlpQBatchAvx2(bases, columns, coeffs, k, count, n1, w2_rows, b2, w3, b3, n2, h1_scratch, q);
+#endif
+  mlpQBatchPortable(bases, columns, coeffs, k, count, n1, w2_rows, b2, w3, b3, n2, h1_scratch, q);
 }
 
 void gatherAxpy(const float* matrix, const int* columns, const float* values, int count, float* y, int n) {

@@ -26,6 +26,20 @@ void denseRelu(const float* w_rows, const float* bias, const float* x, int n_in,
 /// the elements get in a call on the whole range.
 void adamStep(float* p, float* m, float* v, const float* g, int n, float beta1, float beta2, float step_size,
               float eps_hat);
+
+// Batched forms: the same bits as one call per sample, with the samples taken two at a time
+// so that every weight loaded serves both (the single-sample kernels are load-bound).
+/// projectRelu for `count` samples: out + j * out_stride gets projectRelu(bases[j], columns,
+/// coeffs + j * k, k, ., n).
+void projectReluBatch(const float* const* bases, const float* const* columns, const float* coeffs, int k, int count,
+                      float* out, long out_stride, int n);
+/// denseRelu for `count` inputs: out + j * out_stride gets denseRelu(w_rows, bias, x + j * x_stride, n_in, n_out, .).
+void denseReluBatch(const float* w_rows, const float* bias, const float* x, long x_stride, int n_in, int n_out, int count,
+                    float* out, long out_stride);
+/// mlpQ for `count` samples: q[j] = mlpQ(bases[j], columns, coeffs + j * k, k, n1, w2_rows, b2, w3, b3, n2, .);
+/// h1_scratch holds 2 * n1 floats.
+void mlpQBatch(const float* const* bases, const float* const* columns, const float* coeffs, int k, int count, int n1,
+               const float* w2_rows, const float* b2, const float* w3, float b3, int n2, float* h1_scratch, float* q);
 /// True when the AVX2/FMA path is used on this CPU.
 bool usingAvx2();
 

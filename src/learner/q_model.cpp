@@ -155,16 +155,15 @@ void QModel::forward(const FeatureBatch& batch, Eigen::VectorXf& q) {
   // One fused pass per sample: shared state projection + the few action columns, ReLU.
   const int a_dim = shape_.action_dim;
   const int a_offset = shape_.state_dim;
-  std::vector<const float*> action_columns(a_dim);
-  for (int c = 0; c < a_dim; ++c) action_columns[c] = W1.col(a_offset + c).data();
+  action_columns_.resize(a_dim);
+  for (int c = 0; c < a_dim; ++c) action_columns_[c] = W1.col(a_offset + c).data();
   const float* action_values = batch.actions.data();  // column-major, action_dim rows
-  for (int j = 0; j < n; ++j) {
-    kernels::projectRelu(state_projection_.col(batch.sample_state[j]).data(), action_columns.data(),
-                         action_values + static_cast<std::size_t>(j) * a_dim, a_dim, H1.col(j).data(), h1);
-  }
-  // Second layer per sample with W2's rows contiguous (h2 = 10 accumulators in registers).
+  sample_bases_.resize(n);
+  for (int j = 0; j < n; ++j) sample_bases_[j] = state_projection_.col(batch.sample_state[j]).data();
+  kernels::projectReluBatch(sample_bases_.data(), action_columns_.data(), action_values, a_dim, n, H1.data(), h1, h1);
+  // Second layer with W2's rows contiguous, two samples at a time (2 x 5 accumulators for h2 = 10).
   buildW2Rows();
-  for (int j = 0; j < n; ++j) kernels::denseRelu(eval_w2_rows_.data(), b2.data(), H1.col(j).data(), h1, h2, H2.col(j).data());
+  kernels::denseReluBatch(eval_w2_rows_.data(), b2.data(), H1.data(), h1, h1, h2, n, H2.data(), h2);
   q.noalias() = H2.transpose() * w3;
   q.array() += b3;
 }
@@ -190,7 +189,7 @@ void QModel::evaluate(const FeatureBatch& batch, Eigen::VectorXf& q) {
   const Eigen::Map<const Eigen::VectorXf> b1(p + offset_b1_, h1);
   q.resize(n);
   reserveColumns(eval_projection_, h1, states);
-  eval_h1_.resize(h1);
+  eval_h1_.resize(2 * h1);  // two samples at a time
   buildW2Rows();  // W2 is column-major (h2 x h1); the fused kernel wants each output's weights contiguous
   for (int s = 0; s < states; ++s) {
     float* column = eval_projection_.col(s).data();
@@ -206,11 +205,10 @@ void QModel::evaluate(const FeatureBatch& batch, Eigen::VectorXf& q) {
   const float* b2 = p + offset_b2_;
   const float* w3 = p + offset_w3_;
   const float b3 = p[offset_b3_];
-  for (int j = 0; j < n; ++j) {
-    q[j] = kernels::mlpQ(eval_projection_.col(batch.sample_state[j]).data(), action_columns_.data(),
-                         action_values + static_cast<std::size_t>(j) * a_dim, a_dim, h1, eval_w2_rows_.data(), b2, w3,
-                         b3, h2, eval_h1_.data());
-  }
+  sample_bases_.resize(n);
+  for (int j = 0; j < n; ++j) sample_bases_[j] = eval_projection_.col(batch.sample_state[j]).data();
+  kernels::mlpQBatch(sample_bases_.data(), action_columns_.data(), action_values, a_dim, n, h1, eval_w2_rows_.data(), b2,
+                     w3, b3, h2, eval_h1_.data(), q.data());
 }
 
 void QModel::reserveColumns(Eigen::MatrixXf& m, int rows, int cols) {

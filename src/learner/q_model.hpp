@@ -106,9 +106,10 @@ class QModel {
   Eigen::VectorXf linear_state_;      // (states) Linear: w_state · x_state
   // scratch of evaluate()
   Eigen::MatrixXf eval_projection_;   // (hidden1 x states)
-  Eigen::VectorXf eval_h1_;           // (hidden1)
+  Eigen::VectorXf eval_h1_;           // (2 hidden1) two samples' first layer
   Eigen::VectorXf eval_w2_rows_;      // W2 row-major (hidden2 * hidden1), forward/evaluate/deltas
   std::vector<const float*> action_columns_;
+  std::vector<const float*> sample_bases_;  // (samples) the state projection column of each sample
   std::vector<int> hidden2_index_;    // 0 .. hidden2 - 1 (rows of W2 for the gather kernel)
 };
 

@@ -1,0 +1,96 @@
+// The Q model's float kernels: the batched forms give the same bits as one call per sample
+// (the training is bit for bit the same whichever the model uses), on sizes that exercise the
+// vector tails, odd sample counts and several output groups.
+#include "learner/dense_kernels.hpp"
+
+#include <gtest/gtest.h>
+
+#include <cstring>
+#include <random>
+#include <vector>
+
+namespace deepbin::kernels {
+namespace {
+
+std::vector<float> randomVector(std::mt19937_64& rng, int n) {
+  std::normal_distribution<float> normal(0.0f, 1.0f);
+  std::vector<float> v(n);
+  for (float& x : v) x = normal(rng);
+  return v;
+}
+
+bool sameBits(const float* a, const float* b, int n) { return std::memcmp(a, b, sizeof(float) * n) == 0; }
+
+struct Sizes {
+  int n1, n2, k, count;
+};
+
+const Sizes kSizes[] = {{200, 10, 3, 450}, {200, 10, 6, 7}, {13, 29, 4, 5}, {8, 1, 1, 2}, {1, 7, 2, 3},
+                        {37, 70, 5, 4},    {16, 12, 0, 1},  {203, 13, 3, 6}};
+
+TEST(DenseKernels, ProjectReluBatchEqualsOneCallPerSample) {
+  std::mt19937_64 rng(1);
+  for (const Sizes& s : kSizes) {
+    SCOPED_TRACE(testing::Message() << "n " << s.n1 << ", k " << s.k << ", count " << s.count);
+    const int states = 3;
+    const std::vector<float> projection = randomVector(rng, states * s.n1);
+    const std::vector<float> weights = randomVector(rng, std::max(s.k, 1) * s.n1);
+    const std::vector<float> coeffs = randomVector(rng, std::max(s.k, 1) * s.count);
+    std::vector<const float*> columns(std::max(s.k, 1)), bases(s.count);
+    for (int c = 0; c < s.k; ++c) columns[c] = weights.data() + c * s.n1;
+    for (int j = 0; j < s.count; ++j) bases[j] = projection.data() + (j * 7 % states) * s.n1;
+    const long stride = s.n1 + 3;  // a column stride other than n
+    std::vector<float> batched(s.count * stride, -1.0f), single(s.count * stride, -1.0f);
+    projectReluBatch(bases.data(), columns.data(), coeffs.data(), s.k, s.count, batched.data(), stride, s.n1);
+    for (int j = 0; j < s.count; ++j) {
+      projectRelu(bases[j], columns.data(), coeffs.data() + j * s.k, s.k, single.data() + j * stride, s.n1);
+    }
+    EXPECT_TRUE(sameBits(batched.data(), single.data(), s.count * stride));
+  }
+}
+
+TEST(DenseKernels, DenseReluBatchEqualsOneCallPerSample) {
+  std::mt19937_64 rng(2);
+  for (const Sizes& s : kSizes) {
+    SCOPED_TRACE(testing::Message() << "n_in " << s.n1 << ", n_out " << s.n2 << ", count " << s.count);
+    const std::vector<float> w_rows = randomVector(rng, s.n2 * s.n1), bias = randomVector(rng, s.n2);
+    const std::vector<float> x = randomVector(rng, s.count * (s.n1 + 1));
+    const long out_stride = s.n2 + 2;
+    std::vector<float> batched(s.count * out_stride, -1.0f), single(s.count * out_stride, -1.0f);
+    denseReluBatch(w_rows.data(), bias.data(), x.data(), s.n1 + 1, s.n1, s.n2, s.count, batched.data(), out_stride);
+    for (int j = 0; j < s.count; ++j) {
+      denseRelu(w_rows.data(), bias.data(), x.data() + j * (s.n1 + 1), s.n1, s.n2, single.data() + j * out_stride);
+    }
+    EXPECT_TRUE(sameBits(batched.data(), single.data(), s.count * out_stride));
+    int positive = 0;
+    for (float v : single) positive += v > 0.0f;
+    EXPECT_GT(positive, 0);  // not all cut by the ReLU
+  }
+}
+
+TEST(DenseKernels, MlpQBatchEqualsOneCallPerSample) {
+  std::mt19937_64 rng(3);
+  for (const Sizes& s : kSizes) {
+    SCOPED_TRACE(testing::Message() << "n1 " << s.n1 << ", n2 " << s.n2 << ", k " << s.k << ", count " << s.count);
+    const int states = 4;
+    const std::vector<float> projection = randomVector(rng, states * s.n1);
+    const std::vector<float> weights = randomVector(rng, std::max(s.k, 1) * s.n1);
+    const std::vector<float> coeffs = randomVector(rng, std::max(s.k, 1) * s.count);
+    const std::vector<float> w2_rows = randomVector(rng, s.n2 * s.n1), b2 = randomVector(rng, s.n2);
+    const std::vector<float> w3 = randomVector(rng, s.n2);
+    std::vector<const float*> columns(std::max(s.k, 1)), bases(s.count);
+    for (int c = 0; c < s.k; ++c) columns[c] = weights.data() + c * s.n1;
+    for (int j = 0; j < s.count; ++j) bases[j] = projection.data() + (j / 3 % states) * s.n1;
+    std::vector<float> scratch(2 * s.n1), batched(s.count), single(s.count);
+    mlpQBatch(bases.data(), columns.data(), coeffs.data(), s.k, s.count, s.n1, w2_rows.data(), b2.data(), w3.data(), 0.25f,
+              s.n2, scratch.data(), batched.data());
+    for (int j = 0; j < s.count; ++j) {
+      single[j] = mlpQ(bases[j], columns.data(), coeffs.data() + j * s.k, s.k, s.n1, w2_rows.data(), b2.data(), w3.data(),
+                       0.25f, s.n2, scratch.data());
+    }
+    EXPECT_TRUE(sameBits(batched.data(), single.data(), s.count));
+  }
+}
+
+}  // namespace
+}  // namespace deepbin::kernels
