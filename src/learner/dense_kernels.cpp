@@ -161,6 +161,41 @@ __attribute__((target("avx2,fma"))) inline float horizontalSum(__m256 x) {
   return _mm_cvtss_f32(s);
 }
 
+// horizontalSum of x0 .. x7 at once, the same additions on the same pairs (so the same bits):
+// per x, (x_i + x_i+4) for i < 4, then (. + . two apart), then the two left. The lanes hold
+// x0, x1, x2, x3 | x4, x5, x6, x7 as they go: permute2f128 pairs x_i with x_i+4.
+__attribute__((target("avx2,fma"))) inline __m256 sumHalves(__m256 a, __m256 b) {  // [a0+a4 .. a3+a7 | b0+b4 ..]
+  return _mm256_add_ps(_mm256_permute2f128_ps(a, b, 0x20), _mm256_permute2f128_ps(a, b, 0x31));
+}
+__attribute__((target("avx2,fma"))) inline __m256 sumQuarters(__m256 u, __m256 v) {  // lane: [u0+u2, u1+u3, v0+v2, v1+v3]
+  return _mm256_add_ps(_mm256_shuffle_ps(u, v, _MM_SHUFFLE(1, 0, 1, 0)), _mm256_shuffle_ps(u, v, _MM_SHUFFLE(3, 2, 3, 2)));
+}
+__attribute__((target("avx2,fma"))) inline __m256 horizontalSums8(const __m256* x) {
+  const __m256 g0 = sumQuarters(sumHalves(x[0], x[4]), sumHalves(x[1], x[5]));  // lanes: x0, x1 | x4, x5
+  const __m256 g1 = sumQuarters(sumHalves(x[2], x[6]), sumHalves(x[3], x[7]));  // lanes: x2, x3 | x6, x7
+  return _mm256_hadd_ps(g0, g1);                                                 // x0, x1, x2, x3 | x4 .. x7
+}
+
+// The same for x0 .. x3.
+__attribute__((target("avx2,fma"))) inline __m128 sumHalf(__m256 a) {
+  return _mm_add_ps(_mm256_castps256_ps128(a), _mm256_extractf128_ps(a, 1));
+}
+__attribute__((target("avx2,fma"))) inline __m128 sumQuarters(__m128 u, __m128 v) {
+  return _mm_add_ps(_mm_shuffle_ps(u, v, _MM_SHUFFLE(1, 0, 1, 0)), _mm_shuffle_ps(u, v, _MM_SHUFFLE(3, 2, 3, 2)));
+}
+__attribute__((target("avx2,fma"))) inline __m128 horizontalSums4(const __m256* x) {
+  return _mm_hadd_ps(sumQuarters(sumHalf(x[0]), sumHalf(x[1])), sumQuarters(sumHalf(x[2]), sumHalf(x[3])));
+}
+
+// out[k] = horizontalSum(x[k]) for k < N, eight or four at a time.
+template <int N>
+__attribute__((target("avx2,fma"))) inline void horizontalSumsAvx2(const __m256* x, float* out) {
+  int k = 0;
+  for (; k + 8 <= N; k += 8) _mm256_storeu_ps(out + k, horizontalSums8(x + k));
+  for (; k + 4 <= N; k += 4) _mm_storeu_ps(out + k, horizontalSums4(x + k));
+  for (; k < N; ++k) out[k] = horizontalSum(x[k]);
+}
+
 // sums[r] = w2_rows[(r0 + r) * n1 + .] . h1 for r < R, R accumulators kept in registers.
 template <int R>
 __attribute__((target("avx2,fma"))) void rowDotsAvx2(const float* w2_rows, int r0, const float* h1, int n1, float* sums) {
@@ -259,23 +294,37 @@ __attribute__((target("avx2,fma"))) void projectReluPairAvx2(const float* base_a
 template <int R>
 __attribute__((target("avx2,fma"))) void rowDotsPairAvx2(const float* w_rows, int r0, const float* xa, const float* xb,
                                                          int n1, float* sums_a, float* sums_b) {
-  __m256 acc_a[R], acc_b[R];
-  for (int r = 0; r < R; ++r) acc_a[r] = acc_b[r] = _mm256_setzero_ps();
+  // (Loops over r fully unrolled, so that the accumulators live in registers and nothing is
+  // zeroed or spilled through memory.)
+  __m256 acc[2 * R];  // a's R, then b's R
+#pragma GCC unroll 16
+  for (int r = 0; r < 2 * R; ++r) acc[r] = _mm256_setzero_ps();
   int i = 0;
   for (; i + 8 <= n1; i += 8) {
     const __m256 va = _mm256_loadu_ps(xa + i), vb = _mm256_loadu_ps(xb + i);
+#pragma GCC unroll 8
     for (int r = 0; r < R; ++r) {
-      const __m256 w = _mm256_loadu_ps(w_rows + static_cast<long>(r0 + r) * n1 + i);
-      acc_a[r] = _mm256_fmadd_ps(w, va, acc_a[r]);
-      acc_b[r] = _mm256_fmadd_ps(w, vb, acc_b[r]);
+      __m256 w = _mm256_loadu_ps(w_rows + static_cast<long>(r0 + r) * n1 + i);
+      // In a register: else GCC folds the load into both multiply-adds (two loads, not one).
+      __asm__("" : "+x"(w));
+      acc[r] = _mm256_fmadd_ps(w, va, acc[r]);
+      acc[R + r] = _mm256_fmadd_ps(w, vb, acc[R + r]);
     }
   }
+  float sums[2 * R];
+  horizontalSumsAvx2<2 * R>(acc, sums);
+#pragma GCC unroll 8
+  for (int r = 0; r < R; ++r) {
+    sums_a[r] = sums[r];
+    sums_b[r] = sums[R + r];
+  }
+  if (i == n1) return;
   for (int r = 0; r < R; ++r) {
     const float* row = w_rows + static_cast<long>(r0 + r) * n1;
-    float s = horizontalSum(acc_a[r]);
+    float s = sums_a[r];
     for (int t = i; t < n1; ++t) s += row[t] * xa[t];
     sums_a[r] = s;
-    float u = horizontalSum(acc_b[r]);
+    float u = sums_b[r];
     for (int t = i; t < n1; ++t) u += row[t] * xb[t];
     sums_b[r] = u;
   }
