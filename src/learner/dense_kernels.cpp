@@ -97,29 +97,66 @@ __attribute__((target("avx2,fma"))) void axpyAvx2(float a, const float* x, float
   for (; i < n; ++i) y[i] += a * x[i];
 }
 
+// y[i] += sum_k values[k] * columns[k][i] for i < n8 (a multiple of 8), k < K: y loaded and
+// stored once for all K columns, each element the multiply-adds in the order k = 0, 1, ...
+template <int K>
+__attribute__((target("avx2,fma"))) void gatherBlockAvx2(const float* matrix, const int* columns, const float* values,
+                                                         float* y, int n, int n8) {
+  const float* c[K];
+  __m256 v[K];
+#pragma GCC unroll 12
+  for (int k = 0; k < K; ++k) {
+    c[k] = matrix + static_cast<std::size_t>(columns[k]) * n;
+    v[k] = _mm256_set1_ps(values[k]);
+  }
+  for (int i = 0; i < n8; i += 8) {
+    __m256 acc = _mm256_loadu_ps(y + i);
+#pragma GCC unroll 12
+    for (int k = 0; k < K; ++k) acc = _mm256_fmadd_ps(v[k], _mm256_loadu_ps(c[k] + i), acc);
+    _mm256_storeu_ps(y + i, acc);
+  }
+}
+
 __attribute__((target("avx2,fma"))) void gatherAxpyAvx2(const float* matrix, const int* columns, const float* values,
                                                         int count, float* y, int n) {
-  // Four columns per pass over y: y is loaded and stored once per four columns.
+  // Up to 12 columns per pass over y (their broadcast values in registers). Every element gets
+  // y += values[k] * column k as one fused multiply-add per k, in order, whatever the blocking.
+  const int n8 = n & ~7;
+  for (int k0 = 0; k0 < count;) {
+    const int block = std::min(12, count - k0);
+    const int* cols = columns + k0;
+    const float* vals = values + k0;
+    switch (block) {
+      case 1: gatherBlockAvx2<1>(matrix, cols, vals, y, n, n8); break;
+      case 2: gatherBlockAvx2<2>(matrix, cols, vals, y, n, n8); break;
+      case 3: gatherBlockAvx2<3>(matrix, cols, vals, y, n, n8); break;
+      case 4: gatherBlockAvx2<4>(matrix, cols, vals, y, n, n8); break;
+      case 5: gatherBlockAvx2<5>(matrix, cols, vals, y, n, n8); break;
+      case 6: gatherBlockAvx2<6>(matrix, cols, vals, y, n, n8); break;
+      case 7: gatherBlockAvx2<7>(matrix, cols, vals, y, n, n8); break;
+      case 8: gatherBlockAvx2<8>(matrix, cols, vals, y, n, n8); break;
+      case 9: gatherBlockAvx2<9>(matrix, cols, vals, y, n, n8); break;
+      case 10: gatherBlockAvx2<10>(matrix, cols, vals, y, n, n8); break;
+      case 11: gatherBlockAvx2<11>(matrix, cols, vals, y, n, n8); break;
+      default: gatherBlockAvx2<12>(matrix, cols, vals, y, n, n8); break;
+    }
+    k0 += block;
+  }
+  if (n8 == n) return;
+  // The last n % 8 elements as the four-column version did them (groups of four columns in one
+  // expression, then single columns), so that they keep their bits too.
   int k = 0;
   for (; k + 4 <= count; k += 4) {
     const float* c0 = matrix + static_cast<std::size_t>(columns[k]) * n;
     const float* c1 = matrix + static_cast<std::size_t>(columns[k + 1]) * n;
     const float* c2 = matrix + static_cast<std::size_t>(columns[k + 2]) * n;
     const float* c3 = matrix + static_cast<std::size_t>(columns[k + 3]) * n;
-    const __m256 v0 = _mm256_set1_ps(values[k]), v1 = _mm256_set1_ps(values[k + 1]);
-    const __m256 v2 = _mm256_set1_ps(values[k + 2]), v3 = _mm256_set1_ps(values[k + 3]);
-    int i = 0;
-    for (; i + 8 <= n; i += 8) {
-      __m256 acc = _mm256_loadu_ps(y + i);
-      acc = _mm256_fmadd_ps(v0, _mm256_loadu_ps(c0 + i), acc);
-      acc = _mm256_fmadd_ps(v1, _mm256_loadu_ps(c1 + i), acc);
-      acc = _mm256_fmadd_ps(v2, _mm256_loadu_ps(c2 + i), acc);
-      acc = _mm256_fmadd_ps(v3, _mm256_loadu_ps(c3 + i), acc);
-      _mm256_storeu_ps(y + i, acc);
-    }
-    for (; i < n; ++i) y[i] += values[k] * c0[i] + values[k + 1] * c1[i] + values[k + 2] * c2[i] + values[k + 3] * c3[i];
+    for (int i = n8; i < n; ++i) y[i] += values[k] * c0[i] + values[k + 1] * c1[i] + values[k + 2] * c2[i] + values[k + 3] * c3[i];
   }
-  for (; k < count; ++k) axpyAvx2(values[k], matrix + static_cast<std::size_t>(columns[k]) * n, y, n);
+  for (; k < count; ++k) {
+    const float* c = matrix + static_cast<std::size_t>(columns[k]) * n;
+    for (int i = n8; i < n; ++i) y[i] += values[k] * c[i];
+  }
 }
 
 __attribute__((target("avx2,fma"))) void scatterAxpyAvx2(float scale, const float* x, const int* columns,
@@ -496,6 +533,16 @@ void adamStep(float* p, float* m, float* v, const float* g, int n, float beta1, 
   if (kAvx2) return adamStepAvx2(p, m, v, g, n, beta1, beta2, step_size, eps_hat);
 #endif
   adamStepPortable(p, m, v, g, n, beta1, beta2, step_size, eps_hat);
+}
+
+void prefetchColumns(const float* matrix, const int* columns, int count, int n) {
+  for (int k = 0; k < count; ++k) {
+    const char* begin = reinterpret_cast<const char*>(matrix + static_cast<std::size_t>(columns[k]) * n);
+    const char* end = begin + sizeof(float) * static_cast<std::size_t>(n);
+    // Every 64-byte line the column touches (its start need not be line-aligned).
+    for (const char* p = begin; p < end; p += 64) __builtin_prefetch(p);
+    __builtin_prefetch(end - 1);
+  }
 }
 
 void axpy(float a, const float* x, float* y, int n) {

@@ -8,6 +8,8 @@ namespace deepbin::kernels {
 void axpy(float a, const float* x, float* y, int n);
 /// y += sum_k values[k] * matrix column columns[k] (column-major, n rows) for k < count.
 void gatherAxpy(const float* matrix, const int* columns, const float* values, int count, float* y, int n);
+/// Hints the CPU to fetch matrix columns columns[k] (column-major, n rows) for k < count.
+void prefetchColumns(const float* matrix, const int* columns, int count, int n);
 /// matrix column columns[k] += scale * values[k] * x for k < count (in order; repeats allowed).
 void scatterAxpy(float scale, const float* x, const int* columns, const float* values, int count, float* matrix, int n);
 /// out[i] = max(0, base[i] + sum_c coeffs[c] * columns[c][i]) for i < n, c < k.

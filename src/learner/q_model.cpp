@@ -143,13 +143,7 @@ void QModel::forward(const FeatureBatch& batch, Eigen::VectorXf& q) {
   reserveColumns(h1_, h1, n);
   reserveColumns(h2_, h2, n);
   cached_samples_ = n;
-  for (int s = 0; s < states; ++s) {
-    auto column = state_projection_.col(s);
-    column = b1;
-    const int first = batch.state_start[s];
-    kernels::gatherAxpy(W1.data(), batch.state_index.data() + first, batch.state_value.data() + first,
-                        batch.state_start[s + 1] - first, column.data(), h1);
-  }
+  projectStates(batch, state_projection_);
   auto H1 = h1_.leftCols(n);
   auto H2 = h2_.leftCols(n);
   // One fused pass per sample: shared state projection + the few action columns, ReLU.
@@ -191,13 +185,7 @@ void QModel::evaluate(const FeatureBatch& batch, Eigen::VectorXf& q) {
   reserveColumns(eval_projection_, h1, states);
   eval_h1_.resize(2 * h1);  // two samples at a time
   buildW2Rows();  // W2 is column-major (h2 x h1); the fused kernel wants each output's weights contiguous
-  for (int s = 0; s < states; ++s) {
-    float* column = eval_projection_.col(s).data();
-    Eigen::Map<Eigen::VectorXf>(column, h1) = b1;
-    const int first = batch.state_start[s];
-    kernels::gatherAxpy(p, batch.state_index.data() + first, batch.state_value.data() + first,
-                        batch.state_start[s + 1] - first, column, h1);
-  }
+  projectStates(batch, eval_projection_);
   const int a_dim = shape_.action_dim;
   action_columns_.resize(a_dim);
   for (int c = 0; c < a_dim; ++c) action_columns_[c] = p + static_cast<std::size_t>(shape_.state_dim + c) * h1;
@@ -209,6 +197,29 @@ void QModel::evaluate(const FeatureBatch& batch, Eigen::VectorXf& q) {
   for (int j = 0; j < n; ++j) sample_bases_[j] = eval_projection_.col(batch.sample_state[j]).data();
   kernels::mlpQBatch(sample_bases_.data(), action_columns_.data(), action_values, a_dim, n, h1, eval_w2_rows_.data(), b2,
                      w3, b3, h2, eval_h1_.data(), q.data());
+}
+
+void QModel::projectStates(const FeatureBatch& batch, Eigen::MatrixXf& projection) const {
+  const int h1 = shape_.hidden1;
+  const float* w1 = parameters_.data();
+  const Eigen::Map<const Eigen::VectorXf> b1(w1 + offset_b1_, h1);
+  const int states = batch.states();
+  // The first-layer columns a state selects are scattered over W1 (MBs for 10 slots x 96 items,
+  // more than L2): fetch those of the state kAhead further on while this one is summed.
+  constexpr int kAhead = 2;
+  auto prefetch = [&](int s) {
+    const int first = batch.state_start[s];
+    kernels::prefetchColumns(w1, batch.state_index.data() + first, batch.state_start[s + 1] - first, h1);
+  };
+  for (int s = 0; s < std::min(kAhead, states); ++s) prefetch(s);
+  for (int s = 0; s < states; ++s) {
+    if (s + kAhead < states) prefetch(s + kAhead);
+    float* column = projection.col(s).data();
+    Eigen::Map<Eigen::VectorXf>(column, h1) = b1;
+    const int first = batch.state_start[s];
+    kernels::gatherAxpy(w1, batch.state_index.data() + first, batch.state_value.data() + first,
+                        batch.state_start[s + 1] - first, column, h1);
+  }
 }
 
 void QModel::reserveColumns(Eigen::MatrixXf& m, int rows, int cols) {

@@ -89,6 +89,8 @@ class QModel {
 
  private:
   static void reserveColumns(Eigen::MatrixXf& m, int rows, int cols);
+  /// projection.col(s) = b1 + W1_state x_state for every state s of the batch (columns reserved).
+  void projectStates(const FeatureBatch& batch, Eigen::MatrixXf& projection) const;
   /// d2_, d1_ (first `samples` columns) from dq and the cached activations.
   void computeDeltas(const FeatureBatch& batch, const Eigen::VectorXf& dq);
   /// eval_w2_rows_ <- W2 in row-major order (each output's weights contiguous).

@@ -5,6 +5,7 @@
 
 #include <gtest/gtest.h>
 
+#include <cmath>
 #include <cstring>
 #include <random>
 #include <vector>
@@ -89,6 +90,34 @@ TEST(DenseKernels, MlpQBatchEqualsOneCallPerSample) {
                        0.25f, s.n2, scratch.data());
     }
     EXPECT_TRUE(sameBits(batched.data(), single.data(), s.count));
+  }
+}
+
+// gatherAxpy = one axpy per column in order, bit for bit, where n is a multiple of 8 (whatever
+// the column count: the AVX2 path takes up to 12 columns per pass); close to a double
+// reference with any n. Repeated columns are allowed.
+TEST(DenseKernels, GatherAxpyEqualsOneAxpyPerColumn) {
+  std::mt19937_64 rng(4);
+  for (const int n : {200, 8, 16, 13, 1, 203}) {
+    for (const int count : {1, 3, 4, 9, 10, 12, 13, 25, 80}) {
+      SCOPED_TRACE(testing::Message() << "n " << n << ", count " << count);
+      const int matrix_columns = 30;
+      const std::vector<float> matrix = randomVector(rng, matrix_columns * n), values = randomVector(rng, count);
+      std::uniform_int_distribution<int> pick(0, matrix_columns - 1);
+      std::vector<int> columns(count);
+      for (int& c : columns) c = pick(rng);
+      const std::vector<float> start = randomVector(rng, n);
+      std::vector<float> gathered = start, one_by_one = start;
+      gatherAxpy(matrix.data(), columns.data(), values.data(), count, gathered.data(), n);
+      for (int k = 0; k < count; ++k) axpy(values[k], matrix.data() + columns[k] * n, one_by_one.data(), n);
+      const int n8 = n / 8 * 8;
+      EXPECT_TRUE(sameBits(gathered.data(), one_by_one.data(), n8));
+      for (int i = 0; i < n; ++i) {
+        double reference = start[i];
+        for (int k = 0; k < count; ++k) reference += static_cast<double>(values[k]) * matrix[columns[k] * n + i];
+        EXPECT_NEAR(gathered[i], reference, 1e-5 * (1.0 + std::abs(reference)) * count) << i;
+      }
+    }
   }
 }
 
