@@ -293,7 +293,8 @@ nlohmann::json benchPlanner(const PlannerBenchOptions& opt) {
 }
 
 struct LearnerBenchOptions {
-  int updates = 3000;          // timed gradient updates per configuration
+  int updates = 3000;          // timed gradient updates per block
+  int repeats = 3;             // timed blocks per configuration (median, range)
   int selects = 3000;          // timed action choices
   int fill = 100000;           // synthetic transitions put into replay first
   int items = 10;              // items per synthetic state (next state: items - 1)
@@ -421,22 +422,30 @@ nlohmann::ordered_json benchLearner(const LearnerBenchOptions& opt) {
       deepbin::DqnAgent agent(config, features, deepbin::ModelKind::Mlp, opt.catalog_size, opt.seed);
       for (int i = 0; i < opt.fill; ++i) agent.observe(pool[static_cast<std::size_t>(i) % pool.size()]);
       for (int i = 0; i < 50; ++i) agent.learnOnce();  // warm-up
-      const auto t0 = Clock::now();
-      const double cpu0 = threadCpuSeconds();
-      for (int i = 0; i < opt.updates; ++i) agent.learnOnce();
-      const double update_cpu_s = threadCpuSeconds() - cpu0;
-      const double update_s = seconds(t0, Clock::now());
+      // `repeats` blocks of `updates` updates: the median block, and the slowest and fastest
+      // (others on the core slow a block down, never speed it up).
+      std::vector<double> rates, wall_rates;
+      for (int r = 0; r < opt.repeats; ++r) {
+        const auto t0 = Clock::now();
+        const double cpu0 = threadCpuSeconds();
+        for (int i = 0; i < opt.updates; ++i) agent.learnOnce();
+        rates.push_back(opt.updates / (threadCpuSeconds() - cpu0));
+        wall_rates.push_back(opt.updates / seconds(t0, Clock::now()));
+      }
+      const double rate = percentile(rates, 0.5);
       const std::string key = std::string(deepbin::toString(features)) + (optimizer == deepbin::OptimizerKind::Sgd ? "" : "_adam") +
                               (prioritized ? "_prioritized" : "");
       // Per CPU second of this thread (one core), and per wall second (lower when others share the core).
-      out["updates_per_s_" + key] = opt.updates / update_cpu_s;
-      out["updates_per_wall_s_" + key] = opt.updates / update_s;
+      out["updates_per_s_" + key] = rate;
+      out["updates_per_s_range_" + key] = {*std::min_element(rates.begin(), rates.end()),
+                                           *std::max_element(rates.begin(), rates.end())};
+      out["updates_per_wall_s_" + key] = percentile(wall_rates, 0.5);
       // Every synthetic next state has items - 1 items and as many candidates, none is terminal.
       const double flops = flopsPerUpdate(table1.batch_size, table1.hidden1, table1.hidden2,
                                           agent.featureSpec().actionDim(), stateNonZeros(features, opt.items),
                                           stateNonZeros(features, opt.items - 1), opt.items - 1);
       out["flops_per_update_" + key] = flops;
-      out["gflops_per_s_" + key] = 1e-9 * flops * opt.updates / update_cpu_s;
+      out["gflops_per_s_" + key] = 1e-9 * flops * rate;
       // Same options and build inputs => same figure iff the training is bit-identical.
       out["parameters_fnv1a_" + key] = fnv1aHex(agent.online().parameters());
       if (optimizer == deepbin::OptimizerKind::Sgd) {
@@ -716,7 +725,9 @@ int main(int argc, char** argv) {
                           "--items and --min-candidates override it when given");
   LearnerBenchOptions learner;
   CLI::App* learner_cmd = app.add_subcommand("learner", "DQN update rate, action choice time, replay size (one core)");
-  learner_cmd->add_option("--updates", learner.updates, "timed updates per configuration")->check(CLI::Range(1, 10000000));
+  learner_cmd->add_option("--updates", learner.updates, "timed updates per block")->check(CLI::Range(1, 10000000));
+  learner_cmd->add_option("--repeats", learner.repeats, "timed blocks per configuration (median and range reported)")
+      ->check(CLI::Range(1, 10000));
   learner_cmd->add_option("--selects", learner.selects, "timed action choices")->check(CLI::Range(1, 10000000));
   learner_cmd->add_option("--fill", learner.fill, "synthetic transitions added to replay first")->check(CLI::Range(1, 100000000));
   learner_cmd->add_option("--items", learner.items, "items per synthetic state")->check(CLI::Range(2, 10));

@@ -298,12 +298,59 @@ __attribute__((target("avx2,fma"))) float mlpQAvx2(const float* base, const floa
   return q;
 }
 
-// projectReluAvx2 for samples a and b at once (each column chunk loaded once); per element the
-// same operations in the same order as projectReluAvx2.
+// projectReluAvx2 for samples a and b at once (each column chunk loaded once, K coefficients
+// broadcast once); per element the same operations in the same order as projectReluAvx2.
+template <int K>
+__attribute__((target("avx2,fma"))) void projectReluPairFixedAvx2(const float* base_a, const float* base_b,
+                                                                  const float* const* columns, const float* coeffs_a,
+                                                                  const float* coeffs_b, float* out_a, float* out_b,
+                                                                  int n) {
+  const __m256 zero = _mm256_setzero_ps();
+  __m256 ca[K > 0 ? K : 1], cb[K > 0 ? K : 1];
+  const float* col[K > 0 ? K : 1];
+#pragma GCC unroll 8
+  for (int c = 0; c < K; ++c) {
+    ca[c] = _mm256_set1_ps(coeffs_a[c]);
+    cb[c] = _mm256_set1_ps(coeffs_b[c]);
+    col[c] = columns[c];
+  }
+  int i = 0;
+  for (; i + 8 <= n; i += 8) {
+    __m256 va = _mm256_loadu_ps(base_a + i);
+    __m256 vb = _mm256_loadu_ps(base_b + i);
+#pragma GCC unroll 8
+    for (int c = 0; c < K; ++c) {
+      __m256 column = _mm256_loadu_ps(col[c] + i);
+      __asm__("" : "+x"(column));  // one load for both (not folded into each multiply-add)
+      va = _mm256_fmadd_ps(ca[c], column, va);
+      vb = _mm256_fmadd_ps(cb[c], column, vb);
+    }
+    _mm256_storeu_ps(out_a + i, _mm256_max_ps(va, zero));
+    _mm256_storeu_ps(out_b + i, _mm256_max_ps(vb, zero));
+  }
+  for (; i < n; ++i) {
+    float va = base_a[i], vb = base_b[i];
+    for (int c = 0; c < K; ++c) va += coeffs_a[c] * columns[c][i];
+    for (int c = 0; c < K; ++c) vb += coeffs_b[c] * columns[c][i];
+    out_a[i] = std::max(va, 0.0f);
+    out_b[i] = std::max(vb, 0.0f);
+  }
+}
+
 __attribute__((target("avx2,fma"))) void projectReluPairAvx2(const float* base_a, const float* base_b,
                                                              const float* const* columns, const float* coeffs_a,
                                                              const float* coeffs_b, int k, float* out_a, float* out_b,
                                                              int n) {
+  switch (k) {  // the action blocks have 3 (phi_simple) or 6 (phi_complete, phi_stack) values
+    case 0: return projectReluPairFixedAvx2<0>(base_a, base_b, columns, coeffs_a, coeffs_b, out_a, out_b, n);
+    case 1: return projectReluPairFixedAvx2<1>(base_a, base_b, columns, coeffs_a, coeffs_b, out_a, out_b, n);
+    case 2: return projectReluPairFixedAvx2<2>(base_a, base_b, columns, coeffs_a, coeffs_b, out_a, out_b, n);
+    case 3: return projectReluPairFixedAvx2<3>(base_a, base_b, columns, coeffs_a, coeffs_b, out_a, out_b, n);
+    case 4: return projectReluPairFixedAvx2<4>(base_a, base_b, columns, coeffs_a, coeffs_b, out_a, out_b, n);
+    case 5: return projectReluPairFixedAvx2<5>(base_a, base_b, columns, coeffs_a, coeffs_b, out_a, out_b, n);
+    case 6: return projectReluPairFixedAvx2<6>(base_a, base_b, columns, coeffs_a, coeffs_b, out_a, out_b, n);
+    default: break;
+  }
   const __m256 zero = _mm256_setzero_ps();
   int i = 0;
   for (; i + 8 <= n; i += 8) {

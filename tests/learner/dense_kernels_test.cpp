@@ -27,7 +27,7 @@ struct Sizes {
 };
 
 const Sizes kSizes[] = {{200, 10, 3, 450}, {200, 10, 6, 7}, {13, 29, 4, 5}, {8, 1, 1, 2}, {1, 7, 2, 3},
-                        {37, 70, 5, 4},    {16, 12, 0, 1},  {203, 13, 3, 6}};
+                        {37, 70, 5, 4},    {16, 12, 0, 1},  {203, 13, 3, 6}, {24, 5, 8, 3}};
 
 TEST(DenseKernels, ProjectReluBatchEqualsOneCallPerSample) {
   std::mt19937_64 rng(1);
