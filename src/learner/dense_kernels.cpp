@@ -159,18 +159,50 @@ __attribute__((target("avx2,fma"))) void gatherAxpyAvx2(const float* matrix, con
   }
 }
 
+// matrix column columns[k] += (scale * values[k]) * x for k < K over i < n8 (a multiple of 8):
+// x loaded once per chunk for the K columns, the K factors broadcast once; per element one fused
+// multiply-add per k, in the order k = 0, 1, ... (columns may repeat).
+template <int K>
+__attribute__((target("avx2,fma"))) void scatterBlockAvx2(float scale, const float* x, const int* columns,
+                                                          const float* values, float* matrix, int n, int n8) {
+  float* c[K];
+  __m256 f[K];
+#pragma GCC unroll 12
+  for (int k = 0; k < K; ++k) {
+    c[k] = matrix + static_cast<std::size_t>(columns[k]) * n;
+    f[k] = _mm256_set1_ps(scale * values[k]);
+  }
+  for (int i = 0; i < n8; i += 8) {
+    const __m256 xi = _mm256_loadu_ps(x + i);
+#pragma GCC unroll 12
+    for (int k = 0; k < K; ++k) _mm256_storeu_ps(c[k] + i, _mm256_fmadd_ps(f[k], xi, _mm256_loadu_ps(c[k] + i)));
+  }
+}
+
 __attribute__((target("avx2,fma"))) void scatterAxpyAvx2(float scale, const float* x, const int* columns,
                                                          const float* values, int count, float* matrix, int n) {
-  // x is loaded once per chunk for all columns (columns may repeat: updates stay in order).
-  int i = 0;
-  for (; i + 8 <= n; i += 8) {
-    const __m256 xi = _mm256_loadu_ps(x + i);
-    for (int k = 0; k < count; ++k) {
-      float* c = matrix + static_cast<std::size_t>(columns[k]) * n + i;
-      _mm256_storeu_ps(c, _mm256_fmadd_ps(_mm256_set1_ps(scale * values[k]), xi, _mm256_loadu_ps(c)));
+  const int n8 = n & ~7;
+  for (int k0 = 0; k0 < count;) {
+    const int block = std::min(12, count - k0);
+    const int* cols = columns + k0;
+    const float* vals = values + k0;
+    switch (block) {
+      case 1: scatterBlockAvx2<1>(scale, x, cols, vals, matrix, n, n8); break;
+      case 2: scatterBlockAvx2<2>(scale, x, cols, vals, matrix, n, n8); break;
+      case 3: scatterBlockAvx2<3>(scale, x, cols, vals, matrix, n, n8); break;
+      case 4: scatterBlockAvx2<4>(scale, x, cols, vals, matrix, n, n8); break;
+      case 5: scatterBlockAvx2<5>(scale, x, cols, vals, matrix, n, n8); break;
+      case 6: scatterBlockAvx2<6>(scale, x, cols, vals, matrix, n, n8); break;
+      case 7: scatterBlockAvx2<7>(scale, x, cols, vals, matrix, n, n8); break;
+      case 8: scatterBlockAvx2<8>(scale, x, cols, vals, matrix, n, n8); break;
+      case 9: scatterBlockAvx2<9>(scale, x, cols, vals, matrix, n, n8); break;
+      case 10: scatterBlockAvx2<10>(scale, x, cols, vals, matrix, n, n8); break;
+      case 11: scatterBlockAvx2<11>(scale, x, cols, vals, matrix, n, n8); break;
+      default: scatterBlockAvx2<12>(scale, x, cols, vals, matrix, n, n8); break;
     }
+    k0 += block;
   }
-  for (; i < n; ++i) {
+  for (int i = n8; i < n; ++i) {
     for (int k = 0; k < count; ++k) matrix[static_cast<std::size_t>(columns[k]) * n + i] += scale * values[k] * x[i];
   }
 }

@@ -131,22 +131,29 @@ int FeatureBuilder::addState(FeatureBatch& batch, const ItemPose* items, int ite
   }
   const int slot_dim = spec_.slotDim();
   const double per_unit = 1.0 / spec_.length_unit_m;
+  // Sized once, then written in place (no capacity check per non-zero).
+  const std::size_t first = batch.state_index.size();
+  const int per_item = spec_.kind == FeatureKind::Complete ? 8 : 1;
+  batch.state_index.resize(first + static_cast<std::size_t>(per_item) * item_count);
+  batch.state_value.resize(batch.state_index.size());
+  int* index = batch.state_index.data() + first;
+  float* value = batch.state_value.data() + first;
   for (int k = 0; k < item_count; ++k) {
     const ItemPose& p = items[order_[k]];
     const int base = k * slot_dim;
     if (spec_.kind != FeatureKind::Complete) {
-      batch.state_index.push_back(base + p.item_id);
-      batch.state_value.push_back(static_cast<float>(p.position_m.z() * per_unit));
+      index[k] = base + p.item_id;
+      value[k] = static_cast<float>(p.position_m.z() * per_unit);
     } else {
-      batch.state_index.push_back(base + p.item_id);
-      batch.state_value.push_back(1.0f);
+      index[8 * k] = base + p.item_id;
+      value[8 * k] = 1.0f;
       const double sign = p.orientation.w() < 0.0 ? -1.0 : 1.0;
       const double values[7] = {p.position_m.x() * per_unit, p.position_m.y() * per_unit, p.position_m.z() * per_unit,
                                 sign * p.orientation.w(),
                                 sign * p.orientation.x(), sign * p.orientation.y(), sign * p.orientation.z()};
       for (int c = 0; c < 7; ++c) {
-        batch.state_index.push_back(base + spec_.catalog_size + c);
-        batch.state_value.push_back(static_cast<float>(values[c]));
+        index[8 * k + 1 + c] = base + spec_.catalog_size + c;
+        value[8 * k + 1 + c] = static_cast<float>(values[c]);
       }
     }
   }

@@ -222,6 +222,18 @@ void QModel::projectStates(const FeatureBatch& batch, Eigen::MatrixXf& projectio
   }
 }
 
+void QModel::scatterStateColumns(const FeatureBatch& batch, float scale, float* w1) const {
+  const int h1 = shape_.hidden1;
+  const int n = batch.samples();
+  const auto D1 = d1_.leftCols(n);
+  for (int j = 0; j < n; ++j) {
+    const int s = batch.sample_state[j];
+    const int first = batch.state_start[s];
+    kernels::scatterAxpy(scale, D1.col(j).data(), batch.state_index.data() + first, batch.state_value.data() + first,
+                         batch.state_start[s + 1] - first, w1, h1);
+  }
+}
+
 void QModel::reserveColumns(Eigen::MatrixXf& m, int rows, int cols) {
   if (m.rows() != rows || m.cols() < cols) m.resize(rows, std::max<Eigen::Index>(cols, 2 * m.cols()));
 }
@@ -238,8 +250,8 @@ void QModel::computeDeltas(const FeatureBatch& batch, const Eigen::VectorXf& dq)
   auto D2 = d2_.leftCols(n);
   D2.noalias() = w3 * dq.transpose();
   D2.array() *= (h2_.leftCols(n).array() > 0.0f).cast<float>();
-  // D1 = W2^T D2 per sample as a sum of W2's rows (contiguous copy), masked by the ReLU.
-  buildW2Rows();
+  // D1 = W2^T D2 per sample as a sum of W2's rows, masked by the ReLU. (eval_w2_rows_ holds
+  // W2's rows already: forward() built them, from the same parameters.)
   const auto H1 = h1_.leftCols(n);
   for (int j = 0; j < n; ++j) {
     float* d1 = D1.col(j).data();
@@ -300,12 +312,7 @@ void QModel::backwardSparse(const FeatureBatch& batch, const Eigen::VectorXf& dq
   Eigen::Map<Eigen::VectorXf>(gradient.data() + offset_b2_, h2) = D2.rowwise().sum();
   gW1.rightCols(shape_.action_dim).noalias() = D1 * actions.transpose();
   Eigen::Map<Eigen::VectorXf>(gradient.data() + offset_b1_, h1) = D1.rowwise().sum();
-  for (int j = 0; j < n; ++j) {
-    const int s = batch.sample_state[j];
-    const int first = batch.state_start[s];
-    kernels::scatterAxpy(1.0f, D1.col(j).data(), batch.state_index.data() + first, batch.state_value.data() + first,
-                         batch.state_start[s + 1] - first, gW1.data(), h1);
-  }
+  scatterStateColumns(batch, 1.0f, gW1.data());
 }
 
 void QModel::applySgdStep(const FeatureBatch& batch, const Eigen::VectorXf& dq, double learning_rate) {
@@ -339,12 +346,7 @@ void QModel::applySgdStep(const FeatureBatch& batch, const Eigen::VectorXf& dq, 
   Eigen::Map<Eigen::VectorXf>(p + offset_b2_, h2) -= lr * D2.rowwise().sum();
   W1.rightCols(shape_.action_dim).noalias() -= lr * (D1 * actions.transpose());
   Eigen::Map<Eigen::VectorXf>(p + offset_b1_, h1) -= lr * D1.rowwise().sum();
-  for (int j = 0; j < n; ++j) {
-    const int s = batch.sample_state[j];
-    const int first = batch.state_start[s];
-    kernels::scatterAxpy(-lr, D1.col(j).data(), batch.state_index.data() + first, batch.state_value.data() + first,
-                         batch.state_start[s + 1] - first, W1.data(), h1);
-  }
+  scatterStateColumns(batch, -lr, W1.data());
 }
 
 OptimizerKind parseOptimizerKind(const std::string& name) {

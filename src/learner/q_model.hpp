@@ -91,6 +91,9 @@ class QModel {
   static void reserveColumns(Eigen::MatrixXf& m, int rows, int cols);
   /// projection.col(s) = b1 + W1_state x_state for every state s of the batch (columns reserved).
   void projectStates(const FeatureBatch& batch, Eigen::MatrixXf& projection) const;
+  /// The first-layer state columns of `w1` (hidden1 x state_dim part) += scale * d1_ x_state^T,
+  /// sample by sample in order.
+  void scatterStateColumns(const FeatureBatch& batch, float scale, float* w1) const;
   /// d2_, d1_ (first `samples` columns) from dq and the cached activations.
   void computeDeltas(const FeatureBatch& batch, const Eigen::VectorXf& dq);
   /// eval_w2_rows_ <- W2 in row-major order (each output's weights contiguous).

@@ -121,5 +121,38 @@ TEST(DenseKernels, GatherAxpyEqualsOneAxpyPerColumn) {
   }
 }
 
+// scatterAxpy = one axpy of scale * values[k] per column, in order, bit for bit where n is a
+// multiple of 8, repeated columns included (each gets every update); close to double elsewhere.
+TEST(DenseKernels, ScatterAxpyEqualsOneAxpyPerColumnInOrder) {
+  std::mt19937_64 rng(6);
+  for (const int n : {200, 8, 13, 1, 203}) {
+    for (const int count : {1, 4, 10, 12, 13, 30, 80}) {
+      SCOPED_TRACE(testing::Message() << "n " << n << ", count " << count);
+      const int matrix_columns = 20;  // fewer than 30, 80: repeats
+      const std::vector<float> start = randomVector(rng, matrix_columns * n), values = randomVector(rng, count);
+      const std::vector<float> x = randomVector(rng, n);
+      std::uniform_int_distribution<int> pick(0, matrix_columns - 1);
+      std::vector<int> columns(count);
+      for (int& c : columns) c = pick(rng);
+      if (count > 1) columns[1] = columns[0];
+      const float scale = -0.37f;
+      std::vector<float> scattered = start, one_by_one = start;
+      scatterAxpy(scale, x.data(), columns.data(), values.data(), count, scattered.data(), n);
+      for (int k = 0; k < count; ++k) axpy(scale * values[k], x.data(), one_by_one.data() + columns[k] * n, n);
+      for (int c = 0; c < matrix_columns; ++c) {
+        const int n8 = n / 8 * 8;
+        EXPECT_TRUE(sameBits(scattered.data() + c * n, one_by_one.data() + c * n, n8)) << "column " << c;
+        for (int i = 0; i < n; ++i) {
+          double reference = start[c * n + i];
+          for (int k = 0; k < count; ++k) {
+            if (columns[k] == c) reference += static_cast<double>(scale) * values[k] * x[i];
+          }
+          EXPECT_NEAR(scattered[c * n + i], reference, 1e-5 * (1.0 + std::abs(reference)) * count);
+        }
+      }
+    }
+  }
+}
+
 }  // namespace
 }  // namespace deepbin::kernels
