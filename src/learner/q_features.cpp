@@ -6,6 +6,8 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdint>
+#include <limits>
 #include <stdexcept>
 
 namespace deepbin {
@@ -115,7 +117,23 @@ int FeatureBuilder::addState(FeatureBatch& batch, const ItemPose* items, int ite
       z[i] = items[i].position_m.z();
       id[i] = items[i].item_id;
     }
+    // Heights alone first, rounded to float (the count vectorises): float(z_j) > float(z_i)
+    // implies z_j > z_i, so without equal rounded heights these ranks are distinct and are
+    // the full ones. Equal ones give equal ranks, which is detected, and the full formula decides.
+    float zf[kRankedMax + 4];
+    const int padded = (item_count + 3) / 4 * 4;
+    for (int i = 0; i < item_count; ++i) zf[i] = static_cast<float>(z[i]);
+    for (int i = item_count; i < padded; ++i) zf[i] = -std::numeric_limits<float>::infinity();  // below every height
+    std::uint32_t taken = 0;
+    bool ties = false;
     for (int i = 0; i < item_count; ++i) {
+      int rank = 0;
+      for (int j = 0; j < padded; ++j) rank += zf[j] > zf[i];
+      ties |= (taken >> rank) & 1u;
+      taken |= 1u << rank;
+      order_[rank] = i;
+    }
+    for (int i = 0; ties && i < item_count; ++i) {
       int rank = 0;
       for (int j = 0; j < item_count; ++j) {
         rank += (z[j] > z[i]) | ((z[j] == z[i]) & ((id[j] < id[i]) | ((id[j] == id[i]) & (j < i))));
