@@ -225,6 +225,7 @@ DqnAgent::DqnAgent(const DqnConfig& config, FeatureKind features, ModelKind mode
       spec_(specFor(config, features, catalog_size)),
       features_(spec_),
       replay_(replayFor(config)),
+      replay_features_(spec_, replay_.config()),
       seed_(seed),
       init_rng_(mixSeed(seed, 0)),
       explore_rng_(mixSeed(seed, 1)),
@@ -247,7 +248,6 @@ DqnAgent::DqnAgent(const DqnConfig& config, FeatureKind features, ModelKind mode
     members_.push_back(std::move(m));
   }
   syncTarget();
-  items_scratch_.resize(config_.max_items);
 }
 
 double DqnAgent::epsilon() const { return config_.epsilonSchedule().value(steps_); }
@@ -324,19 +324,16 @@ void DqnAgent::computeTargets(const std::vector<int>& slots, Member& member) {
   const int n = static_cast<int>(slots.size());
   next_batch_.clear(spec_.stateDim(), spec_.actionDim());
   next_sample_owner_.clear();
+  // The records of the slots (a few ahead fetched meanwhile: random slots come from memory).
+  constexpr int kAhead = 4;
+  for (int i = 0; i < std::min(kAhead, n); ++i) replay_features_.prefetch(slots[i]);
   for (int i = 0; i < n; ++i) {
-    const int slot = slots[i];
-    if (replay_.done(slot)) continue;
-    const int items = replay_.stateItems(slot, true, items_scratch_.data());
-    const int s = features_.addState(next_batch_, items_scratch_.data(), items);
-    for (int k = 0; k < replay_.nextCandidateCount(slot); ++k) {
-      const ActionFeatures a = replay_.nextCandidate(slot, k);
-      features_.addSample(next_batch_, s, a, features_.targetFor(items_scratch_.data(), items, a.item_id));
-      next_sample_owner_.push_back(i);
-    }
+    if (i + kAhead < n) replay_features_.prefetch(slots[i + kAhead]);
+    const int samples = replay_features_.addNext(slots[i], next_batch_);  // none when done
+    next_sample_owner_.insert(next_sample_owner_.end(), samples, i);
   }
   td_target_.resize(n);
-  for (int i = 0; i < n; ++i) td_target_[i] = replay_.reward(slots[i]);
+  for (int i = 0; i < n; ++i) td_target_[i] = replay_features_.reward(slots[i]);
   if (next_batch_.samples() == 0) return;
   member.target.evaluate(next_batch_, next_q_);
   const float gamma = static_cast<float>(config_.gamma);
@@ -370,12 +367,14 @@ std::vector<double> DqnAgent::tdTargets(const std::vector<int>& slots, int membe
       throw std::out_of_range(fmt::format("DqnAgent::tdTargets: slot {} outside [0, {})", slot, replay_.size()));
     }
   }
+  replay_features_.sync(replay_);
   computeTargets(slots, m);
   return std::vector<double>(td_target_.data(), td_target_.data() + td_target_.size());
 }
 
 double DqnAgent::learnOnce() {
   if (replay_.size() == 0) throw std::logic_error("DqnAgent::learnOnce: the replay buffer is empty");
+  replay_features_.sync(replay_);  // the transitions added since the last update
   double loss = 0.0;
   for (Member& m : members_) loss += learnMember(m);
   ++updates_;
@@ -391,16 +390,10 @@ double DqnAgent::learnMember(Member& member) {
     slots_ = replay_.sampleIndices(replay_rng_, config_.batch_size);
   }
   const std::vector<int>& slots = slots_;
-  for (int slot : slots) replay_.prefetch(slot);
   computeTargets(slots, member);
   const int n = static_cast<int>(slots.size());
   batch_.clear(spec_.stateDim(), spec_.actionDim());
-  for (int i = 0; i < n; ++i) {
-    const int items = replay_.stateItems(slots[i], false, items_scratch_.data());
-    const int s = features_.addState(batch_, items_scratch_.data(), items);
-    const ActionFeatures a = replay_.action(slots[i]);
-    features_.addSample(batch_, s, a, features_.targetFor(items_scratch_.data(), items, a.item_id));
-  }
+  for (int i = 0; i < n; ++i) replay_features_.addCurrent(slots[i], batch_);
   QModel& online = member.online;
   online.forward(batch_, q_);
   // Importance weights of prioritized draws; 1 else.
@@ -542,6 +535,7 @@ void DqnAgent::loadReplay(const std::string& path) {
   // when the run resumes with the other setting.
   loaded.setPrioritized(config_.prioritized_replay);
   replay_ = std::move(loaded);
+  replay_features_.invalidate();
 }
 
 LearningCurve::LearningCurve(int window, std::size_t kept_written_rows)

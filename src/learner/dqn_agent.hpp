@@ -1,7 +1,8 @@
 // DQN over candidate grasps (seed §3.6, Table 1): online and target Q networks (optionally an
 // ensemble of them, acting on their mean q), experience replay, epsilon-greedy selection,
 // linear epsilon/learning-rate schedules, atomic checkpoints.
-// Pipeline of observe(): add to replay -> every learn_every steps: sample batch -> target
+// Pipeline of observe(): add to replay -> every learn_every steps: build the feature records
+// of the transitions added since the last update (ReplayFeatures) -> sample batch -> target
 // r + gamma (1 - done) max_a' q_target(s', a') over the masked next candidates -> Huber/MSE
 // gradient (prioritized replay: weighted by importance, priorities <- |TD error|^alpha) ->
 // optimizer step -> every target_update_every steps: target <- online.
@@ -10,6 +11,7 @@
 #include "learner/q_features.hpp"
 #include "learner/q_model.hpp"
 #include "learner/replay_buffer.hpp"
+#include "learner/replay_features.hpp"
 
 #include <cstdint>
 #include <deque>
@@ -159,6 +161,8 @@ class DqnAgent {
   QModel& target(int member = 0) { return memberAt(member).target; }
   ReplayBuffer& replay() { return replay_; }
   const ReplayBuffer& replay() const { return replay_; }
+  /// The replay's transitions as feature records (what updates read; synced at each update).
+  const ReplayFeatures& replayFeatures() const { return replay_features_; }
   /// target <- online for every member (one assignment of the flat parameter vector each).
   void syncTarget();
 
@@ -195,6 +199,7 @@ class DqnAgent {
   FeatureBuilder features_;
   std::vector<Member> members_;
   ReplayBuffer replay_;
+  ReplayFeatures replay_features_;  // replay_'s transitions as feature blocks (synced before learning)
   std::uint64_t seed_ = 0;
   std::mt19937_64 init_rng_;
   std::mt19937_64 explore_rng_;
@@ -205,7 +210,6 @@ class DqnAgent {
   // scratch
   FeatureBatch batch_, next_batch_;
   Eigen::VectorXf q_, member_q_, next_q_, next_online_q_, dq_, td_target_;
-  std::vector<ItemPose> items_scratch_;
   std::vector<int> next_sample_owner_;
   std::vector<int> slots_;
   std::vector<double> probabilities_;
