@@ -2,7 +2,8 @@
 // and removals and measures settling and interpenetration on a catalog; `deepbin_bench
 // planner` builds the grasp database and times the candidate search on reset piles.
 // `deepbin_bench learner` times DQN updates (batch 50, MLP 200-10, target max over the next
-// candidates) for every feature kind, counts their multiply-adds (flops_per_update,
+// candidates, each with the learn_every transitions that training adds to replay per update)
+// for every feature kind, counts their multiply-adds (flops_per_update,
 // gflops_per_s), one action choice, and replay bytes per transition.
 // `deepbin_bench render` times one snapshot (render + PNG) and counts frames dropped at full speed.
 #include "catalog/catalog.hpp"
@@ -386,6 +387,7 @@ nlohmann::ordered_json benchLearner(const LearnerBenchOptions& opt) {
   out["hidden"] = {deepbin::DqnConfig{}.hidden1, deepbin::DqnConfig{}.hidden2};
   out["items_per_state"] = opt.items;
   out["candidates_per_next_state"] = opt.items - 1;
+  out["transitions_added_per_update"] = deepbin::DqnConfig{}.learn_every;  // timed with each update
   out["catalog_size"] = opt.catalog_size;
   std::mt19937_64 rng(opt.seed);
   // One pool of synthetic transitions, reused to fill every agent's replay.
@@ -421,14 +423,21 @@ nlohmann::ordered_json benchLearner(const LearnerBenchOptions& opt) {
       config.target_update_every = 1 << 30;
       deepbin::DqnAgent agent(config, features, deepbin::ModelKind::Mlp, opt.catalog_size, opt.seed);
       for (int i = 0; i < opt.fill; ++i) agent.observe(pool[static_cast<std::size_t>(i) % pool.size()]);
-      for (int i = 0; i < 50; ++i) agent.learnOnce();  // warm-up
+      // One update as training does it: learn_every new transitions into replay (learning_starts
+      // is out of reach, so observe() only stores them), then the gradient update.
+      std::size_t next = static_cast<std::size_t>(opt.fill);
+      auto update = [&]() {
+        for (int k = 0; k < config.learn_every; ++k) agent.observe(pool[next++ % pool.size()]);
+        agent.learnOnce();
+      };
+      for (int i = 0; i < 50; ++i) update();  // warm-up
       // `repeats` blocks of `updates` updates: the median block, and the slowest and fastest
       // (others on the core slow a block down, never speed it up).
       std::vector<double> rates, wall_rates;
       for (int r = 0; r < opt.repeats; ++r) {
         const auto t0 = Clock::now();
         const double cpu0 = threadCpuSeconds();
-        for (int i = 0; i < opt.updates; ++i) agent.learnOnce();
+        for (int i = 0; i < opt.updates; ++i) update();
         rates.push_back(opt.updates / (threadCpuSeconds() - cpu0));
         wall_rates.push_back(opt.updates / seconds(t0, Clock::now()));
       }
@@ -451,6 +460,8 @@ nlohmann::ordered_json benchLearner(const LearnerBenchOptions& opt) {
       if (optimizer == deepbin::OptimizerKind::Sgd) {
         out["input_dim_" + std::string(deepbin::toString(features))] = agent.online().shape().inputDim();
         out["parameters_" + std::string(deepbin::toString(features))] = agent.online().parameterCount();
+        out["replay_features_mb_allocated_" + std::string(deepbin::toString(features))] =
+            static_cast<double>(agent.replayFeatures().bytesAllocated()) / 1e6;
         int sink = 0;
         const double cpu1 = threadCpuSeconds();
         for (int i = 0; i < opt.selects; ++i) sink += agent.selectAction(select_state, select_candidates, false);
