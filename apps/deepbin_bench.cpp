@@ -325,8 +325,6 @@ double flopsPerUpdate(int batch, int h1, int h2, int action_dim, int nnz_state, 
   return 2.0 * (forward + target + backward);
 }
 
-// Non-zeros of a state block with `items` items (q_features.hpp).
-int stateNonZeros(deepbin::FeatureKind kind, int items) { return kind == deepbin::FeatureKind::Complete ? 8 * items : items; }
 
 // FNV-1a-64 of a float vector's bytes, as hex: equal figures from two builds mean bit-identical training.
 std::string fnv1aHex(const Eigen::VectorXf& v) {
@@ -451,8 +449,8 @@ nlohmann::ordered_json benchLearner(const LearnerBenchOptions& opt) {
       out["updates_per_wall_s_" + key] = percentile(wall_rates, 0.5);
       // Every synthetic next state has items - 1 items and as many candidates, none is terminal.
       const double flops = flopsPerUpdate(table1.batch_size, table1.hidden1, table1.hidden2,
-                                          agent.featureSpec().actionDim(), stateNonZeros(features, opt.items),
-                                          stateNonZeros(features, opt.items - 1), opt.items - 1);
+                                          agent.featureSpec().actionDim(), agent.featureSpec().nonZerosPerItem() * opt.items,
+                                          agent.featureSpec().nonZerosPerItem() * (opt.items - 1), opt.items - 1);
       out["flops_per_update_" + key] = flops;
       out["gflops_per_s_" + key] = 1e-9 * flops * rate;
       // Same options and build inputs => same figure iff the training is bit-identical.

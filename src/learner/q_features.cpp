@@ -49,6 +49,7 @@ const char* toString(FeatureKind kind) {
 int FeatureSpec::slotDim() const { return kind == FeatureKind::Complete ? catalog_size + 7 : catalog_size; }
 int FeatureSpec::stateDim() const { return max_items * slotDim(); }
 int FeatureSpec::actionDim() const { return kind == FeatureKind::Simple ? 3 : 6; }
+int FeatureSpec::nonZerosPerItem() const { return kind == FeatureKind::Complete ? 8 : 1; }
 
 void FeatureSpec::validate() const {
   if (catalog_size < 1) throw std::invalid_argument(fmt::format("FeatureSpec.catalog_size = {} must be >= 1", catalog_size));
@@ -151,7 +152,7 @@ int FeatureBuilder::addState(FeatureBatch& batch, const ItemPose* items, int ite
   const double per_unit = 1.0 / spec_.length_unit_m;
   // Sized once, then written in place (no capacity check per non-zero).
   const std::size_t first = batch.state_index.size();
-  const int per_item = spec_.kind == FeatureKind::Complete ? 8 : 1;
+  const int per_item = spec_.nonZerosPerItem();
   batch.state_index.resize(first + static_cast<std::size_t>(per_item) * item_count);
   batch.state_value.resize(batch.state_index.size());
   int* index = batch.state_index.data() + first;

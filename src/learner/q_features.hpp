@@ -64,6 +64,7 @@ struct FeatureSpec {
   int slotDim() const;     // catalog_size (simple) or catalog_size + 7 (complete)
   int stateDim() const;    // max_items * slotDim()
   int actionDim() const;   // 3 (simple) or 6 (complete, stack)
+  int nonZerosPerItem() const;  // at most, in the state block: 1 (simple, stack) or 8 (complete)
   int inputDim() const { return stateDim() + actionDim(); }
   /// Throws std::invalid_argument naming the field when catalog_size or max_items < 1 or
   /// length_unit_m is not a positive finite number.

@@ -15,13 +15,10 @@ ReplayFeatures::ReplayFeatures(const FeatureSpec& spec, const ReplayConfig& repl
       max_items_(replay.max_items),
       max_candidates_(replay.max_candidates) {
   replay.validate();
-  const int per_item = spec_.kind == FeatureKind::Complete ? 8 : 1;  // non-zeros per item (q_features.hpp)
-  max_nnz_ = per_item * replay.max_items;
+  max_nnz_ = spec_.nonZerosPerItem() * replay.max_items;
   action_dim_ = spec_.actionDim();
   int_stride_ = 3 + 2 * max_nnz_;
   float_stride_ = 1 + 2 * max_nnz_ + (1 + max_candidates_) * action_dim_;
-  ints_.assign(static_cast<std::size_t>(capacity_) * int_stride_, 0);
-  floats_.assign(static_cast<std::size_t>(capacity_) * float_stride_, 0.0f);
   items_.resize(replay.max_items);
 }
 
@@ -35,6 +32,12 @@ void ReplayFeatures::sync(const ReplayBuffer& replay) {
     throw std::invalid_argument(fmt::format("ReplayFeatures::sync: buffer of capacity/max_items/max_candidates {}/{}/{} "
                                             "is not the one these records are for",
                                             c.capacity, c.max_items, c.max_candidates));
+  }
+  // Records for the held slots only (slots fill from 0 up): memory grows with the buffer.
+  const std::size_t held = static_cast<std::size_t>(replay.size());
+  if (ints_.size() < held * int_stride_) {
+    ints_.resize(held * int_stride_);
+    floats_.resize(held * float_stride_);
   }
   const std::int64_t added = replay.totalAdded();
   if (valid_ && added >= synced_added_ && added - synced_added_ <= replay.size()) {
@@ -57,6 +60,7 @@ void ReplayFeatures::build(const ReplayBuffer& replay, int slot) {
   const ActionFeatures a = replay.action(slot);
   builder_.addSample(scratch_, s, a, builder_.targetFor(items_.data(), items, a.item_id));
   const int nnz = static_cast<int>(scratch_.state_index.size());
+  checkNonZeros(nnz, items);
   ints[0] = nnz;
   std::copy_n(scratch_.state_index.data(), nnz, ints + 3);
   std::copy_n(scratch_.state_value.data(), nnz, floats);
@@ -75,11 +79,20 @@ void ReplayFeatures::build(const ReplayBuffer& replay, int slot) {
     builder_.addSample(scratch_, s, c, builder_.targetFor(items_.data(), items, c.item_id));
   }
   const int next_nnz = static_cast<int>(scratch_.state_index.size());
+  checkNonZeros(next_nnz, items);
   ints[1] = next_nnz;
   ints[2] = candidates;
   std::copy_n(scratch_.state_index.data(), next_nnz, ints + 3 + max_nnz_);
   std::copy_n(scratch_.state_value.data(), next_nnz, floats + max_nnz_);
   std::copy_n(scratch_.actions.data(), static_cast<std::size_t>(candidates) * action_dim_, action + action_dim_);
+}
+
+void ReplayFeatures::checkNonZeros(int nnz, int items) const {
+  if (nnz > max_nnz_) {
+    throw std::logic_error(fmt::format("ReplayFeatures: a state of {} items has {} non-zeros, more than the {} "
+                                       "FeatureSpec::nonZerosPerItem() allows for {} items",
+                                       items, nnz, max_nnz_, max_items_));
+  }
 }
 
 void ReplayFeatures::prefetch(int slot) const {

@@ -45,12 +45,17 @@ class ReplayFeatures {
   int addNext(int slot, FeatureBatch& batch) const;
 
   std::size_t bytesPerSlot() const;
-  std::size_t bytesAllocated() const { return bytesPerSlot() * static_cast<std::size_t>(capacity_); }
+  /// Records are allocated for the held slots as the buffer fills (at most its capacity).
+  std::size_t bytesAllocated() const {
+    return sizeof(std::int32_t) * ints_.capacity() + sizeof(float) * floats_.capacity();
+  }
 
  private:
   void build(const ReplayBuffer& replay, int slot);
   /// Throws std::invalid_argument when `batch` is not for this spec.
   void checkBatch(const FeatureBatch& batch) const;
+  /// Throws std::logic_error when a state block has more non-zeros than a record holds.
+  void checkNonZeros(int nnz, int items) const;
   /// Appends a block of `nnz` non-zeros to `batch`; returns its state index.
   static int appendBlock(FeatureBatch& batch, const std::int32_t* index, const float* value, int nnz);
   static void appendSample(FeatureBatch& batch, int state, const float* column);
@@ -64,8 +69,8 @@ class ReplayFeatures {
   int action_dim_ = 0;
   int int_stride_ = 0;     // 3 + 2 max_nnz
   int float_stride_ = 0;   // 1 + 2 max_nnz + (1 + max_candidates) action_dim
-  std::vector<std::int32_t> ints_;  // (capacity x int_stride)
-  std::vector<float> floats_;       // (capacity x float_stride)
+  std::vector<std::int32_t> ints_;  // (held slots x int_stride)
+  std::vector<float> floats_;       // (held slots x float_stride)
   bool valid_ = false;
   std::int64_t synced_added_ = 0;   // replay.totalAdded() at the last sync
   // scratch
