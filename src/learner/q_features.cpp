@@ -6,6 +6,8 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdint>
+#include <limits>
 #include <stdexcept>
 
 namespace deepbin {
@@ -47,6 +49,7 @@ const char* toString(FeatureKind kind) {
 int FeatureSpec::slotDim() const { return kind == FeatureKind::Complete ? catalog_size + 7 : catalog_size; }
 int FeatureSpec::stateDim() const { return max_items * slotDim(); }
 int FeatureSpec::actionDim() const { return kind == FeatureKind::Simple ? 3 : 6; }
+int FeatureSpec::nonZerosPerItem() const { return kind == FeatureKind::Complete ? 8 : 1; }
 
 void FeatureSpec::validate() const {
   if (catalog_size < 1) throw std::invalid_argument(fmt::format("FeatureSpec.catalog_size = {} must be >= 1", catalog_size));
@@ -115,7 +118,23 @@ int FeatureBuilder::addState(FeatureBatch& batch, const ItemPose* items, int ite
       z[i] = items[i].position_m.z();
       id[i] = items[i].item_id;
     }
+    // Heights alone first, rounded to float (the count vectorises): float(z_j) > float(z_i)
+    // implies z_j > z_i, so without equal rounded heights these ranks are distinct and are
+    // the full ones. Equal ones give equal ranks, which is detected, and the full formula decides.
+    float zf[kRankedMax + 4];
+    const int padded = (item_count + 3) / 4 * 4;
+    for (int i = 0; i < item_count; ++i) zf[i] = static_cast<float>(z[i]);
+    for (int i = item_count; i < padded; ++i) zf[i] = -std::numeric_limits<float>::infinity();  // below every height
+    std::uint32_t taken = 0;
+    bool ties = false;
     for (int i = 0; i < item_count; ++i) {
+      int rank = 0;
+      for (int j = 0; j < padded; ++j) rank += zf[j] > zf[i];
+      ties |= (taken >> rank) & 1u;
+      taken |= 1u << rank;
+      order_[rank] = i;
+    }
+    for (int i = 0; ties && i < item_count; ++i) {
       int rank = 0;
       for (int j = 0; j < item_count; ++j) {
         rank += (z[j] > z[i]) | ((z[j] == z[i]) & ((id[j] < id[i]) | ((id[j] == id[i]) & (j < i))));
@@ -131,22 +150,29 @@ int FeatureBuilder::addState(FeatureBatch& batch, const ItemPose* items, int ite
   }
   const int slot_dim = spec_.slotDim();
   const double per_unit = 1.0 / spec_.length_unit_m;
+  // Sized once, then written in place (no capacity check per non-zero).
+  const std::size_t first = batch.state_index.size();
+  const int per_item = spec_.nonZerosPerItem();
+  batch.state_index.resize(first + static_cast<std::size_t>(per_item) * item_count);
+  batch.state_value.resize(batch.state_index.size());
+  int* index = batch.state_index.data() + first;
+  float* value = batch.state_value.data() + first;
   for (int k = 0; k < item_count; ++k) {
     const ItemPose& p = items[order_[k]];
     const int base = k * slot_dim;
     if (spec_.kind != FeatureKind::Complete) {
-      batch.state_index.push_back(base + p.item_id);
-      batch.state_value.push_back(static_cast<float>(p.position_m.z() * per_unit));
+      index[k] = base + p.item_id;
+      value[k] = static_cast<float>(p.position_m.z() * per_unit);
     } else {
-      batch.state_index.push_back(base + p.item_id);
-      batch.state_value.push_back(1.0f);
+      index[8 * k] = base + p.item_id;
+      value[8 * k] = 1.0f;
       const double sign = p.orientation.w() < 0.0 ? -1.0 : 1.0;
       const double values[7] = {p.position_m.x() * per_unit, p.position_m.y() * per_unit, p.position_m.z() * per_unit,
                                 sign * p.orientation.w(),
                                 sign * p.orientation.x(), sign * p.orientation.y(), sign * p.orientation.z()};
       for (int c = 0; c < 7; ++c) {
-        batch.state_index.push_back(base + spec_.catalog_size + c);
-        batch.state_value.push_back(static_cast<float>(values[c]));
+        index[8 * k + 1 + c] = base + spec_.catalog_size + c;
+        value[8 * k + 1 + c] = static_cast<float>(values[c]);
       }
     }
   }
@@ -205,16 +231,35 @@ TargetInfo FeatureBuilder::target(const ItemPose* items, int item_count, int ite
   TargetInfo info;
   info.z_m = self.position_m.z();
   double top = info.z_m;
+  // Squared distances decide all but a band of relative width 1e-9 around the radius, where
+  // the norm itself decides (so the counts are those of norm() <= kStackRadiusM, bit for bit).
+  constexpr double kRadius2 = kStackRadiusM * kStackRadiusM;
   for (int i = 0; i < item_count; ++i) {
     const ItemPose& p = items[i];
     if (&p == &self) continue;
     top = std::max(top, p.position_m.z());
     if (p.position_m.z() <= info.z_m) continue;
     ++info.above;
-    if ((p.position_m.head<2>() - self.position_m.head<2>()).norm() <= kStackRadiusM) ++info.above_near;
+    const Eigen::Vector2d d = p.position_m.head<2>() - self.position_m.head<2>();
+    const double d2 = d.squaredNorm();
+    if (d2 < kRadius2 * (1.0 - 1e-9) || (d2 <= kRadius2 * (1.0 + 1e-9) && d.norm() <= kStackRadiusM)) ++info.above_near;
   }
   info.below_top_m = top - info.z_m;
   return info;
+}
+
+TargetInfo FeatureBuilder::targetFor(const ItemPose* items, int item_count, int item_id) const {
+  switch (spec_.kind) {
+    case FeatureKind::Stack: return target(items, item_count, item_id);
+    case FeatureKind::Simple: {
+      TargetInfo info;
+      info.z_m = findItem(items, item_count, item_id).position_m.z();
+      return info;
+    }
+    case FeatureKind::Complete: break;
+  }
+  findItem(items, item_count, item_id);  // the same check (phi_complete's action block has no target field)
+  return TargetInfo{};
 }
 
 FeatureBatch FeatureBuilder::build(const PileState& state, const std::vector<ActionFeatures>& candidates) {

@@ -64,6 +64,7 @@ struct FeatureSpec {
   int slotDim() const;     // catalog_size (simple) or catalog_size + 7 (complete)
   int stateDim() const;    // max_items * slotDim()
   int actionDim() const;   // 3 (simple) or 6 (complete, stack)
+  int nonZerosPerItem() const;  // at most, in the state block: 1 (simple, stack) or 8 (complete)
   int inputDim() const { return stateDim() + actionDim(); }
   /// Throws std::invalid_argument naming the field when catalog_size or max_items < 1 or
   /// length_unit_m is not a positive finite number.
@@ -120,6 +121,9 @@ class FeatureBuilder {
   static double targetZ(const ItemPose* items, int item_count, int item_id);
   /// The first item with `item_id` and the items above it; throws like targetZ.
   static TargetInfo target(const ItemPose* items, int item_count, int item_id);
+  /// What addSample() reads of target() for this spec's kind, the rest left 0 (the same
+  /// features, at a fraction of the cost for phi_simple and phi_complete); throws like targetZ.
+  TargetInfo targetFor(const ItemPose* items, int item_count, int item_id) const;
 
   /// Convenience: a batch with one state and one sample per candidate.
   FeatureBatch build(const PileState& state, const std::vector<ActionFeatures>& candidates);

@@ -143,28 +143,21 @@ void QModel::forward(const FeatureBatch& batch, Eigen::VectorXf& q) {
   reserveColumns(h1_, h1, n);
   reserveColumns(h2_, h2, n);
   cached_samples_ = n;
-  for (int s = 0; s < states; ++s) {
-    auto column = state_projection_.col(s);
-    column = b1;
-    const int first = batch.state_start[s];
-    kernels::gatherAxpy(W1.data(), batch.state_index.data() + first, batch.state_value.data() + first,
-                        batch.state_start[s + 1] - first, column.data(), h1);
-  }
+  projectStates(batch, state_projection_);
   auto H1 = h1_.leftCols(n);
   auto H2 = h2_.leftCols(n);
   // One fused pass per sample: shared state projection + the few action columns, ReLU.
   const int a_dim = shape_.action_dim;
   const int a_offset = shape_.state_dim;
-  std::vector<const float*> action_columns(a_dim);
-  for (int c = 0; c < a_dim; ++c) action_columns[c] = W1.col(a_offset + c).data();
+  action_columns_.resize(a_dim);
+  for (int c = 0; c < a_dim; ++c) action_columns_[c] = W1.col(a_offset + c).data();
   const float* action_values = batch.actions.data();  // column-major, action_dim rows
-  for (int j = 0; j < n; ++j) {
-    kernels::projectRelu(state_projection_.col(batch.sample_state[j]).data(), action_columns.data(),
-                         action_values + static_cast<std::size_t>(j) * a_dim, a_dim, H1.col(j).data(), h1);
-  }
-  // Second layer per sample with W2's rows contiguous (h2 = 10 accumulators in registers).
+  sample_bases_.resize(n);
+  for (int j = 0; j < n; ++j) sample_bases_[j] = state_projection_.col(batch.sample_state[j]).data();
+  kernels::projectReluBatch(sample_bases_.data(), action_columns_.data(), action_values, a_dim, n, H1.data(), h1, h1);
+  // Second layer with W2's rows contiguous, two samples at a time (2 x 5 accumulators for h2 = 10).
   buildW2Rows();
-  for (int j = 0; j < n; ++j) kernels::denseRelu(eval_w2_rows_.data(), b2.data(), H1.col(j).data(), h1, h2, H2.col(j).data());
+  kernels::denseReluBatch(eval_w2_rows_.data(), b2.data(), H1.data(), h1, h1, h2, n, H2.data(), h2);
   q.noalias() = H2.transpose() * w3;
   q.array() += b3;
 }
@@ -190,15 +183,9 @@ void QModel::evaluate(const FeatureBatch& batch, Eigen::VectorXf& q) {
   const Eigen::Map<const Eigen::VectorXf> b1(p + offset_b1_, h1);
   q.resize(n);
   reserveColumns(eval_projection_, h1, states);
-  eval_h1_.resize(h1);
+  eval_h1_.resize(2 * h1);  // two samples at a time
   buildW2Rows();  // W2 is column-major (h2 x h1); the fused kernel wants each output's weights contiguous
-  for (int s = 0; s < states; ++s) {
-    float* column = eval_projection_.col(s).data();
-    Eigen::Map<Eigen::VectorXf>(column, h1) = b1;
-    const int first = batch.state_start[s];
-    kernels::gatherAxpy(p, batch.state_index.data() + first, batch.state_value.data() + first,
-                        batch.state_start[s + 1] - first, column, h1);
-  }
+  projectStates(batch, eval_projection_);
   const int a_dim = shape_.action_dim;
   action_columns_.resize(a_dim);
   for (int c = 0; c < a_dim; ++c) action_columns_[c] = p + static_cast<std::size_t>(shape_.state_dim + c) * h1;
@@ -206,10 +193,44 @@ void QModel::evaluate(const FeatureBatch& batch, Eigen::VectorXf& q) {
   const float* b2 = p + offset_b2_;
   const float* w3 = p + offset_w3_;
   const float b3 = p[offset_b3_];
+  sample_bases_.resize(n);
+  for (int j = 0; j < n; ++j) sample_bases_[j] = eval_projection_.col(batch.sample_state[j]).data();
+  kernels::mlpQBatch(sample_bases_.data(), action_columns_.data(), action_values, a_dim, n, h1, eval_w2_rows_.data(), b2,
+                     w3, b3, h2, eval_h1_.data(), q.data());
+}
+
+void QModel::projectStates(const FeatureBatch& batch, Eigen::MatrixXf& projection) const {
+  const int h1 = shape_.hidden1;
+  const float* w1 = parameters_.data();
+  const Eigen::Map<const Eigen::VectorXf> b1(w1 + offset_b1_, h1);
+  const int states = batch.states();
+  // The first-layer columns a state selects are scattered over W1 (MBs for 10 slots x 96 items,
+  // more than L2): fetch those of the state kAhead further on while this one is summed.
+  constexpr int kAhead = 2;
+  auto prefetch = [&](int s) {
+    const int first = batch.state_start[s];
+    kernels::prefetchColumns(w1, batch.state_index.data() + first, batch.state_start[s + 1] - first, h1);
+  };
+  for (int s = 0; s < std::min(kAhead, states); ++s) prefetch(s);
+  for (int s = 0; s < states; ++s) {
+    if (s + kAhead < states) prefetch(s + kAhead);
+    float* column = projection.col(s).data();
+    Eigen::Map<Eigen::VectorXf>(column, h1) = b1;
+    const int first = batch.state_start[s];
+    kernels::gatherAxpy(w1, batch.state_index.data() + first, batch.state_value.data() + first,
+                        batch.state_start[s + 1] - first, column, h1);
+  }
+}
+
+void QModel::scatterStateColumns(const FeatureBatch& batch, float scale, float* w1) const {
+  const int h1 = shape_.hidden1;
+  const int n = batch.samples();
+  const auto D1 = d1_.leftCols(n);
   for (int j = 0; j < n; ++j) {
-    q[j] = kernels::mlpQ(eval_projection_.col(batch.sample_state[j]).data(), action_columns_.data(),
-                         action_values + static_cast<std::size_t>(j) * a_dim, a_dim, h1, eval_w2_rows_.data(), b2, w3,
-                         b3, h2, eval_h1_.data());
+    const int s = batch.sample_state[j];
+    const int first = batch.state_start[s];
+    kernels::scatterAxpy(scale, D1.col(j).data(), batch.state_index.data() + first, batch.state_value.data() + first,
+                         batch.state_start[s + 1] - first, w1, h1);
   }
 }
 
@@ -229,8 +250,8 @@ void QModel::computeDeltas(const FeatureBatch& batch, const Eigen::VectorXf& dq)
   auto D2 = d2_.leftCols(n);
   D2.noalias() = w3 * dq.transpose();
   D2.array() *= (h2_.leftCols(n).array() > 0.0f).cast<float>();
-  // D1 = W2^T D2 per sample as a sum of W2's rows (contiguous copy), masked by the ReLU.
-  buildW2Rows();
+  // D1 = W2^T D2 per sample as a sum of W2's rows, masked by the ReLU. (eval_w2_rows_ holds
+  // W2's rows already: forward() built them, from the same parameters.)
   const auto H1 = h1_.leftCols(n);
   for (int j = 0; j < n; ++j) {
     float* d1 = D1.col(j).data();
@@ -291,12 +312,7 @@ void QModel::backwardSparse(const FeatureBatch& batch, const Eigen::VectorXf& dq
   Eigen::Map<Eigen::VectorXf>(gradient.data() + offset_b2_, h2) = D2.rowwise().sum();
   gW1.rightCols(shape_.action_dim).noalias() = D1 * actions.transpose();
   Eigen::Map<Eigen::VectorXf>(gradient.data() + offset_b1_, h1) = D1.rowwise().sum();
-  for (int j = 0; j < n; ++j) {
-    const int s = batch.sample_state[j];
-    const int first = batch.state_start[s];
-    kernels::scatterAxpy(1.0f, D1.col(j).data(), batch.state_index.data() + first, batch.state_value.data() + first,
-                         batch.state_start[s + 1] - first, gW1.data(), h1);
-  }
+  scatterStateColumns(batch, 1.0f, gW1.data());
 }
 
 void QModel::applySgdStep(const FeatureBatch& batch, const Eigen::VectorXf& dq, double learning_rate) {
@@ -330,12 +346,7 @@ void QModel::applySgdStep(const FeatureBatch& batch, const Eigen::VectorXf& dq, 
   Eigen::Map<Eigen::VectorXf>(p + offset_b2_, h2) -= lr * D2.rowwise().sum();
   W1.rightCols(shape_.action_dim).noalias() -= lr * (D1 * actions.transpose());
   Eigen::Map<Eigen::VectorXf>(p + offset_b1_, h1) -= lr * D1.rowwise().sum();
-  for (int j = 0; j < n; ++j) {
-    const int s = batch.sample_state[j];
-    const int first = batch.state_start[s];
-    kernels::scatterAxpy(-lr, D1.col(j).data(), batch.state_index.data() + first, batch.state_value.data() + first,
-                         batch.state_start[s + 1] - first, W1.data(), h1);
-  }
+  scatterStateColumns(batch, -lr, W1.data());
 }
 
 OptimizerKind parseOptimizerKind(const std::string& name) {

@@ -89,6 +89,11 @@ class QModel {
 
  private:
   static void reserveColumns(Eigen::MatrixXf& m, int rows, int cols);
+  /// projection.col(s) = b1 + W1_state x_state for every state s of the batch (columns reserved).
+  void projectStates(const FeatureBatch& batch, Eigen::MatrixXf& projection) const;
+  /// The first-layer state columns of `w1` (hidden1 x state_dim part) += scale * d1_ x_state^T,
+  /// sample by sample in order.
+  void scatterStateColumns(const FeatureBatch& batch, float scale, float* w1) const;
   /// d2_, d1_ (first `samples` columns) from dq and the cached activations.
   void computeDeltas(const FeatureBatch& batch, const Eigen::VectorXf& dq);
   /// eval_w2_rows_ <- W2 in row-major order (each output's weights contiguous).
@@ -106,9 +111,10 @@ class QModel {
   Eigen::VectorXf linear_state_;      // (states) Linear: w_state · x_state
   // scratch of evaluate()
   Eigen::MatrixXf eval_projection_;   // (hidden1 x states)
-  Eigen::VectorXf eval_h1_;           // (hidden1)
+  Eigen::VectorXf eval_h1_;           // (2 hidden1) two samples' first layer
   Eigen::VectorXf eval_w2_rows_;      // W2 row-major (hidden2 * hidden1), forward/evaluate/deltas
   std::vector<const float*> action_columns_;
+  std::vector<const float*> sample_bases_;  // (samples) the state projection column of each sample
   std::vector<int> hidden2_index_;    // 0 .. hidden2 - 1 (rows of W2 for the gather kernel)
 };
 
