@@ -248,21 +248,16 @@ struct PileSim::World {
         {{s + 2 * w, b, backing_h}, {0, -s / 2 - w - b / 2, backing_z}},
     };
     crate_shapes.reserve(9);  // GeomInfo points into it
-    for (const Slab& slab : slabs) {
+    auto add_slab = [&](const Slab& slab, const char* name) {
       dGeomID g = dCreateBox(crate_space, slab.size.x(), slab.size.y(), slab.size.z());
       dGeomSetPosition(g, slab.centre.x(), slab.centre.y(), slab.centre.z());
-      crate_shapes.emplace_back(ode_contact::boxPolyhedron(slab.size), "crate wall");
+      crate_shapes.emplace_back(ode_contact::boxPolyhedron(slab.size), name);
       crate_infos.push_back(std::make_unique<GeomInfo>(GeomInfo{-1, &crate_shapes.back()}));
       dGeomSetData(g, crate_infos.back().get());
-    }
+    };
+    for (const Slab& slab : slabs) add_slab(slab, "crate wall");
     if (backing_top > 0.0) {
-      for (const Slab& slab : backings) {
-        dGeomID g = dCreateBox(crate_space, slab.size.x(), slab.size.y(), slab.size.z());
-        dGeomSetPosition(g, slab.centre.x(), slab.centre.y(), slab.centre.z());
-        crate_shapes.emplace_back(ode_contact::boxPolyhedron(slab.size), "crate wall backing");
-        crate_infos.push_back(std::make_unique<GeomInfo>(GeomInfo{-1, &crate_shapes.back()}));
-        dGeomSetData(g, crate_infos.back().get());
-      }
+      for (const Slab& slab : backings) add_slab(slab, "crate wall backing");
     }
   }
 
