@@ -301,7 +301,7 @@ struct LearnerBenchOptions {
   int items = 10;              // items per synthetic state (next state: items - 1)
   int catalog_size = 96;
   std::uint64_t seed = 1;
-  std::string features = "all";   // simple | complete | stack | both (simple, complete) | all
+  std::string features = "all";   // simple | complete | stack | pile | both (simple, complete) | all
   bool adam = true;               // also time Adam updates
 };
 
@@ -367,6 +367,17 @@ std::vector<deepbin::ActionFeatures> syntheticCandidates(std::mt19937_64& rng, c
     a.theta_rad = 3.0 * unit(rng);
     a.depth_m = 0.04 * unit(rng);
     a.p_grasp = unit(rng);
+    // Every third a push for phi_pile (fields the other feature kinds do not read, drawn from
+    // nothing new, so their figures and checksums are those of before).
+    if (out.size() % 3 == 2) {
+      a.push = true;
+      a.push_dx = std::cos(a.theta_rad);
+      a.push_dy = std::sin(a.theta_rad);
+      a.push_length_m = 0.05;
+    } else {
+      a.tilt_rad = 0.5 * a.p_grasp;
+      a.opening_m = 0.02 + a.depth_m;
+    }
     out.push_back(a);
   }
   return out;
@@ -405,8 +416,9 @@ nlohmann::ordered_json benchLearner(const LearnerBenchOptions& opt) {
   const deepbin::PileState select_state = syntheticPile(rng, opt.catalog_size, opt.items);
   const auto select_candidates = syntheticCandidates(rng, select_state);
   const deepbin::DqnConfig table1;
-  for (const auto features : {deepbin::FeatureKind::Simple, deepbin::FeatureKind::Complete, deepbin::FeatureKind::Stack}) {
-    if (opt.features == "both" ? features == deepbin::FeatureKind::Stack
+  for (const auto features : {deepbin::FeatureKind::Simple, deepbin::FeatureKind::Complete, deepbin::FeatureKind::Stack,
+                               deepbin::FeatureKind::Pile}) {
+    if (opt.features == "both" ? features == deepbin::FeatureKind::Stack || features == deepbin::FeatureKind::Pile
                                : opt.features != "all" && deepbin::parseFeatureKind(opt.features) != features) {
       continue;
     }
@@ -746,8 +758,8 @@ int main(int argc, char** argv) {
   learner_cmd->add_option("--fill", learner.fill, "synthetic transitions added to replay first")->check(CLI::Range(1, 100000000));
   learner_cmd->add_option("--items", learner.items, "items per synthetic state")->check(CLI::Range(2, 10));
   learner_cmd->add_option("--seed", learner.seed, "seed");
-  learner_cmd->add_option("--features", learner.features, "simple, complete, stack, both (simple and complete) or all")
-      ->check(CLI::IsMember({"simple", "complete", "stack", "both", "all"}));
+  learner_cmd->add_option("--features", learner.features, "simple, complete, stack, pile, both (simple and complete) or all")
+      ->check(CLI::IsMember({"simple", "complete", "stack", "pile", "both", "all"}));
   learner_cmd->add_flag("!--no-adam", learner.adam, "skip the Adam timings");
   RenderBenchOptions render;
   CLI::App* render_cmd = app.add_subcommand("render", "snapshot render + PNG time, frames dropped at full simulation speed");

@@ -106,8 +106,8 @@ void DqnPolicy::chooseMany(const std::vector<Decision>& decisions, std::vector<C
     std::vector<TargetInfo> targets(candidates.size());
     try {
       for (std::size_t k = 0; k < candidates.size(); ++k) {
-        targets[k] = FeatureBuilder::target(state.items.data(), static_cast<int>(state.items.size()),
-                                            candidates[k].grasp.item_id);
+        targets[k] = builder_.targetFor(state.items.data(), static_cast<int>(state.items.size()),
+                                        toActionFeatures(candidates[k].grasp));
       }
     } catch (const std::exception& e) {
       errors[i] = e.what();

@@ -477,7 +477,7 @@ DqnAgent DqnAgent::loadCheckpoint(const std::string& path, int expected_catalog_
     const DqnConfig config = getConfig(r, version);
     const auto feature_kind = r.get<std::int32_t>("feature_kind");
     const auto model_kind = r.get<std::int32_t>("model_kind");
-    if (feature_kind < 0 || feature_kind > 2) throw CheckpointError(fmt::format("{}: feature kind {} unknown", file, feature_kind));
+    if (feature_kind < 0 || feature_kind > static_cast<int>(FeatureKind::Pile)) throw CheckpointError(fmt::format("{}: feature kind {} unknown", file, feature_kind));
     if (model_kind != 0 && model_kind != 1) throw CheckpointError(fmt::format("{}: model kind {} unknown", file, model_kind));
     const auto catalog_size = r.get<std::int32_t>("catalog_size");
     if (expected_catalog_size >= 0 && catalog_size != expected_catalog_size) {

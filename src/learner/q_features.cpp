@@ -1,5 +1,5 @@
-// phi_simple and phi_complete (seed §3.6.1) and phi_stack built as a sparse state block + dense
-// action block.
+// phi_simple and phi_complete (seed §3.6.1), phi_stack and phi_pile built as a sparse state
+// block + dense action block.
 #include "learner/q_features.hpp"
 
 #include <fmt/format.h>
@@ -20,6 +20,15 @@ ActionFeatures toActionFeatures(const GraspAction& a) {
   f.theta_rad = a.theta_rad;
   f.depth_m = a.depth_m;
   f.p_grasp = a.p_grasp;
+  f.push = a.kind == GraspAction::Kind::Push;
+  if (f.push) {
+    f.push_dx = a.push_direction.x();
+    f.push_dy = a.push_direction.y();
+    f.push_length_m = a.push_length_m;
+  } else {
+    f.tilt_rad = approachTiltRad(a);
+    f.opening_m = a.opening_m;
+  }
   return f;
 }
 
@@ -34,7 +43,9 @@ FeatureKind parseFeatureKind(const std::string& name) {
   if (name == "simple") return FeatureKind::Simple;
   if (name == "complete") return FeatureKind::Complete;
   if (name == "stack") return FeatureKind::Stack;
-  throw std::invalid_argument(fmt::format("feature kind '{}': expected 'simple', 'complete' or 'stack'", name));
+  if (name == "pile") return FeatureKind::Pile;
+  throw std::invalid_argument(
+      fmt::format("feature kind '{}': expected 'simple', 'complete', 'stack' or 'pile'", name));
 }
 
 const char* toString(FeatureKind kind) {
@@ -42,13 +53,22 @@ const char* toString(FeatureKind kind) {
     case FeatureKind::Simple: return "simple";
     case FeatureKind::Complete: return "complete";
     case FeatureKind::Stack: return "stack";
+    case FeatureKind::Pile: return "pile";
   }
   return "?";
 }
 
 int FeatureSpec::slotDim() const { return kind == FeatureKind::Complete ? catalog_size + 7 : catalog_size; }
 int FeatureSpec::stateDim() const { return max_items * slotDim(); }
-int FeatureSpec::actionDim() const { return kind == FeatureKind::Simple ? 3 : 6; }
+int FeatureSpec::actionDim() const {
+  switch (kind) {
+    case FeatureKind::Simple: return 3;
+    case FeatureKind::Complete:
+    case FeatureKind::Stack: return 6;
+    case FeatureKind::Pile: return 15;
+  }
+  return 0;
+}
 int FeatureSpec::nonZerosPerItem() const { return kind == FeatureKind::Complete ? 8 : 1; }
 
 void FeatureSpec::validate() const {
@@ -187,7 +207,9 @@ void FeatureBuilder::addSample(FeatureBatch& batch, int state, const ActionFeatu
                                             batch.states()));
   }
   if (!std::isfinite(a.x_m) || !std::isfinite(a.y_m) || !std::isfinite(a.theta_rad) || !std::isfinite(a.depth_m) ||
-      !std::isfinite(a.p_grasp) || !std::isfinite(target_z_m)) {
+      !std::isfinite(a.p_grasp) || !std::isfinite(target_z_m) || !std::isfinite(a.tilt_rad) ||
+      !std::isfinite(a.opening_m) || !std::isfinite(a.push_dx) || !std::isfinite(a.push_dy) ||
+      !std::isfinite(a.push_length_m)) {
     throw std::invalid_argument(fmt::format("features: action on item {} has a non-finite field", a.item_id));
   }
   const int j = batch.samples();
@@ -196,7 +218,27 @@ void FeatureBuilder::addSample(FeatureBatch& batch, int state, const ActionFeatu
     batch.actions.conservativeResize(batch.action_dim, std::max<Eigen::Index>(8, 2 * batch.actions.cols()));
   }
   const double per_unit = 1.0 / spec_.length_unit_m;
-  if (spec_.kind != FeatureKind::Complete) {
+  if (spec_.kind == FeatureKind::Pile) {
+    float* col = batch.actions.col(j).data();
+    col[0] = a.push ? 1.0f : 0.0f;
+    col[1] = static_cast<float>(a.depth_m * per_unit);
+    col[2] = static_cast<float>(a.p_grasp);
+    col[3] = static_cast<float>(target_z_m * per_unit);
+    col[4] = static_cast<float>(target.below_top_m * per_unit);
+    col[5] = static_cast<float>(0.1 * target.above_near);
+    col[6] = static_cast<float>(0.1 * target.above);
+    col[7] = static_cast<float>(0.1 * target.below_near);
+    col[8] = a.push ? 0.0f : static_cast<float>(std::sin(a.tilt_rad));
+    col[9] = a.push ? 0.0f : static_cast<float>(a.opening_m * per_unit);
+    col[10] = static_cast<float>(std::abs(target.x_m) * per_unit);
+    col[11] = static_cast<float>(std::abs(target.y_m) * per_unit);
+    double inward = 0.0;
+    const double r = std::hypot(target.x_m, target.y_m);
+    if (a.push && r > 1e-9) inward = -(a.push_dx * target.x_m + a.push_dy * target.y_m) / r;
+    col[12] = static_cast<float>(inward);
+    col[13] = a.push ? static_cast<float>(0.1 * target.ahead) : 0.0f;
+    col[14] = a.push ? static_cast<float>(a.push_length_m * per_unit) : 0.0f;
+  } else if (spec_.kind != FeatureKind::Complete) {
     batch.actions(0, j) = static_cast<float>(a.depth_m * per_unit);
     batch.actions(1, j) = static_cast<float>(a.p_grasp);
     batch.actions(2, j) = static_cast<float>(target_z_m * per_unit);
@@ -238,19 +280,28 @@ TargetInfo FeatureBuilder::target(const ItemPose* items, int item_count, int ite
     const ItemPose& p = items[i];
     if (&p == &self) continue;
     top = std::max(top, p.position_m.z());
-    if (p.position_m.z() <= info.z_m) continue;
-    ++info.above;
     const Eigen::Vector2d d = p.position_m.head<2>() - self.position_m.head<2>();
     const double d2 = d.squaredNorm();
-    if (d2 < kRadius2 * (1.0 - 1e-9) || (d2 <= kRadius2 * (1.0 + 1e-9) && d.norm() <= kStackRadiusM)) ++info.above_near;
+    const bool near =
+        d2 < kRadius2 * (1.0 - 1e-9) || (d2 <= kRadius2 * (1.0 + 1e-9) && d.norm() <= kStackRadiusM);
+    if (p.position_m.z() < info.z_m) {
+      info.below_near += near;
+      continue;
+    }
+    if (p.position_m.z() == info.z_m) continue;
+    ++info.above;
+    info.above_near += near;
   }
+  info.x_m = self.position_m.x();
+  info.y_m = self.position_m.y();
   info.below_top_m = top - info.z_m;
   return info;
 }
 
 TargetInfo FeatureBuilder::targetFor(const ItemPose* items, int item_count, int item_id) const {
   switch (spec_.kind) {
-    case FeatureKind::Stack: return target(items, item_count, item_id);
+    case FeatureKind::Stack:
+    case FeatureKind::Pile: return target(items, item_count, item_id);
     case FeatureKind::Simple: {
       TargetInfo info;
       info.z_m = findItem(items, item_count, item_id).position_m.z();
@@ -262,12 +313,39 @@ TargetInfo FeatureBuilder::targetFor(const ItemPose* items, int item_count, int 
   return TargetInfo{};
 }
 
+TargetInfo FeatureBuilder::targetFor(const ItemPose* items, int item_count, const ActionFeatures& action) const {
+  TargetInfo info = targetFor(items, item_count, action.item_id);
+  if (spec_.kind == FeatureKind::Pile && action.push) info.ahead = pushAhead(items, item_count, action);
+  return info;
+}
+
+int FeatureBuilder::pushAhead(const ItemPose* items, int item_count, const ActionFeatures& action) {
+  const ItemPose& self = findItem(items, item_count, action.item_id);
+  if (!action.push) return 0;
+  const Eigen::Vector2d direction(action.push_dx, action.push_dy);
+  const double reach = action.push_length_m + kPushReachM;
+  int ahead = 0;
+  for (int i = 0; i < item_count; ++i) {
+    const ItemPose& p = items[i];
+    if (&p == &self) continue;
+    const Eigen::Vector2d d = p.position_m.head<2>() - self.position_m.head<2>();
+    // What rests on the target (phi_stack's near-above) travels with it, not in its way.
+    if (p.position_m.z() > self.position_m.z() && d.norm() <= kStackRadiusM) continue;
+    const double along = d.dot(direction);
+    const double across = std::abs(d.x() * direction.y() - d.y() * direction.x());
+    ahead += along > 0.0 && along <= reach && across <= kPushHalfWidthM;
+  }
+  return ahead;
+}
+
 FeatureBatch FeatureBuilder::build(const PileState& state, const std::vector<ActionFeatures>& candidates) {
   FeatureBatch batch;
   batch.clear(spec_.stateDim(), spec_.actionDim());
   const int s = addState(batch, state);
   for (const ActionFeatures& a : candidates) {
-    addSample(batch, s, a, target(state.items.data(), static_cast<int>(state.items.size()), a.item_id));
+    TargetInfo info = target(state.items.data(), static_cast<int>(state.items.size()), a.item_id);
+    if (spec_.kind == FeatureKind::Pile) info.ahead = pushAhead(state.items.data(), static_cast<int>(state.items.size()), a);
+    addSample(batch, s, a, info);
   }
   batch.actions.conservativeResize(batch.action_dim, batch.samples());
   return batch;

@@ -1,6 +1,6 @@
-// State-action features of seed §3.6.1 (phi_simple, phi_complete) and our phi_stack as a
-// sparse state block shared by all candidates of one state plus a small dense action block
-// per candidate.
+// State-action features of seed §3.6.1 (phi_simple, phi_complete) and ours (phi_stack for
+// top-down grasps, phi_pile for tilted grasps and pushes) as a sparse state block shared by
+// all candidates of one state plus a small dense action block per candidate.
 #pragma once
 
 #include "sim/pile_sim.hpp"
@@ -13,17 +13,22 @@
 
 namespace deepbin {
 
-/// What the learner needs of one candidate grasp (a Candidate's GraspAction without kind).
+/// What the learner needs of one candidate action (a grasp or a push; GraspAction's fields).
 struct ActionFeatures {
-  int item_id = -1;        // catalog index of the item the grasp removes
-  double x_m = 0.0, y_m = 0.0, theta_rad = 0.0, depth_m = 0.0;  // top-down 4-DOF grasp, crate frame
-  double p_grasp = 0.0;    // success probability in [0, 1]
+  int item_id = -1;        // catalog index of the item the grasp removes (push: the item pushed)
+  double x_m = 0.0, y_m = 0.0, theta_rad = 0.0, depth_m = 0.0;  // 4-DOF grasp centre / push start, crate frame
+  double p_grasp = 0.0;    // success probability in [0, 1] (push: 0)
+  bool push = false;       // a push (GraspAction::Kind::Push), else a grasp
+  double tilt_rad = 0.0;   // grasp: angle between its approach and straight down (0 top-down)
+  double opening_m = 0.0;  // grasp: jaw opening at the grasp
+  double push_dx = 0.0, push_dy = 0.0;  // push: horizontal unit direction
+  double push_length_m = 0.0;           // push: distance moved
 };
 ActionFeatures toActionFeatures(const GraspAction& action);
 std::vector<ActionFeatures> toActionFeatures(const std::vector<GraspAction>& actions);
 
-enum class FeatureKind { Simple, Complete, Stack };
-/// "simple" / "complete" / "stack"; throws std::invalid_argument naming the value otherwise.
+enum class FeatureKind { Simple, Complete, Stack, Pile };
+/// "simple" / "complete" / "stack" / "pile"; throws std::invalid_argument naming the value otherwise.
 FeatureKind parseFeatureKind(const std::string& name);
 const char* toString(FeatureKind kind);
 
@@ -50,8 +55,21 @@ const char* toString(FeatureKind kind);
 ///   action block [depth, p_grasp, z of the target, z_top - z_target,
 ///                 items above the target whose centre is within kStackRadiusM horizontally / 10,
 ///                 items whose centre is higher than the target's / 10]                  (6)
+/// Pile (ours, for the default action space of tilted grasps and pushes): phi_stack's blocks
+/// plus what tells a push from a grasp, how the gripper comes in, what the target rests on and,
+/// for a push, where it sends the item and what stands in its way:
+///   state block  as Simple
+///   action block [push (1/0), depth, p_grasp, z of the target, z_top - z_target,
+///                 above_near / 10, above / 10, below_near / 10 (items lower than the target
+///                 within kStackRadiusM horizontally: what it may rest on),
+///                 grasp: sin(approach tilt), opening; |x|, |y| of the target (how near a wall),
+///                 push: direction . unit vector from the target to the crate centre,
+///                       items ahead / 10 (centres in the corridor the push sweeps: ahead of
+///                       the target by at most length + kPushReachM, within kPushHalfWidthM
+///                       of its line), length]                                          (15)
+///   (the grasp-only entries are 0 for a push, the push-only ones 0 for a grasp)
 ///
-/// Every length (x, y, z, depth, z_top - z_target) enters in units of length_unit_m: the
+/// Every length (x, y, z, depth, z_top - z_target, opening, push length) enters in units of length_unit_m: the
 /// same information whatever the unit, but a network's first layer learns from inputs of
 /// order 1 far faster than from centimetre differences written in metres (with Adam a
 /// weight moves about one learning rate per update, whatever the gradient's size).
@@ -63,8 +81,8 @@ struct FeatureSpec {
 
   int slotDim() const;     // catalog_size (simple) or catalog_size + 7 (complete)
   int stateDim() const;    // max_items * slotDim()
-  int actionDim() const;   // 3 (simple) or 6 (complete, stack)
-  int nonZerosPerItem() const;  // at most, in the state block: 1 (simple, stack) or 8 (complete)
+  int actionDim() const;   // 3 (simple), 6 (complete, stack) or 15 (pile)
+  int nonZerosPerItem() const;  // at most, in the state block: 1 (simple, stack, pile) or 8 (complete)
   int inputDim() const { return stateDim() + actionDim(); }
   /// Throws std::invalid_argument naming the field when catalog_size or max_items < 1 or
   /// length_unit_m is not a positive finite number.
@@ -96,9 +114,18 @@ struct TargetInfo {
   double below_top_m = 0.0;      // highest centre z in the state minus z_m (>= 0)
   int above_near = 0;            // items higher than the target within kStackRadiusM horizontally
   int above = 0;                 // items higher than the target
+  int below_near = 0;            // items lower than the target within kStackRadiusM horizontally (pile)
+  double x_m = 0.0, y_m = 0.0;   // the target's centre (pile)
+  int ahead = 0;                 // push: items in the corridor it sweeps (pile; FeatureBuilder::pushAhead)
 };
 /// Horizontal distance of centres within which a higher item counts as stacked above (phi_stack).
 inline constexpr double kStackRadiusM = 0.05;
+/// A push's corridor (phi_pile): items whose centres lie ahead of the target's by at most the
+/// push length plus kPushReachM, and within kPushHalfWidthM of the line through the target's
+/// centre along the push direction (about an item's half width: what the pushed item meets),
+/// but for those resting on it (higher, centre within kStackRadiusM: they travel with it).
+inline constexpr double kPushReachM = 0.05;
+inline constexpr double kPushHalfWidthM = 0.04;
 
 /// Builds feature batches for one FeatureSpec. Reuses its scratch buffers (not thread-safe).
 class FeatureBuilder {
@@ -123,7 +150,14 @@ class FeatureBuilder {
   static TargetInfo target(const ItemPose* items, int item_count, int item_id);
   /// What addSample() reads of target() for this spec's kind, the rest left 0 (the same
   /// features, at a fraction of the cost for phi_simple and phi_complete); throws like targetZ.
+  /// For phi_pile a push also needs its corridor: use the overload taking the action.
   TargetInfo targetFor(const ItemPose* items, int item_count, int item_id) const;
+  /// The same for action `action` (what addSample() reads of it for this spec's kind: for
+  /// phi_pile also the push's corridor); throws like targetZ.
+  TargetInfo targetFor(const ItemPose* items, int item_count, const ActionFeatures& action) const;
+  /// Items (other than the target) whose centres lie in the corridor of push `action` (see
+  /// kPushReachM); 0 for a grasp. Throws like targetZ.
+  static int pushAhead(const ItemPose* items, int item_count, const ActionFeatures& action);
 
   /// Convenience: a batch with one state and one sample per candidate.
   FeatureBatch build(const PileState& state, const std::vector<ActionFeatures>& candidates);

@@ -14,7 +14,7 @@ namespace deepbin {
 
 namespace {
 constexpr char kReplayMagic[8] = {'D', 'B', 'R', 'E', 'P', 'L', 'Y', '\0'};
-constexpr std::uint32_t kReplayVersion = 2;  // 2: priorities
+constexpr std::uint32_t kReplayVersion = 3;  // 2: priorities, 3: pushes and tilted grasps
 }  // namespace
 
 void ReplayConfig::validate() const {
@@ -35,11 +35,11 @@ ReplayBuffer::ReplayBuffer(const ReplayConfig& config) : config_(config) {
     item_id_[k].assign(cap * config_.max_items, -1);
     item_pose_[k].assign(cap * config_.max_items * 7, 0.0f);
   }
-  action_.assign(cap, CompactAction{-1, {0, 0, 0, 0, 0}});
+  action_.assign(cap, CompactAction{-1, 0, {0, 0, 0, 0, 0, 0, 0, 0, 0, 0}});
   reward_.assign(cap, 0.0f);
   done_.assign(cap, 0);
   candidate_count_.assign(cap, 0);
-  candidates_.assign(cap * config_.max_candidates, CompactAction{-1, {0, 0, 0, 0, 0}});
+  candidates_.assign(cap * config_.max_candidates, CompactAction{-1, 0, {0, 0, 0, 0, 0, 0, 0, 0, 0, 0}});
   if (config_.prioritized) priorities_ = SumTree(config_.capacity);
 }
 
@@ -54,6 +54,12 @@ ReplayBuffer::CompactAction ReplayBuffer::compact(const ActionFeatures& a, const
   c.values[2] = static_cast<float>(a.theta_rad);
   c.values[3] = static_cast<float>(a.depth_m);
   c.values[4] = static_cast<float>(a.p_grasp);
+  c.push = a.push ? 1 : 0;
+  c.values[5] = static_cast<float>(a.tilt_rad);
+  c.values[6] = static_cast<float>(a.opening_m);
+  c.values[7] = static_cast<float>(a.push_dx);
+  c.values[8] = static_cast<float>(a.push_dy);
+  c.values[9] = static_cast<float>(a.push_length_m);
   return c;
 }
 
@@ -65,6 +71,12 @@ ActionFeatures ReplayBuffer::expand(const CompactAction& c) {
   a.theta_rad = c.values[2];
   a.depth_m = c.values[3];
   a.p_grasp = c.values[4];
+  a.push = c.push != 0;
+  a.tilt_rad = c.values[5];
+  a.opening_m = c.values[6];
+  a.push_dx = c.values[7];
+  a.push_dy = c.values[8];
+  a.push_length_m = c.values[9];
   return a;
 }
 
@@ -312,11 +324,24 @@ ReplayBuffer ReplayBuffer::load(const std::filesystem::path& path) {
     r.getArrayPrefix("item_id", buffer.item_id_[k], n * items, cap * items);
     r.getArrayPrefix("item_pose", buffer.item_pose_[k], n * items * 7, cap * items * 7);
   }
-  r.getArrayPrefix("action", buffer.action_, n, cap);
+  // Versions 1-2 hold top-down grasps only (no push flag, tilt, opening or push fields).
+  auto getActions = [&](const char* field, std::vector<CompactAction>& out, std::size_t prefix, std::size_t full) {
+    if (version >= 3) {
+      r.getArrayPrefix(field, out, prefix, full);
+      return;
+    }
+    std::vector<CompactActionV2> old;
+    r.getArrayPrefix(field, old, prefix, full);
+    for (std::size_t i = 0; i < old.size() && i < out.size(); ++i) {
+      out[i] = CompactAction{old[i].item_id, 0, {0, 0, 0, 0, 0, 0, 0, 0, 0, 0}};
+      std::copy_n(old[i].values, 5, out[i].values);
+    }
+  };
+  getActions("action", buffer.action_, n, cap);
   r.getArrayPrefix("reward", buffer.reward_, n, cap);
   r.getArrayPrefix("done", buffer.done_, n, cap);
   r.getArrayPrefix("candidate_count", buffer.candidate_count_, n, cap);
-  r.getArrayPrefix("candidates", buffer.candidates_, n * cands, cap * cands);
+  getActions("candidates", buffer.candidates_, n * cands, cap * cands);
   if (version >= 2 && r.get<std::uint8_t>("prioritized") != 0) {
     buffer.setPrioritized(true);
     const double max_priority = r.get<double>("max_priority");

@@ -97,14 +97,20 @@ class ReplayBuffer {
   /// Whole buffer to one file, atomically (temporary file, fsync, rename, fsync folder),
   /// with magic, version, config, the priorities when prioritized, and a checksum; load()
   /// validates and throws std::runtime_error naming the file and what is wrong. Version-1
-  /// files (before priorities) load as not prioritized.
+  /// files (before priorities) load as not prioritized; versions 1-2 (top-down grasps only)
+  /// with every action a grasp of tilt 0 and opening 0.
   void save(const std::filesystem::path& path) const;
   static ReplayBuffer load(const std::filesystem::path& path);
 
  private:
   struct CompactAction {
     std::int16_t item_id;
-    float values[5];  // x, y, theta, depth, p_g
+    std::int16_t push;  // 1: a push (since version 3)
+    float values[10];   // x, y, theta, depth, p_g; tilt, opening, push dx, dy, length (since version 3)
+  };
+  struct CompactActionV2 {  // versions 1 and 2: top-down grasps only
+    std::int16_t item_id;
+    float values[5];
   };
   void storeState(int slot, bool next, const PileState& state);
   static CompactAction compact(const ActionFeatures& a, const char* field);

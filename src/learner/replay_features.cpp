@@ -58,7 +58,7 @@ void ReplayFeatures::build(const ReplayBuffer& replay, int slot) {
   int items = replay.stateItems(slot, false, items_.data());
   int s = builder_.addState(scratch_, items_.data(), items);
   const ActionFeatures a = replay.action(slot);
-  builder_.addSample(scratch_, s, a, builder_.targetFor(items_.data(), items, a.item_id));
+  builder_.addSample(scratch_, s, a, builder_.targetFor(items_.data(), items, a));
   const int nnz = static_cast<int>(scratch_.state_index.size());
   checkNonZeros(nnz, items);
   ints[0] = nnz;
@@ -76,7 +76,7 @@ void ReplayFeatures::build(const ReplayBuffer& replay, int slot) {
   const int candidates = replay.nextCandidateCount(slot);
   for (int k = 0; k < candidates; ++k) {
     const ActionFeatures c = replay.nextCandidate(slot, k);
-    builder_.addSample(scratch_, s, c, builder_.targetFor(items_.data(), items, c.item_id));
+    builder_.addSample(scratch_, s, c, builder_.targetFor(items_.data(), items, c));
   }
   const int next_nnz = static_cast<int>(scratch_.state_index.size());
   checkNonZeros(next_nnz, items);

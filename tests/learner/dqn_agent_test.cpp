@@ -234,6 +234,72 @@ TEST(Dqn, LearnsChainMdpQValuesStackFeatures) {
   }
 }
 
+// A chain where pushing first is optimal, on phi_pile. State 0: item 0 at 10 cm from the
+// centre, against a neighbour (item 1); its grasp (tilted 30 deg, p_g 0.5) succeeds with
+// probability 0.5 (reward 1, the end) and otherwise ends the episode with nothing; a push
+// towards the centre (reward 0) leads to state 1, where the item stands free at the centre and
+// its top-down grasp always succeeds (reward 1). Optimal: Q(0, push) = 0.9 > Q(0, grasp) = 0.5,
+// Q(1, grasp) = 1; the greedy policy pushes first.
+TEST(Dqn, LearnsThatPushingFirstIsOptimal) {
+  DqnConfig c = smallConfig();
+  c.learn_every = 1;
+  c.learning_starts = 200;
+  c.target_update_every = 200;
+  c.epsilon_decay_steps = 3000;
+  c.epsilon_end = 0.3;
+  c.learning_rate_start = 0.003;
+  c.learning_rate_end = 0.0005;
+  c.lr_decay_steps = 8000;
+  DqnAgent agent(c, FeatureKind::Pile, ModelKind::Mlp, 4, 31);
+  auto state = [](int k) {
+    PileState s;
+    s.items.push_back(oneItemState(0, 0.03).items[0]);
+    s.items.push_back(oneItemState(1, 0.03).items[0]);
+    s.items[0].position_m.x() = k == 0 ? 0.10 : 0.0;
+    s.items[1].position_m.x() = k == 0 ? 0.14 : 0.10;
+    return s;
+  };
+  auto candidates = [](int k) {
+    ActionFeatures grasp = act(0, 0.02, k == 0 ? 0.5 : 1.0);
+    grasp.x_m = k == 0 ? 0.10 : 0.0;
+    grasp.tilt_rad = k == 0 ? M_PI / 6.0 : 0.0;
+    grasp.opening_m = 0.03;
+    if (k == 1) return std::vector<ActionFeatures>{grasp};
+    ActionFeatures push = act(0, 0.015, 0.0);
+    push.x_m = 0.13;
+    push.push = true;
+    push.push_dx = -1.0;
+    push.push_length_m = 0.05;
+    return std::vector<ActionFeatures>{grasp, push};
+  };
+  std::mt19937_64 outcomes(5);
+  std::uniform_real_distribution<double> unit(0.0, 1.0);
+  int k = 0;
+  for (int step = 0; step < 10000; ++step) {
+    const PileState s = state(k);
+    const std::vector<ActionFeatures> cands = candidates(k);
+    const int choice = agent.selectAction(s, cands, true);
+    Transition t;
+    t.state = s;
+    t.action = cands[choice];
+    if (cands[choice].push) {
+      t.next_state = state(1);
+      t.next_candidates = candidates(1);
+    } else {
+      t.reward = unit(outcomes) < cands[choice].p_grasp ? 1.0 : 0.0;
+      t.done = true;
+    }
+    agent.observe(t);
+    k = t.done ? 0 : 1;
+  }
+  const std::vector<double> q0 = agent.qValues(state(0), candidates(0));
+  const std::vector<double> q1 = agent.qValues(state(1), candidates(1));
+  EXPECT_NEAR(q0[0], 0.5, 0.1) << "grasp the blocked item";
+  EXPECT_NEAR(q0[1], 0.9, 0.06) << "push it free first";
+  EXPECT_NEAR(q1[0], 1.0, 0.06) << "grasp the freed item";
+  EXPECT_EQ(agent.selectAction(state(0), candidates(0), false), 1);
+}
+
 // With prioritized replay the chain's Q values are still learned (the bias of the draws
 // themselves is tested on a noisy grasp below: here every state has its own features and
 // deterministic rewards, so any sampling would do).
@@ -395,6 +461,15 @@ void drive(DqnAgent& agent, int steps, std::uint64_t seed) {
   auto cands = [&](const PileState& s) {
     std::vector<ActionFeatures> out;
     for (const ItemPose& p : s.items) out.push_back(act(p.item_id, 0.04 * u(rng), u(rng)));
+    if (agent.featureKind() == FeatureKind::Pile) {  // and a push of the first item, tilted grasps
+      ActionFeatures push = act(s.items[0].item_id, 0.03, 0.0);
+      push.push = true;
+      push.push_dx = 0.6;
+      push.push_dy = -0.8;
+      push.push_length_m = 0.05;
+      out.push_back(push);
+      for (std::size_t k = 0; k + 1 < out.size(); ++k) out[k].tilt_rad = 0.4 * u(rng);
+    }
     return out;
   };
   for (int i = 0; i < steps; ++i) {
@@ -505,6 +580,7 @@ void checkRoundTripContinuesBitIdentically(FeatureKind features, bool prioritize
 
 TEST(Checkpoint, RoundTripContinuesBitIdentically) { checkRoundTripContinuesBitIdentically(FeatureKind::Simple); }
 TEST(Checkpoint, RoundTripOfStackFeatures) { checkRoundTripContinuesBitIdentically(FeatureKind::Stack); }
+TEST(Checkpoint, RoundTripOfPileFeaturesWithPushes) { checkRoundTripContinuesBitIdentically(FeatureKind::Pile); }
 TEST(Checkpoint, RoundTripWithPrioritizedReplay) { checkRoundTripContinuesBitIdentically(FeatureKind::Simple, true); }
 TEST(Checkpoint, RoundTripOfAnEnsemble) { checkRoundTripContinuesBitIdentically(FeatureKind::Simple, false, 3); }
 

@@ -115,6 +115,95 @@ TEST(Features, StackCountsTheItemsAboveTheTarget) {
   EXPECT_THROW(parseFeatureKind("support"), std::invalid_argument);
 }
 
+// phi_pile on a constructed pile, against values computed by hand (length unit 2 cm): what the
+// target rests on and carries, a tilted grasp's tilt and opening, a push's direction against the
+// way to the centre and the items in its corridor; grasp-only entries are 0 for a push and
+// push-only ones 0 for a grasp.
+TEST(Features, PileDescribesSupportTiltAndPushes) {
+  FeatureBuilder builder(FeatureSpec{FeatureKind::Pile, 10, 5, 0.02});
+  PileState s;
+  s.items = {pose(3, 0.05, 0.00, 0.04),    // the target
+             pose(5, 0.06, 0.01, 0.09),    // on it (1.4 cm aside)
+             pose(7, 0.02, 0.00, 0.01),    // under it (3 cm aside), in the way of a push to -x
+             pose(8, -0.04, 0.00, 0.02),   // lower, 9 cm away, 9 cm ahead of a push to -x
+             pose(9, -0.06, 0.03, 0.12)};  // higher, far, 11 cm ahead (beyond the corridor)
+  ActionFeatures push;
+  push.item_id = 3;
+  push.push = true;
+  push.depth_m = 0.03;
+  push.push_dx = -1.0;
+  push.push_dy = 0.0;
+  push.push_length_m = 0.05;
+  const Eigen::VectorXf xp = builder.dense(s, push);
+  ASSERT_EQ(xp.size(), 5 * 10 + 15);
+  EXPECT_FLOAT_EQ(xp[0 * 10 + 9], 6.0f);  // the state block is phi_simple's: item 9 highest, z 6 units
+  const float expected_push[15] = {1, 1.5f, 0, 2, 4, 0.1f, 0.2f, 0.1f, 0, 0, 2.5f, 0, 1, 0.2f, 2.5f};
+  for (int k = 0; k < 15; ++k) EXPECT_NEAR(xp[50 + k], expected_push[k], 1e-6) << "push entry " << k;
+  EXPECT_EQ(FeatureBuilder::pushAhead(s.items.data(), 5, push), 2);  // items 7 and 8
+  // The other way (towards +x, away from the centre): inward -1, and nothing ahead (item 5's
+  // centre is 1 cm ahead, but it rests on the target and travels with it).
+  push.push_dx = 1.0;
+  const Eigen::VectorXf xq = builder.dense(s, push);
+  EXPECT_NEAR(xq[50 + 12], -1.0f, 1e-6);
+  EXPECT_NEAR(xq[50 + 13], 0.0f, 1e-6);
+  // A sideways push (+y) from (0.05, 0): perpendicular to the way in, nothing ahead but item 5.
+  push.push_dx = 0.0;
+  push.push_dy = 1.0;
+  const Eigen::VectorXf xs = builder.dense(s, push);
+  EXPECT_NEAR(xs[50 + 12], 0.0f, 1e-6);
+  EXPECT_NEAR(xs[50 + 13], 0.0f, 1e-6);
+
+  ActionFeatures grasp;
+  grasp.item_id = 3;
+  grasp.depth_m = 0.045;
+  grasp.p_grasp = 0.7;
+  grasp.tilt_rad = M_PI / 6.0;
+  grasp.opening_m = 0.04;
+  grasp.push_dx = 1.0;  // ignored: not a push
+  grasp.push_length_m = 0.05;
+  const Eigen::VectorXf xg = builder.dense(s, grasp);
+  const float expected_grasp[15] = {0, 2.25f, 0.7f, 2, 4, 0.1f, 0.2f, 0.1f, 0.5f, 2, 2.5f, 0, 0, 0, 0};
+  for (int k = 0; k < 15; ++k) EXPECT_NEAR(xg[50 + k], expected_grasp[k], 1e-6) << "grasp entry " << k;
+  // targetFor with the action = what build() reads; with the id alone the corridor is not counted.
+  EXPECT_EQ(builder.targetFor(s.items.data(), 5, push).below_near, 1);
+  EXPECT_EQ(builder.targetFor(s.items.data(), 5, 3).ahead, 0);
+  push.push_dx = -1.0;
+  push.push_dy = 0.0;
+  EXPECT_EQ(builder.targetFor(s.items.data(), 5, push).ahead, 2);
+  EXPECT_EQ(parseFeatureKind("pile"), FeatureKind::Pile);
+  EXPECT_STREQ(toString(FeatureKind::Pile), "pile");
+  // A non-finite push field is refused, naming the item.
+  push.push_dy = std::nan("");
+  EXPECT_THROW(builder.dense(s, push), std::invalid_argument);
+}
+
+// toActionFeatures carries what phi_pile reads: a push's kind, direction and length; a grasp's
+// approach tilt (from its orientation) and opening.
+TEST(Features, ActionFeaturesOfTiltedGraspsAndPushes) {
+  GraspAction g;
+  g.item_id = 4;
+  g.gripper_orientation = Eigen::Quaterniond(Eigen::AngleAxisd(0.4, Eigen::Vector3d::UnitX()));
+  g.opening_m = 0.031;
+  g.p_grasp = 0.8;
+  const ActionFeatures fg = toActionFeatures(g);
+  EXPECT_FALSE(fg.push);
+  EXPECT_NEAR(fg.tilt_rad, 0.4, 1e-12);
+  EXPECT_DOUBLE_EQ(fg.opening_m, 0.031);
+  EXPECT_EQ(fg.push_length_m, 0.0);
+  GraspAction p;
+  p.kind = GraspAction::Kind::Push;
+  p.item_id = 2;
+  p.push_direction = Eigen::Vector3d(0.0, -1.0, 0.0);
+  p.push_length_m = 0.05;
+  p.opening_m = 0.0;
+  const ActionFeatures fp = toActionFeatures(p);
+  EXPECT_TRUE(fp.push);
+  EXPECT_EQ(fp.push_dx, 0.0);
+  EXPECT_EQ(fp.push_dy, -1.0);
+  EXPECT_EQ(fp.push_length_m, 0.05);
+  EXPECT_EQ(fp.tilt_rad, 0.0);
+}
+
 // The near-count's squared-distance shortcut counts exactly what norm() <= kStackRadiusM
 // counts, also for centres at the radius and just either side of it; targetFor() gives the
 // fields its kind's action block reads (all for phi_stack, z for phi_simple) and the same throws.
@@ -519,7 +608,8 @@ INSTANTIATE_TEST_SUITE_P(All, ModelTest,
                          ::testing::Values(ModelCase{FeatureKind::Simple, ModelKind::Linear},
                                            ModelCase{FeatureKind::Simple, ModelKind::Mlp},
                                            ModelCase{FeatureKind::Complete, ModelKind::Linear},
-                                           ModelCase{FeatureKind::Complete, ModelKind::Mlp}),
+                                           ModelCase{FeatureKind::Complete, ModelKind::Mlp},
+                                           ModelCase{FeatureKind::Pile, ModelKind::Mlp}),
                          [](const auto& info) {
                            return std::string(toString(info.param.features)) + "_" + toString(info.param.model);
                          });

@@ -252,6 +252,122 @@ TEST(PrioritizedReplay, OverwrittenSlotsStartAtTheMaximumAgain) {
   EXPECT_DOUBLE_EQ(buffer.priorityTotal(), 14.3);
 }
 
+// The payload a version-2 build wrote for an unprioritized, not yet wrapped buffer (written
+// field by field here, as that build laid it out): actions as (item id, x, y, theta, depth, p_g).
+std::string versionTwoPayload(const ReplayBuffer& buffer) {
+  const ReplayConfig& c = buffer.config();
+  const std::size_t n = static_cast<std::size_t>(buffer.size());
+  BlobWriter w;
+  w.put<std::int32_t>(c.capacity);
+  w.put<std::int32_t>(c.max_items);
+  w.put<std::int32_t>(c.max_candidates);
+  w.put<std::int32_t>(buffer.size());
+  w.put<std::int32_t>(buffer.size() % c.capacity);  // next slot of a buffer that has not wrapped
+  w.put<std::int64_t>(buffer.totalAdded());
+  std::vector<ItemPose> items(c.max_items);
+  for (int k = 0; k < 2; ++k) {
+    std::vector<std::uint8_t> count(n);
+    std::vector<std::int16_t> ids(n * c.max_items, -1);
+    std::vector<float> poses(n * c.max_items * 7, 0.0f);
+    for (std::size_t slot = 0; slot < n; ++slot) {
+      count[slot] = static_cast<std::uint8_t>(buffer.stateItems(static_cast<int>(slot), k == 1, items.data()));
+      for (int i = 0; i < count[slot]; ++i) {
+        const ItemPose& p = items[i];
+        ids[slot * c.max_items + i] = static_cast<std::int16_t>(p.item_id);
+        const float values[7] = {float(p.position_m.x()), float(p.position_m.y()), float(p.position_m.z()),
+                                 float(p.orientation.w()), float(p.orientation.x()), float(p.orientation.y()),
+                                 float(p.orientation.z())};
+        std::copy_n(values, 7, &poses[(slot * c.max_items + i) * 7]);
+      }
+    }
+    w.putArray(count);
+    w.putArray(ids);
+    w.putArray(poses);
+  }
+  struct OldAction {
+    std::int16_t item_id;
+    float values[5];
+  };
+  auto old = [](const ActionFeatures& a) {
+    return OldAction{static_cast<std::int16_t>(a.item_id),
+                     {float(a.x_m), float(a.y_m), float(a.theta_rad), float(a.depth_m), float(a.p_grasp)}};
+  };
+  std::vector<OldAction> actions, candidates(n * c.max_candidates, OldAction{-1, {0, 0, 0, 0, 0}});
+  std::vector<float> rewards;
+  std::vector<std::uint8_t> done, candidate_count;
+  for (std::size_t slot = 0; slot < n; ++slot) {
+    const int i = static_cast<int>(slot);
+    actions.push_back(old(buffer.action(i)));
+    rewards.push_back(buffer.reward(i));
+    done.push_back(buffer.done(i) ? 1 : 0);
+    candidate_count.push_back(static_cast<std::uint8_t>(buffer.nextCandidateCount(i)));
+    for (int k = 0; k < buffer.nextCandidateCount(i); ++k) candidates[slot * c.max_candidates + k] = old(buffer.nextCandidate(i, k));
+  }
+  w.putArray(actions);
+  w.putArray(rewards);
+  w.putArray(done);
+  w.putArray(candidate_count);
+  w.putArray(candidates);
+  w.put<std::uint8_t>(0);  // not prioritized
+  return w.blob();
+}
+
+// Version-2 files (top-down grasps only) load with every action a grasp, tilt and opening 0,
+// and every stored field as it was; pushes and tilted grasps round-trip through version 3.
+TEST(Replay, VersionTwoFilesLoadAsGraspsAndPushesRoundTrip) {
+  ReplayBuffer plain(ReplayConfig{6, 10, 16});
+  for (int i = 0; i < 4; ++i) plain.add(makeTransition(i, 3, 2));
+  static const char magic[8] = {'D', 'B', 'R', 'E', 'P', 'L', 'Y', '\0'};
+  const auto path = tempPath("v2.bin");
+  writeContainerFile(path, magic, 2, versionTwoPayload(plain));
+  const ReplayBuffer old = ReplayBuffer::load(path);
+  ASSERT_EQ(old.size(), 4);
+  for (int slot = 0; slot < 4; ++slot) {
+    const Transition a = plain.get(slot), b = old.get(slot);
+    EXPECT_EQ(b.action.item_id, a.action.item_id);
+    EXPECT_EQ(b.action.x_m, a.action.x_m);
+    EXPECT_EQ(b.action.theta_rad, a.action.theta_rad);
+    EXPECT_EQ(b.action.depth_m, a.action.depth_m);
+    EXPECT_EQ(b.action.p_grasp, a.action.p_grasp);
+    EXPECT_FALSE(b.action.push);
+    ASSERT_EQ(b.next_candidates.size(), a.next_candidates.size());
+    for (std::size_t k = 0; k < a.next_candidates.size(); ++k) {
+      EXPECT_EQ(b.next_candidates[k].y_m, a.next_candidates[k].y_m);
+      EXPECT_EQ(b.next_candidates[k].p_grasp, a.next_candidates[k].p_grasp);
+    }
+    EXPECT_EQ(b.state.items.size(), a.state.items.size());
+    EXPECT_EQ(b.reward, a.reward);
+  }
+
+  Transition t = makeTransition(5, 3, 2);
+  t.action.tilt_rad = 0.5;
+  t.action.opening_m = 0.03;
+  ActionFeatures push;
+  push.item_id = 52;
+  push.push = true;
+  push.depth_m = 0.025;
+  push.push_dx = 0.6;
+  push.push_dy = 0.8;
+  push.push_length_m = 0.05;
+  t.next_candidates.push_back(push);
+  ReplayBuffer mixed(ReplayConfig{4, 10, 16});
+  mixed.add(t);
+  mixed.save(path);
+  const Transition back = ReplayBuffer::load(path).get(0);
+  EXPECT_FALSE(back.action.push);
+  EXPECT_FLOAT_EQ(static_cast<float>(back.action.tilt_rad), 0.5f);
+  EXPECT_FLOAT_EQ(static_cast<float>(back.action.opening_m), 0.03f);
+  ASSERT_EQ(back.next_candidates.size(), 3u);
+  const ActionFeatures& p = back.next_candidates[2];
+  EXPECT_TRUE(p.push);
+  EXPECT_EQ(p.item_id, 52);
+  EXPECT_FLOAT_EQ(static_cast<float>(p.push_dx), 0.6f);
+  EXPECT_FLOAT_EQ(static_cast<float>(p.push_dy), 0.8f);
+  EXPECT_FLOAT_EQ(static_cast<float>(p.push_length_m), 0.05f);
+  EXPECT_FLOAT_EQ(static_cast<float>(p.depth_m), 0.025f);
+  std::filesystem::remove(path);
+}
+
 TEST(PrioritizedReplay, PrioritiesSurviveSaveAndLoadAndOldFilesLoadUnprioritized) {
   ReplayBuffer buffer(prioritizedConfig(6));
   for (int i = 0; i < 4; ++i) buffer.add(makeTransition(i, 3, 2));
@@ -281,9 +397,8 @@ TEST(PrioritizedReplay, PrioritiesSurviveSaveAndLoadAndOldFilesLoadUnprioritized
   // Version 1 = version 2 of an unprioritized buffer without the trailing flag byte.
   ReplayBuffer plain(ReplayConfig{6, 10, 16});
   for (int i = 0; i < 4; ++i) plain.add(makeTransition(i, 3, 2));
-  plain.save(path);
   static const char magic[8] = {'D', 'B', 'R', 'E', 'P', 'L', 'Y', '\0'};
-  std::string payload = readContainerFile(path, magic, 2);
+  std::string payload = versionTwoPayload(plain);
   ASSERT_EQ(payload.back(), '\0');
   payload.pop_back();
   writeContainerFile(old_path, magic, 1, payload);
@@ -294,13 +409,13 @@ TEST(PrioritizedReplay, PrioritiesSurviveSaveAndLoadAndOldFilesLoadUnprioritized
 
   // A priority that is not > 0 in the file: refused with the file named.
   buffer.save(path);
-  payload = readContainerFile(path, magic, 2);
+  payload = readContainerFile(path, magic, 3);
   const double held = 0.125, bad = -1.0;
   const std::string held_bytes(reinterpret_cast<const char*>(&held), sizeof held);
   const std::size_t at = payload.rfind(held_bytes);
   ASSERT_NE(at, std::string::npos);
   payload.replace(at, sizeof bad, std::string(reinterpret_cast<const char*>(&bad), sizeof bad));
-  writeContainerFile(old_path, magic, 2, payload);
+  writeContainerFile(old_path, magic, 3, payload);
   try {
     ReplayBuffer::load(old_path);
     ADD_FAILURE() << "negative priority accepted";

@@ -40,6 +40,17 @@ Transition randomTransition(std::mt19937_64& rng, int max_items, int max_candida
     a.theta_rad = 3.0 * unit(rng);
     a.depth_m = 0.03 * p(rng);
     a.p_grasp = p(rng);
+    if (p(rng) < 0.3) {  // a push (phi_pile reads its direction, length and corridor)
+      const double angle = 6.0 * unit(rng);
+      a.push = true;
+      a.p_grasp = 0.0;
+      a.push_dx = std::cos(angle);
+      a.push_dy = std::sin(angle);
+      a.push_length_m = 0.05 + 0.02 * p(rng);
+    } else {
+      a.tilt_rad = 0.5 * p(rng);
+      a.opening_m = 0.05 * p(rng);
+    }
     return a;
   };
   t.action = action(t.state.items[removed].item_id);
@@ -62,12 +73,12 @@ void appendByBuilder(const ReplayBuffer& replay, int slot, FeatureBuilder& build
   const Transition t = replay.get(slot);
   const int n = static_cast<int>(t.state.items.size());
   const int s = builder.addState(current, t.state);
-  builder.addSample(current, s, t.action, builder.targetFor(t.state.items.data(), n, t.action.item_id));
+  builder.addSample(current, s, t.action, builder.targetFor(t.state.items.data(), n, t.action));
   if (t.done) return;
   const int m = static_cast<int>(t.next_state.items.size());
   const int s2 = builder.addState(next, t.next_state);
   for (const ActionFeatures& c : t.next_candidates) {
-    builder.addSample(next, s2, c, builder.targetFor(t.next_state.items.data(), m, c.item_id));
+    builder.addSample(next, s2, c, builder.targetFor(t.next_state.items.data(), m, c));
   }
 }
 
@@ -142,7 +153,7 @@ TEST_P(ReplayFeaturesTest, SlotsAppendWhatFeatureBuilderBuildsFromTheDecodedTran
 }
 
 INSTANTIATE_TEST_SUITE_P(AllKinds, ReplayFeaturesTest,
-                         ::testing::Values(FeatureKind::Simple, FeatureKind::Complete, FeatureKind::Stack),
+                         ::testing::Values(FeatureKind::Simple, FeatureKind::Complete, FeatureKind::Stack, FeatureKind::Pile),
                          [](const auto& info) { return std::string(toString(info.param)); });
 
 TEST(ReplayFeatures, RefusesAnotherBufferAndAnotherBatch) {
