@@ -20,6 +20,7 @@
 #include <lcm/lcm-cpp.hpp>
 #include <spdlog/spdlog.h>
 
+#include <algorithm>
 #include <filesystem>
 #include <iostream>
 #include <malloc.h>
@@ -260,6 +261,8 @@ int main(int argc, char** argv) {
         config.lr_decay_steps = options.lr_decay_steps;
         config.replay_capacity = options.replay_capacity;
         config.ensemble_size = options.ensemble_size;
+        // Every candidate the planner can propose is kept in replay (with pushes: up to 30 per state).
+        config.max_candidates = std::max(config.max_candidates, run_config.planner.maxCandidates(config.max_items));
         dqn = std::make_unique<deepbin::DqnAgent>(config, deepbin::parseFeatureKind(options.features),
                                                   deepbin::parseModelKind(options.model), catalog_size, options.seed);
       }

@@ -35,11 +35,11 @@ ReplayBuffer::ReplayBuffer(const ReplayConfig& config) : config_(config) {
     item_id_[k].assign(cap * config_.max_items, -1);
     item_pose_[k].assign(cap * config_.max_items * 7, 0.0f);
   }
-  action_.assign(cap, CompactAction{-1, 0, {0, 0, 0, 0, 0, 0, 0, 0, 0, 0}});
+  action_.assign(cap, CompactAction{-1, 0, {0, 0, 0, 0, 0, 0, 0}});
   reward_.assign(cap, 0.0f);
   done_.assign(cap, 0);
   candidate_count_.assign(cap, 0);
-  candidates_.assign(cap * config_.max_candidates, CompactAction{-1, 0, {0, 0, 0, 0, 0, 0, 0, 0, 0, 0}});
+  candidates_.assign(cap * config_.max_candidates, CompactAction{-1, 0, {0, 0, 0, 0, 0, 0, 0}});
   if (config_.prioritized) priorities_ = SumTree(config_.capacity);
 }
 
@@ -55,11 +55,8 @@ ReplayBuffer::CompactAction ReplayBuffer::compact(const ActionFeatures& a, const
   c.values[3] = static_cast<float>(a.depth_m);
   c.values[4] = static_cast<float>(a.p_grasp);
   c.push = a.push ? 1 : 0;
-  c.values[5] = static_cast<float>(a.tilt_rad);
-  c.values[6] = static_cast<float>(a.opening_m);
-  c.values[7] = static_cast<float>(a.push_dx);
-  c.values[8] = static_cast<float>(a.push_dy);
-  c.values[9] = static_cast<float>(a.push_length_m);
+  c.values[5] = static_cast<float>(a.push ? std::atan2(a.push_dy, a.push_dx) : a.tilt_rad);
+  c.values[6] = static_cast<float>(a.push ? a.push_length_m : a.opening_m);
   return c;
 }
 
@@ -72,11 +69,14 @@ ActionFeatures ReplayBuffer::expand(const CompactAction& c) {
   a.depth_m = c.values[3];
   a.p_grasp = c.values[4];
   a.push = c.push != 0;
-  a.tilt_rad = c.values[5];
-  a.opening_m = c.values[6];
-  a.push_dx = c.values[7];
-  a.push_dy = c.values[8];
-  a.push_length_m = c.values[9];
+  if (a.push) {
+    a.push_dx = std::cos(c.values[5]);
+    a.push_dy = std::sin(c.values[5]);
+    a.push_length_m = c.values[6];
+  } else {
+    a.tilt_rad = c.values[5];
+    a.opening_m = c.values[6];
+  }
   return a;
 }
 
@@ -333,7 +333,7 @@ ReplayBuffer ReplayBuffer::load(const std::filesystem::path& path) {
     std::vector<CompactActionV2> old;
     r.getArrayPrefix(field, old, prefix, full);
     for (std::size_t i = 0; i < old.size() && i < out.size(); ++i) {
-      out[i] = CompactAction{old[i].item_id, 0, {0, 0, 0, 0, 0, 0, 0, 0, 0, 0}};
+      out[i] = CompactAction{old[i].item_id, 0, {0, 0, 0, 0, 0, 0, 0}};
       std::copy_n(old[i].values, 5, out[i].values);
     }
   };

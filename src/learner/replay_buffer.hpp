@@ -106,7 +106,9 @@ class ReplayBuffer {
   struct CompactAction {
     std::int16_t item_id;
     std::int16_t push;  // 1: a push (since version 3)
-    float values[10];   // x, y, theta, depth, p_g; tilt, opening, push dx, dy, length (since version 3)
+    /// x, y, theta, depth, p_g, then (since version 3) a grasp's approach tilt and opening or a
+    /// push's direction angle atan2(dy, dx) and length.
+    float values[7];
   };
   struct CompactActionV2 {  // versions 1 and 2: top-down grasps only
     std::int16_t item_id;

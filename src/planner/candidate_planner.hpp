@@ -15,6 +15,7 @@
 #include <Eigen/Geometry>
 #include "sim/pile_sim.hpp"
 
+#include <algorithm>
 #include <cstdint>
 #include <memory>
 #include <vector>
@@ -73,6 +74,12 @@ struct PlannerConfig {
 
   /// Throws std::invalid_argument naming the field and value when out of range.
   void validate() const;
+  /// The most candidates plan() can return for a state of `items` items: one grasp per item
+  /// and, with pushes, pushes_per_item for each of the push_items highest (what a learner's
+  /// replay must hold per state).
+  int maxCandidates(int items) const {
+    return items + (pushes ? std::min(push_items, items) * pushes_per_item : 0);
+  }
 };
 
 enum class SearchMode { Heuristic, Exhaustive };

@@ -130,6 +130,8 @@ TEST(Replay, RejectsWhatDoesNotFit) {
 
 TEST(Replay, HundredThousandTransitionsFitIn200MB) {
   const ReplayBuffer buffer(ReplayConfig{});  // 100 000 x 10 items x 16 candidates
+  // The default action space with pushes keeps up to 30 candidates per state: still within 200 MB.
+  EXPECT_LE(ReplayBuffer(ReplayConfig{100000, 10, 30}).bytesAllocated(), 200u * 1000 * 1000);
   EXPECT_EQ(buffer.capacity(), 100000);
   EXPECT_LE(buffer.bytesAllocated(), 200u * 1000 * 1000);
   EXPECT_GT(buffer.bytesPerTransition(), 2u * 10 * 30);  // at least the two states' ids and poses

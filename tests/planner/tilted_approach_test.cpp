@@ -237,6 +237,10 @@ TEST(PushCandidates, ProposedFromTheWallSideAndAwayFromTheNeighbourAndChecked) {
     EXPECT_EQ(c.action.push_direction.z(), 0.0);
   }
   EXPECT_EQ(pushes, config.pushes_per_item);  // the first two free ones
+  // What a learner's replay must hold per state: one grasp per item plus the pushes.
+  EXPECT_LE(static_cast<int>(candidates.size()), config.maxCandidates(2));
+  EXPECT_EQ(config.maxCandidates(2), 2 + 1 * 2);
+  EXPECT_EQ(PlannerConfig{}.maxCandidates(10), 10 + 10 * 2);  // the defaults: 30, more than the old 16
   // Without pushes in the config there are none.
   PlannerConfig without_pushes = config;
   without_pushes.pushes = false;
