@@ -1,7 +1,8 @@
 # deepbin: learning to clear a deep bin of piled items (ODE physics, FCL planning,
 # Eigen Q-learning, LCM between processes). One library per src/ folder, dependencies
 # one way: geometry <- catalog <- gripper, sim <- graspdb <- planner; learner; transport (LCM edge);
-# rollout (in-process episodes) <- python (the Gymnasium environment).
+# rollout (in-process episodes) <- python (the Gymnasium environment); supervisor (child
+# processes, no LCM; the apps announce readiness through it).
 cmake_minimum_required(VERSION 3.22)
 project(deepbin LANGUAGES C CXX)
 
@@ -38,6 +39,7 @@ pkg_check_modules(TINYXML2 REQUIRED IMPORTED_TARGET tinyxml2)
 # Libraries in dependency order (each uses only those above it); apps and tests last.
 add_subdirectory(lcmtypes)
 add_subdirectory(src/common)
+add_subdirectory(src/supervisor)
 add_subdirectory(src/geometry)
 add_subdirectory(src/catalog)
 add_subdirectory(src/gripper)

@@ -15,12 +15,16 @@
 #include "transport/lcm_url.hpp"
 #include "transport/messages.hpp"
 #include "transport/process_control.hpp"
+#include "supervisor/child_channel.hpp"
+
+#include <nlohmann/json.hpp>
 
 #include <CLI/CLI.hpp>
 #include <lcm/lcm-cpp.hpp>
 #include <spdlog/spdlog.h>
 
 #include <algorithm>
+#include <cmath>
 #include <filesystem>
 #include <iostream>
 #include <malloc.h>
@@ -56,6 +60,14 @@ class LcmAgent {
     if (coordinator_.needsCandidates()) {
       lcm_.subscribe(tx::kCandidatesChannel, &LcmAgent::onCandidates, this)->setQueueCapacity(tx::kSubscriptionQueueCapacity);
     }
+    // One JSON line per recorded episode to a launcher's progress pipe (nothing without one).
+    coordinator_.setProgressSink([](const agent::AgentCoordinator::Progress& p) {
+      const nlohmann::json line = {{"episodes_done", p.episodes_done}, {"episodes_wanted", p.episodes_wanted},
+                                   {"steps_done", p.steps_done},       {"steps_wanted", p.steps_wanted},
+                                   {"running_return", std::isfinite(p.running_return) ? p.running_return : 0.0},
+                                   {"elapsed_s", p.elapsed_s}};
+      deepbin::supervisor::reportProgress(line.dump());
+    });
   }
 
   /// 0 when N episodes (or the training steps) were recorded and written, else non-zero.

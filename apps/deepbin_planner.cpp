@@ -2,6 +2,7 @@
 // decode + validate (rejects logged, rate-limited) -> CandidatePlanner::plan -> CANDIDATES
 // with the state's worker, episode and step ids. A re-sent state gets the same reply.
 #include "transport/process_control.hpp"
+#include "supervisor/child_channel.hpp"
 #include "catalog/catalog.hpp"
 #include "config/run_catalog.hpp"
 #include "graspdb/grasp_database.hpp"
@@ -233,6 +234,7 @@ int main(int argc, char** argv) {
                  catalog_hash, options.mode, options.worker_id < 0 ? std::string("any") : std::to_string(options.worker_id),
                  url.url, url.source);
     PlannerServer server(lcm, planner, mode, options.worker_id, static_cast<int>(catalog.items.size()), catalog_hash);
+    deepbin::supervisor::announceReady();  // database loaded and subscribed: it serves
     return server.run();
   } catch (const std::exception& e) {
     spdlog::error("deepbin_planner: {}", e.what());

@@ -1,6 +1,7 @@
 // deepbin_render: listens to a run's channels (pile states, actions, step results) and
 // writes snapshot PNGs of every removal; the same live and on a replayed log. LCM handler
 // -> SnapshotRecorder's bounded queue (dropping, never blocking) -> render thread.
+#include "supervisor/child_channel.hpp"
 #include "transport/process_control.hpp"
 #include "catalog/catalog.hpp"
 #include "config/run_catalog.hpp"
@@ -147,6 +148,7 @@ int main(int argc, char** argv) {
     lcm.subscribe(".*", &RenderListener::onAnyMessage, &listener);
     spdlog::info("listening on '{}' (from {}), {} catalog items (hash {:016x}), snapshots to {}", url.url, url.source,
                  catalog.items.size(), catalog.hash(), options.out_dir);
+    deepbin::supervisor::announceReady();  // subscribed
 
     const char* reason = "signal";
     while (!tx::stopRequested()) {

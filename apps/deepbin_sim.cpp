@@ -4,6 +4,7 @@
 // `--replay LOG` instead re-executes a recorded run and checks it bit for bit (no network).
 // `--inject-explosion EPISODE:STEP` (tests only) makes the physics blow up before that step.
 #include "transport/process_control.hpp"
+#include "supervisor/child_channel.hpp"
 #include "catalog/catalog.hpp"
 #include "config/run_catalog.hpp"
 #include "transport/sim_log_replay.hpp"
@@ -349,6 +350,7 @@ int main(int argc, char** argv) {
     spdlog::info("worker {}: {} catalog items (hash {:016x}), {} per episode, LCM '{}' (from {})", options.worker_id,
                  catalog.items.size(), catalog_hash, options.items, url.url, url.source);
     SimServer server(lcm, sim, options, catalog_hash);
+    deepbin::supervisor::announceReady();  // subscribed: a launcher may start what talks to us
     return server.run();
   } catch (const std::exception& e) {
     spdlog::error("deepbin_sim: {}", e.what());

@@ -469,6 +469,10 @@ void AgentCoordinator::onStepResult(int worker_id, StepKey key, const StepResult
         }
         spdlog::info("worker {} episode {}: {} steps, return {:.3f}, {} ({} done)", w.worker_id, key.first,
                      record.steps, record.discounted_return, toString(result.termination), totals_.episodes());
+        recorded_steps_ += record.steps;
+        Progress progress;
+        progress.episodes_done = totals_.episodes();
+        progress.elapsed_s = std::chrono::duration<double>(now_() - started_).count();
         if (trainer_) {
           pending_worker_rows_ += workerEpisodeRow(worker_rows_total_++, w.worker_id, record);
           const double average = curve_.addEpisode(trainer_->steps(), record.discounted_return,
@@ -477,7 +481,15 @@ void AgentCoordinator::onStepResult(int worker_id, StepKey key, const StepResult
             spdlog::info("training: {} steps, {} updates, epsilon {:.3f}, loss {:.4f}, running average {:.3f}",
                          trainer_->steps(), trainer_->updates(), trainer_->epsilon(), trainer_->lastLoss(), average);
           }
+          progress.steps_done = trainer_->steps();
+          progress.steps_wanted = options_.train_steps;
+          progress.running_return = average;
+        } else {
+          progress.episodes_wanted = options_.episodes;
+          progress.steps_done = recorded_steps_;
+          progress.running_return = totals_.summary(progress.elapsed_s).mean_return;
         }
+        if (progress_sink_) progress_sink_(progress);
       }
     }
   }

@@ -45,6 +45,16 @@ class AgentCoordinator {
   using ActionSender = std::function<void(int worker_id, const PendingAction& action)>;
   /// The time the coordinator goes by (tests pass a hand-moved clock).
   using TimeSource = std::function<Clock::time_point()>;
+  /// How far the run is, after each recorded episode (for a launcher's progress display).
+  struct Progress {
+    std::int64_t episodes_done = 0;
+    std::int64_t episodes_wanted = 0;  // 0 when training (it runs by steps)
+    std::int64_t steps_done = 0;       // environment steps of the recorded episodes (training: the learner's)
+    std::int64_t steps_wanted = 0;     // training: --steps; 0 for an evaluation
+    double running_return = 0.0;       // training: the curve's running average; evaluation: the mean so far
+    double elapsed_s = 0.0;            // since start()
+  };
+  using ProgressSink = std::function<void(const Progress&)>;
 
   /// `trainer` (may be null): the DqnAgent that learns from every transition (--train); with
   /// --resume, the curve rows up to its step are reloaded from the out folder.
@@ -64,6 +74,8 @@ class AgentCoordinator {
   /// Counts the scope's wall time as the agent's busy time (message handling).
   BusyScope measureBusy() { return BusyScope(busy_s_); }
 
+  /// Called after each recorded episode (none by default).
+  void setProgressSink(ProgressSink sink) { progress_sink_ = std::move(sink); }
   /// Marks the start of the run (the first-state timeout counts from here).
   void start();
   /// True when the episodes (or the training steps, or --max-wall-s) are done.
@@ -127,6 +139,8 @@ class AgentCoordinator {
   std::uint64_t catalog_hash_ = 0;
   std::optional<Clock::time_point> first_wait_;  // first wait for candidates
   Clock::time_point started_{}, first_state_at_{}, last_progress_{}, last_health_log_{};
+  ProgressSink progress_sink_;
+  std::int64_t recorded_steps_ = 0;           // steps of the recorded episodes (progress)
   EpisodeTotals totals_;                      // running summary of every recorded episode
   std::deque<EpisodeRecord> recent_records_;  // the latest kKeptRecords records
   std::deque<int> recent_workers_;            // worker of each of those
