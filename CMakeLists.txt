@@ -2,7 +2,7 @@
 # Eigen Q-learning, LCM between processes). One library per src/ folder, dependencies
 # one way: geometry <- catalog <- gripper, sim <- graspdb <- planner; learner; transport (LCM edge);
 # rollout (in-process episodes) <- python (the Gymnasium environment); supervisor (child
-# processes, no LCM; the apps announce readiness through it).
+# processes, no LCM; the apps announce readiness through it) <- launcher (what apps/deepbin runs).
 cmake_minimum_required(VERSION 3.22)
 project(deepbin LANGUAGES C CXX)
 
@@ -52,6 +52,7 @@ add_subdirectory(src/config)
 add_subdirectory(src/agent)
 add_subdirectory(src/rollout)
 add_subdirectory(src/transport)
+add_subdirectory(src/launcher)
 add_subdirectory(apps)
 option(DEEPBIN_FUZZ "Build the libFuzzer targets in fuzz/ (needs clang; ./deepbin fuzz)" OFF)
 if(DEEPBIN_FUZZ)

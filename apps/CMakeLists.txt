@@ -18,3 +18,9 @@ deepbin_app(deepbin_graspdb deepbin_graspdb deepbin_config)
 deepbin_app(deepbin_render deepbin_render deepbin_transport deepbin_config deepbin_supervisor)
 # What the launcher's supervisor spawns instead of a child: dies with the launcher, then execs it.
 add_executable(deepbin_child_guard deepbin_child_guard.cpp)
+# The launcher (build/apps/deepbin): run, eval, train, compare, replay, spy; needs the guard and the apps it starts.
+add_executable(deepbin_launcher deepbin.cpp)
+set_target_properties(deepbin_launcher PROPERTIES OUTPUT_NAME deepbin)
+target_link_libraries(deepbin_launcher PRIVATE deepbin_launcher_core CLI11::CLI11)
+add_dependencies(deepbin_launcher deepbin_child_guard app_deepbin_sim app_deepbin_agent app_deepbin_planner
+                 app_deepbin_compare app_deepbin_render)

@@ -40,6 +40,11 @@ if(TARGET test_render)
   add_dependencies(test_render app_deepbin_render app_deepbin_sim app_deepbin_agent)
 endif()
 deepbin_test_suite(config deepbin_config)
+# The launcher: cache names, results, progress, and build/apps/deepbin run as a process.
+deepbin_test_suite(launcher deepbin_launcher_core deepbin_transport nlohmann_json::nlohmann_json)
+if(TARGET test_launcher)
+  add_dependencies(test_launcher deepbin_launcher)
+endif()
 # Saved fuzz inputs (fuzz/corpus/) through the fuzz targets' checks, and malformed inputs.
 deepbin_test_suite(fuzz_regressions deepbin_transport deepbin_catalog deepbin_config deepbin_graspdb)
 if(TARGET test_fuzz_regressions)

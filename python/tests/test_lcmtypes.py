@@ -37,6 +37,8 @@ def test_recorded_run_decodes(recorded_run):
     for event in lcm.EventLog(str(recorded_run / "run.lcmlog"), "r"):
         if event.channel == "LCM_SELF_TEST":  # LCM's own udpm start-up message
             continue
+        if event.channel == "DEEPBIN_LOGGER_PROBE":  # the launcher's check that lcm-logger records (text)
+            continue
         assert event.channel in lcmtypes.CHANNEL_TYPES, event.channel
         message = lcmtypes.CHANNEL_TYPES[event.channel].decode(event.data)  # checks the type's fingerprint
         counts[event.channel] += 1

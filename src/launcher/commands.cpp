@@ -1,0 +1,514 @@
+// eval, train, compare, replay and spy (see commands.hpp): the children each command starts,
+// in order, and what is written where.
+#include "launcher/commands.hpp"
+
+#include "launcher/graspdb_cache.hpp"
+#include "launcher/lcm_choice.hpp"
+#include "launcher/progress_meter.hpp"
+#include "launcher/results.hpp"
+#include "supervisor/stop_signals.hpp"
+#include "supervisor/supervisor.hpp"
+#include "supervisor/tool_paths.hpp"
+#include "transport/logger_probe.hpp"
+
+#include <fmt/format.h>
+#include <unistd.h>
+
+#include <chrono>
+#include <csignal>
+#include <cstdlib>
+#include <cstring>
+#include <fstream>
+#include <iostream>
+#include <regex>
+#include <sstream>
+#include <thread>
+
+namespace deepbin::launcher {
+namespace {
+
+namespace fs = std::filesystem;
+namespace sv = deepbin::supervisor;
+
+constexpr double kPlannerReadyTimeoutS = 600.0;  // it may build the grasp database first
+constexpr double kSimReadyTimeoutS = 120.0;
+constexpr double kLoggerProbeTimeoutS = 20.0;
+
+bool matches(const std::string& text, const char* pattern) { return std::regex_match(text, std::regex(pattern)); }
+bool isPositiveInteger(const std::string& text) { return matches(text, "[1-9][0-9]*"); }
+bool isNonNegativeInteger(const std::string& text) { return matches(text, "[0-9]+"); }
+bool isFile(const std::string& path) { return fs::is_regular_file(path); }
+bool isDirectory(const std::string& path) { return fs::is_directory(path); }
+
+std::string evalUsage() {
+  return fmt::format("usage: deepbin eval --policy {} [--episodes N (500)] --seed S [--catalog DIR] [--checkpoint F (dqn)] "
+                     "[--items N] [--config FILE] [--lcm-url URL] [--workers N (cores)] --out DIR", kPolicies);
+}
+
+/// The whole file, for printing summary.json as it is.
+std::string readWhole(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) throw LaunchError("cannot read '" + path + "'");
+  std::stringstream ss;
+  ss << in.rdbuf();
+  return ss.str();
+}
+
+}  // namespace
+
+sv::ExitStatus runToEnd(const LaunchContext& context, const std::string& name, const std::vector<std::string>& argv,
+                        const std::string& log_path, const std::string& stdout_path) {
+  sv::Supervisor supervisor(context.supervisorOptions());
+  sv::ChildSpec spec;
+  spec.name = name;
+  spec.argv = argv;
+  spec.log_path = log_path;
+  spec.stdout_path = stdout_path;
+  spec.service = false;
+  return supervisor.waitExit(supervisor.start(spec));
+}
+
+namespace {
+
+/// The log file of worker `worker`'s process `kind` (sim, planner): worker 0 keeps the
+/// one-worker names (sim.log), the others get sim_W.log.
+std::string workerLog(const std::string& kind, int worker, const fs::path& dir) {
+  return (dir / (worker == 0 ? kind + ".log" : fmt::format("{}_{}.log", kind, worker))).string();
+}
+
+/// The children of one evaluation or training run, on one LCM URL.
+class RunProcesses {
+ public:
+  RunProcesses(const LaunchContext& context, std::string url)
+      : context_(context), url_(std::move(url)), supervisor_(context.supervisorOptions()) {}
+
+  sv::Supervisor& supervisor() { return supervisor_; }
+
+  /// lcm-logger (Debian's, by path) into `log_file`, waited for until it has recorded a probe.
+  void startLogger(const std::string& log_file, const fs::path& out) {
+    sv::ChildSpec spec;
+    spec.name = "lcm-logger";
+    // (Debian's lcm-logger 1.3.1 lists -l but accepts only the long form --lcm-url=.)
+    spec.argv = {sv::resolveDebianTool("lcm-logger", "liblcm-bin"), "-q", "-f", "--lcm-url=" + url_, log_file};
+    spec.log_path = (out / "lcm-logger.log").string();
+    logger_ = supervisor_.start(spec);
+    transport::waitUntilLoggerRecords(url_, log_file, kLoggerProbeTimeoutS, [this] {
+      if (const int signal = sv::stopSignalReceived()) throw sv::StopRequested(signal);
+      supervisor_.checkServices();
+    });
+  }
+
+  /// deepbin_planner for `worker` (< 0: every worker), waited for until it serves.
+  void startPlanner(const std::string& catalog, const std::string& config, const std::string& log_file, int worker) {
+    const std::string cache = graspdbCachePath(context_, catalog, config);
+    fs::create_directories(fs::path(cache).parent_path());
+    sv::ChildSpec spec;
+    spec.name = worker < 0 ? "deepbin_planner" : fmt::format("deepbin_planner (worker {})", worker);
+    spec.argv = {context_.app("deepbin_planner"), "--lcm-url", url_, "--graspdb-cache", cache};
+    if (!catalog.empty()) spec.argv.insert(spec.argv.end(), {"--catalog", catalog});
+    if (!config.empty()) spec.argv.insert(spec.argv.end(), {"--config", config});
+    if (worker >= 0) spec.argv.insert(spec.argv.end(), {"--worker-id", std::to_string(worker)});
+    spec.log_path = log_file;
+    spec.ready_pipe = true;
+    const sv::Supervisor::Id id = supervisor_.start(spec);
+    supervisor_.waitReady(id, kPlannerReadyTimeoutS);
+    planners_.push_back(id);
+  }
+
+  /// `n` workers: a planner each (when `with_planner`; one planner serves every worker when
+  /// n = 1), started and waited for one by one (the first builds the grasp database cache),
+  /// then one deepbin_sim --worker-id W each with `sim_args`, all waited for until subscribed.
+  void startWorkers(int n, bool with_planner, const std::string& catalog, const std::string& config,
+                    const fs::path& out, const std::vector<std::string>& sim_args) {
+    if (with_planner) {
+      for (int w = 0; w < n; ++w) startPlanner(catalog, config, workerLog("planner", w, out), n == 1 ? -1 : w);
+    }
+    std::vector<sv::Supervisor::Id> sims;
+    for (int w = 0; w < n; ++w) {
+      sv::ChildSpec spec;
+      spec.name = fmt::format("deepbin_sim (worker {})", w);
+      spec.argv = {context_.app("deepbin_sim")};
+      spec.argv.insert(spec.argv.end(), sim_args.begin(), sim_args.end());
+      spec.argv.insert(spec.argv.end(), {"--worker-id", std::to_string(w)});
+      spec.log_path = workerLog("sim", w, out);
+      spec.ready_pipe = true;
+      sims.push_back(supervisor_.start(spec));
+    }
+    for (sv::Supervisor::Id id : sims) supervisor_.waitReady(id, kSimReadyTimeoutS);
+    sims_ = sims;
+  }
+
+  /// Runs the agent to its end, showing its progress under `label`; its exit status.
+  sv::ExitStatus runAgent(const std::vector<std::string>& args, const std::string& log_file, bool append_log,
+                          const std::string& label) {
+    sv::ChildSpec spec;
+    spec.name = "deepbin_agent";
+    spec.argv = {context_.app("deepbin_agent")};
+    spec.argv.insert(spec.argv.end(), args.begin(), args.end());
+    spec.log_path = log_file;
+    spec.append_log = append_log;
+    spec.progress_pipe = true;
+    spec.service = false;
+    agent_ = supervisor_.start(spec);
+    ProgressMeter meter(label, ::isatty(STDERR_FILENO) == 1);
+    const auto show = [&] {
+      for (const std::string& line : supervisor_.takeProgress(*agent_)) {
+        if (const std::optional<AgentProgress> p = parseAgentProgress(line)) meter.update(*p);
+      }
+    };
+    sv::ExitStatus status;
+    try {
+      status = supervisor_.waitExit(*agent_, show);
+    } catch (...) {
+      meter.finish();
+      throw;
+    }
+    show();
+    meter.finish();
+    return status;
+  }
+
+  /// True while lcm-logger is still running.
+  bool loggerRunning() { return logger_ && !supervisor_.exited(*logger_); }
+  std::string logTail(sv::Supervisor::Id id) { return supervisor_.logTail(id, 20); }
+  const std::vector<sv::Supervisor::Id>& sims() const { return sims_; }
+  const std::vector<sv::Supervisor::Id>& planners() const { return planners_; }
+  std::optional<sv::Supervisor::Id> agent() const { return agent_; }
+
+ private:
+  const LaunchContext& context_;
+  std::string url_;
+  sv::Supervisor supervisor_;
+  std::optional<sv::Supervisor::Id> logger_, agent_;
+  std::vector<sv::Supervisor::Id> planners_, sims_;
+};
+
+/// Writes the effective run config (the config file, or the defaults, and the sim options)
+/// as out/config.toml with deepbin_sim --dump-config.
+void writeRunConfig(const LaunchContext& context, const fs::path& out, const std::string& config,
+                    std::vector<std::string> sim_args) {
+  std::vector<std::string> argv{context.app("deepbin_sim")};
+  argv.insert(argv.end(), sim_args.begin(), sim_args.end());
+  if (!config.empty()) argv.insert(argv.end(), {"--config", config});
+  argv.insert(argv.end(), {"--dump-config", (out / "config.toml").string()});
+  if (!runToEnd(context, "deepbin_sim --dump-config", argv, "").success()) {
+    throw LaunchError("bad config file '" + config + "' (see above)");
+  }
+}
+
+int workerCount(const std::string& workers) { return workers.empty() ? availableCores() : std::stoi(workers); }
+
+/// The learning curve DIR/curve.csv as DIR/curve.png (gnuplot); a warning when it fails.
+void plotCurve(const LaunchContext& context, const fs::path& dir, const std::string& title) {
+  if (!fs::exists(dir / "curve.csv")) {
+    log("warning: no " + (dir / "curve.csv").string() + " to plot");
+    return;
+  }
+  const std::string script = fmt::format(
+      "set terminal pngcairo size 900,520 font ',11'\n"
+      "set output '{0}/curve.png'\n"
+      "set datafile separator ','\n"
+      "set key autotitle columnhead bottom right\n"
+      "set xlabel 'training steps'\n"
+      "set ylabel 'discounted return per episode (γ = 0.9)'\n"
+      "set title '{1}'\n"
+      "set grid\n"
+      "plot '{0}/curve.csv' using 2:3 with points pt 7 ps 0.3 lc rgb '#bbbbbb' title 'episode return', \\\n"
+      "     '' using 2:4 with lines lw 2 lc rgb '#cc3311' title 'running average (250 episodes)'\n",
+      dir.string(), title);
+  char script_path[] = "/tmp/deepbin_curve_XXXXXX.gp";
+  const int fd = ::mkstemps(script_path, 3);
+  if (fd < 0) {
+    log("warning: cannot write a gnuplot script in /tmp; no curve.png");
+    return;
+  }
+  const bool written = ::write(fd, script.data(), script.size()) == static_cast<ssize_t>(script.size());
+  ::close(fd);
+  bool ok = false;
+  try {
+    ok = written && runToEnd(context, "gnuplot", {sv::resolveDebianTool("gnuplot", "gnuplot-nox"), script_path},
+                             (dir / "gnuplot.log").string()).success();
+  } catch (const LaunchError&) {
+    ::unlink(script_path);
+    throw;
+  } catch (const std::runtime_error& e) {
+    log(std::string("warning: ") + e.what());
+  }
+  ::unlink(script_path);
+  if (!ok) log("warning: gnuplot failed (see " + (dir / "gnuplot.log").string() + ")");
+}
+
+}  // namespace
+
+void checkEvalOptions(const EvalOptions& o, bool check_files) {
+  if (o.policy.empty() || o.seed.empty() || o.out.empty()) {
+    throw LaunchError(evalUsage() + "\neval: --policy, --seed and --out are required");
+  }
+  const std::string policies = std::string("|") + kPolicies + "|";
+  if (policies.find("|" + o.policy + "|") == std::string::npos) {
+    throw LaunchError("eval: --policy '" + o.policy + "' is not one of: lowest, highest, random, greedy, greedy_highest, dqn");
+  }
+  if (!isPositiveInteger(o.episodes)) throw LaunchError("eval: --episodes '" + o.episodes + "' is not a positive integer");
+  if (!o.workers.empty() && !isPositiveInteger(o.workers)) {
+    throw LaunchError("eval: --workers '" + o.workers + "' is not a positive integer");
+  }
+  if (!isNonNegativeInteger(o.seed)) throw LaunchError("eval: --seed '" + o.seed + "' is not a non-negative integer");
+  if (!o.items.empty() && !isPositiveInteger(o.items)) throw LaunchError("eval: --items '" + o.items + "' is not a positive integer");
+  if (!o.catalog.empty() && !isDirectory(o.catalog)) throw LaunchError("eval: --catalog '" + o.catalog + "' is not a directory");
+  if (!o.config.empty() && !isFile(o.config)) throw LaunchError("eval: --config '" + o.config + "' is not a file");
+  if (o.policy == "dqn") {
+    if (o.checkpoint.empty()) throw LaunchError("eval: --policy dqn needs --checkpoint FILE");
+    if (check_files && !isFile(o.checkpoint)) throw LaunchError("eval: --checkpoint '" + o.checkpoint + "' is not a file");
+  } else if (!o.checkpoint.empty()) {
+    throw LaunchError("eval: --checkpoint is only for --policy dqn");
+  }
+}
+
+int runEval(const LaunchContext& context, const EvalOptions& o, bool print_summary) {
+  checkEvalOptions(o);
+  const int workers = workerCount(o.workers);
+  const std::string url = chooseLcmUrl(o.lcm_url, UrlFallback::Private);
+  const fs::path out(o.out);
+  fs::create_directories(out);
+  std::vector<std::string> sim_args{"--lcm-url", url, "--seed", o.seed};
+  if (!o.catalog.empty()) sim_args.insert(sim_args.end(), {"--catalog", o.catalog});
+  if (!o.items.empty()) sim_args.insert(sim_args.end(), {"--items", o.items});
+  writeRunConfig(context, out, o.config, sim_args);
+  if (!o.config.empty()) sim_args.insert(sim_args.end(), {"--config", o.config});
+  std::vector<std::string> agent_args{"--lcm-url", url, "--policy", o.policy, "--episodes", o.episodes,
+                                      "--seed", o.seed, "--out", o.out};
+  if (!o.config.empty()) agent_args.insert(agent_args.end(), {"--config", o.config});
+  if (workers > 1) agent_args.insert(agent_args.end(), {"--workers", std::to_string(workers)});
+  if (!o.checkpoint.empty()) agent_args.insert(agent_args.end(), {"--checkpoint", o.checkpoint});
+  if (!o.catalog.empty()) agent_args.insert(agent_args.end(), {"--catalog", o.catalog});  // (dqn: size and hash)
+  log(fmt::format("eval {}: {} episodes, seed {}, {} worker(s), LCM '{}', output in {}", o.policy, o.episodes, o.seed,
+                  workers, url, o.out));
+
+  RunProcesses run(context, url);
+  run.startLogger((out / "run.lcmlog").string(), out);
+  // The oracles need no candidates; every other policy chooses among the planner's.
+  const bool with_planner = o.policy != "lowest" && o.policy != "highest";
+  run.startWorkers(workers, with_planner, o.catalog, o.config, out, sim_args);
+  const sv::ExitStatus status = run.runAgent(agent_args, (out / "agent.log").string(), false, "eval " + o.policy);
+  if (!run.loggerRunning()) log("warning: lcm-logger stopped early (see " + (out / "lcm-logger.log").string() + ")");
+  if (!status.success()) {
+    std::string tails = run.logTail(*run.agent());
+    if (!run.sims().empty()) tails += run.logTail(run.sims().front());
+    if (!run.planners().empty()) tails += run.logTail(run.planners().front());
+    run.supervisor().stopAll();
+    std::cerr << tails;
+    throw LaunchError(fmt::format("eval {}: deepbin_agent exited with {} (logs in {})", o.policy, status.describe(), o.out));
+  }
+  run.supervisor().stopAll();
+  const std::string summary_path = (out / "summary.json").string();
+  const RunSummary summary = readRunSummary(summary_path);
+  log(fmt::format("eval {}: {} episodes, mean return {:.3f} ± {}, {:.1f} s", summary.policy, summary.episodes,
+                  summary.mean_return, summary.ci95 ? fmt::format("{:.3f}", *summary.ci95) : "n/a", summary.wall_s));
+  if (print_summary) std::cout << readWhole(summary_path) << std::flush;
+  return 0;
+}
+
+void checkTrainOptions(const TrainOptions& o, bool check_files) {
+  const std::string usage =
+      "usage: deepbin train --features simple|complete|stack|pile --model mlp|linear --steps K --out DIR [--resume] "
+      "[--seed S (2)] [--catalog DIR] [--eval-episodes N (500)] [--eval-seed S (1)] [--epsilon-decay-steps K (20000)] "
+      "[--lr-decay-steps K (40000)] [--ensemble K (1)] [--config FILE] [--lcm-url URL] [--workers N (cores)]\n";
+  if (o.features != "simple" && o.features != "complete" && o.features != "stack" && o.features != "pile") {
+    throw LaunchError(usage + "train: --features '" + o.features + "' is not one of: simple, complete, stack, pile");
+  }
+  if (o.model != "mlp" && o.model != "linear") {
+    throw LaunchError(usage + "train: --model '" + o.model + "' is not one of: mlp, linear");
+  }
+  if (!isPositiveInteger(o.steps)) throw LaunchError("train: --steps '" + o.steps + "' is not a positive integer");
+  if (!o.workers.empty() && !isPositiveInteger(o.workers)) {
+    throw LaunchError("train: --workers '" + o.workers + "' is not a positive integer");
+  }
+  if (o.out.empty()) throw LaunchError("train: --out DIR is required");
+  if (!isNonNegativeInteger(o.seed)) throw LaunchError("train: --seed '" + o.seed + "' is not a non-negative integer");
+  if (!isNonNegativeInteger(o.eval_episodes)) {
+    throw LaunchError("train: --eval-episodes '" + o.eval_episodes + "' is not a non-negative integer");
+  }
+  if (!isNonNegativeInteger(o.eval_seed)) throw LaunchError("train: --eval-seed '" + o.eval_seed + "' is not a non-negative integer");
+  for (const auto& [name, value] : {std::pair{"--epsilon-decay-steps", o.epsilon_decay_steps}, {"--lr-decay-steps", o.lr_decay_steps}}) {
+    if (!value.empty() && !isNonNegativeInteger(value)) {
+      throw LaunchError(std::string("train: ") + name + " '" + value + "' is not a non-negative integer");
+    }
+  }
+  if (!o.ensemble.empty() && !(isPositiveInteger(o.ensemble) && o.ensemble.size() <= 2 && std::stoi(o.ensemble) <= 64)) {
+    throw LaunchError("train: --ensemble '" + o.ensemble + "' is not an integer in [1, 64]");
+  }
+  if (!o.catalog.empty() && !isDirectory(o.catalog)) throw LaunchError("train: --catalog '" + o.catalog + "' is not a directory");
+  if (!o.config.empty() && !isFile(o.config)) throw LaunchError("train: --config '" + o.config + "' is not a file");
+  if (o.resume && check_files && !isFile((fs::path(o.out) / "checkpoint.bin").string())) {
+    throw LaunchError("train: --resume but no " + (fs::path(o.out) / "checkpoint.bin").string());
+  }
+}
+
+int runTrain(const LaunchContext& context, const TrainOptions& o) {
+  checkTrainOptions(o);
+  const int workers = workerCount(o.workers);
+  const std::string url = chooseLcmUrl(o.lcm_url, UrlFallback::Private);
+  const fs::path out(o.out);
+  fs::create_directories(out);
+  std::vector<std::string> sim_args{"--lcm-url", url, "--seed", o.seed};
+  std::vector<std::string> agent_args{"--lcm-url", url,       "--policy", "dqn",  "--train", "--features", o.features,
+                                      "--model",   o.model,   "--steps",  o.steps, "--seed", o.seed,       "--out", o.out};
+  if (!o.catalog.empty()) {
+    sim_args.insert(sim_args.end(), {"--catalog", o.catalog});
+    agent_args.insert(agent_args.end(), {"--catalog", o.catalog});
+  }
+  writeRunConfig(context, out, o.config, sim_args);
+  if (!o.config.empty()) {
+    sim_args.insert(sim_args.end(), {"--config", o.config});
+    agent_args.insert(agent_args.end(), {"--config", o.config});
+  }
+  if (o.resume) agent_args.push_back("--resume");
+  if (workers > 1) agent_args.insert(agent_args.end(), {"--workers", std::to_string(workers)});
+  if (!o.epsilon_decay_steps.empty()) agent_args.insert(agent_args.end(), {"--epsilon-decay-steps", o.epsilon_decay_steps});
+  if (!o.lr_decay_steps.empty()) agent_args.insert(agent_args.end(), {"--lr-decay-steps", o.lr_decay_steps});
+  if (!o.ensemble.empty()) agent_args.insert(agent_args.end(), {"--ensemble", o.ensemble});
+  log(fmt::format("train {}/{}: {} steps, seed {}, {} worker(s), LCM '{}', output in {}", o.features, o.model, o.steps,
+                  o.seed, workers, url, o.out));
+  const auto started = std::chrono::steady_clock::now();
+  {
+    RunProcesses run(context, url);
+    run.startLogger((out / "run.lcmlog").string(), out);
+    run.startWorkers(workers, true, o.catalog, o.config, out, sim_args);
+    const sv::ExitStatus status =
+        run.runAgent(agent_args, (out / "agent.log").string(), true, "train " + o.features + "/" + o.model);
+    if (!status.success()) {
+      const std::string tail = run.logTail(*run.agent());
+      run.supervisor().stopAll();
+      std::cerr << tail;
+      throw LaunchError(fmt::format("train: deepbin_agent exited with {} (logs in {})", status.describe(), o.out));
+    }
+    run.supervisor().stopAll();
+  }
+  const double took_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - started).count();
+  log(fmt::format("train: {} steps in {:.0f} s; checkpoint {}", o.steps, took_s, (out / "checkpoint.bin").string()));
+  const RunSummary summary = readRunSummary((out / "train_summary.json").string());
+  log(fmt::format("train: {} episodes, mean return while training {:.3f} (ε-greedy)", summary.episodes, summary.mean_return));
+  plotCurve(context, out, "DQN, φ_" + o.features + ", " + o.model + ": return per episode while training (ε-greedy)");
+  if (std::stoll(o.eval_episodes) == 0) return 0;
+  EvalOptions eval;
+  eval.policy = "dqn";
+  eval.checkpoint = (out / "checkpoint.bin").string();
+  eval.episodes = o.eval_episodes;
+  eval.seed = o.eval_seed;
+  eval.workers = std::to_string(workers);
+  eval.out = (out / "eval").string();
+  eval.catalog = o.catalog;
+  eval.config = o.config;
+  return runEval(context, eval);
+}
+
+int runCompare(const LaunchContext& context, const CompareOptions& o, bool quiet) {
+  if (o.dirs.empty()) throw LaunchError("compare: give at least one evaluation folder (usage: deepbin compare DIR... [--out DIR])");
+  for (const std::string& dir : o.dirs) {
+    if (!isFile((fs::path(dir) / "summary.json").string()) || !isFile((fs::path(dir) / "episodes.csv").string())) {
+      throw LaunchError("compare: '" + dir + "' has no summary.json and episodes.csv");
+    }
+    readRunSummary((fs::path(dir) / "summary.json").string());  // a clear error for a broken one
+  }
+  // (deepbin_compare's own default for --out)
+  const fs::path out = o.out.empty() ? fs::absolute(o.dirs.front()).lexically_normal().parent_path() : fs::path(o.out);
+  std::vector<std::string> argv{context.app("deepbin_compare")};
+  argv.insert(argv.end(), o.dirs.begin(), o.dirs.end());
+  if (!o.out.empty()) argv.insert(argv.end(), {"--out", o.out});
+  const sv::ExitStatus status = runToEnd(context, "deepbin_compare", argv, "", quiet ? "/dev/null" : "");
+  if (!status.success()) throw LaunchError("compare: deepbin_compare exited with " + status.describe());
+  bool plotted = false;
+  try {
+    plotted = runToEnd(context, "gnuplot", {sv::resolveDebianTool("gnuplot", "gnuplot-nox"), (out / "compare.gp").string()},
+                       (out / "gnuplot.log").string()).success();
+  } catch (const sv::StopRequested&) {
+    throw;
+  } catch (const std::runtime_error& e) {
+    log(std::string("warning: ") + e.what());
+  }
+  if (!plotted) log("warning: gnuplot failed (see " + (out / "gnuplot.log").string() + "); no compare.png");
+  if (fs::exists(out / "compare.png")) log("bar chart: " + (out / "compare.png").string());
+  return 0;
+}
+
+int runReplay(const LaunchContext& context, const ReplayOptions& o) {
+  if (o.dir.empty()) throw LaunchError("usage: deepbin replay DIR [--episode E] [--catalog DIR] [--view oblique|top] [--speed X]\nreplay: DIR is required");
+  const fs::path dir(o.dir);
+  if (!isFile((dir / "run.lcmlog").string())) throw LaunchError("replay: no " + (dir / "run.lcmlog").string());
+  if (!o.episode.empty() && !isNonNegativeInteger(o.episode)) {
+    throw LaunchError("replay: --episode '" + o.episode + "' is not a non-negative integer");
+  }
+  if (!o.catalog.empty() && !isDirectory(o.catalog)) throw LaunchError("replay: --catalog '" + o.catalog + "' is not a directory");
+  if (o.view != "oblique" && o.view != "top") throw LaunchError("replay: --view '" + o.view + "' is not one of: oblique, top");
+  if (!matches(o.speed, "[0-9]+([.][0-9]+)?") || std::stod(o.speed) <= 0) {
+    throw LaunchError("replay: --speed '" + o.speed + "' is not a positive number");
+  }
+  const std::string url = privateLcmUrl();
+  const fs::path out = dir / "replay_snapshots";
+  fs::remove_all(out);
+  fs::create_directories(out);
+  // The run's effective config (written by eval/train), so catalog filter and crate are the run's.
+  std::vector<std::string> config_args;
+  if (fs::exists(dir / "config.toml")) config_args = {"--config", (dir / "config.toml").string()};
+  std::vector<std::string> render_args{context.app("deepbin_render"), "--lcm-url", url, "--out", out.string(), "--view",
+                                       o.view, "--queue", "100000", "--idle-exit-s", "60"};
+  if (!o.catalog.empty()) render_args.insert(render_args.end(), {"--catalog", o.catalog});
+  render_args.insert(render_args.end(), config_args.begin(), config_args.end());
+  if (!o.episode.empty()) render_args.insert(render_args.end(), {"--episode", o.episode});
+  log("replay of " + (dir / "run.lcmlog").string() + " on '" + url + "' into " + out.string());
+  {
+    sv::Supervisor supervisor(context.supervisorOptions());
+    sv::ChildSpec render;
+    render.name = "deepbin_render";
+    render.argv = render_args;
+    render.log_path = (out / "render.log").string();
+    render.ready_pipe = true;
+    const sv::Supervisor::Id renderer = supervisor.start(render);
+    supervisor.waitReady(renderer, 60.0);
+    sv::ChildSpec player;
+    player.name = "lcm-logplayer";
+    player.argv = {sv::resolveDebianTool("lcm-logplayer", "liblcm-bin"), "-s", o.speed, "--lcm-url=" + url,
+                   (dir / "run.lcmlog").string()};
+    player.log_path = (out / "lcm-logplayer.log").string();
+    player.service = false;
+    if (!supervisor.waitExit(supervisor.start(player)).success()) {
+      log("warning: lcm-logplayer failed (see " + player.log_path + ")");
+    }
+    std::this_thread::sleep_for(std::chrono::milliseconds(500));
+    // SIGTERM: the renderer drains its queue, writes the pages and exits (may take a while).
+    supervisor.sendSignal(renderer, SIGTERM);
+    const sv::ExitStatus status = supervisor.waitExit(renderer);
+    std::cerr << supervisor.logTail(renderer, 1);
+    if (!status.success()) {
+      throw LaunchError("replay: deepbin_render exited with " + status.describe() + " (log: " + render.log_path + ")");
+    }
+  }
+  log("snapshots: " + (out / "index.md").string());
+  std::vector<std::string> sim_args{context.app("deepbin_sim"), "--replay", (dir / "run.lcmlog").string()};
+  sim_args.insert(sim_args.end(), config_args.begin(), config_args.end());
+  if (!o.catalog.empty()) sim_args.insert(sim_args.end(), {"--catalog", o.catalog});
+  const std::string sim_log = (out / "sim_replay.log").string();
+  const sv::ExitStatus status = runToEnd(context, "deepbin_sim --replay", sim_args, sim_log);
+  std::cerr << readWhole(sim_log);
+  if (!status.success()) {
+    throw LaunchError("replay: deepbin_sim --replay found a difference or a bad log (see " + sim_log + ")");
+  }
+  return 0;
+}
+
+int runSpy(const LaunchContext& context, const SpyOptions& o) {
+  const std::string url = chooseLcmUrl(o.lcm_url, UrlFallback::LcmDefault);
+  const std::string java = "/usr/bin/java";
+  if (::access(java.c_str(), X_OK) != 0) throw LaunchError(java + " is missing (Debian package default-jdk-headless)");
+  const std::string classpath = "/usr/share/java/lcm.jar:/usr/share/java/jchart2d.jar:" +
+                                (context.build / "java" / "deepbin_lcmtypes.jar").string();
+  log("lcm-spy on '" + url + "'");
+  std::vector<std::string> args{"java", "-cp", classpath, "lcm.spy.Spy", "--lcm-url", url};
+  std::vector<char*> argv;
+  for (std::string& a : args) argv.push_back(a.data());
+  argv.push_back(nullptr);
+  ::execv(java.c_str(), argv.data());
+  throw LaunchError("cannot execute " + java + ": " + std::strerror(errno));
+}
+
+}  // namespace deepbin::launcher

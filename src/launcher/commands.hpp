@@ -1,0 +1,100 @@
+// The launcher's commands: eval, train, compare, replay and spy, doing what the bash script's
+// functions of the same names did (same arguments, same files), with the supervisor:
+// children in their own process groups, ready only when they say so, lcm-logger ready once it
+// has recorded a probe, a child that dies reported at once with its log, every child stopped
+// on SIGINT/SIGTERM. Options are kept as the text given, checked as the script checked them.
+#pragma once
+
+#include "launcher/launch_context.hpp"
+#include "supervisor/supervisor.hpp"
+
+#include <string>
+#include <vector>
+
+namespace deepbin::launcher {
+
+inline constexpr const char* kPolicies = "lowest|highest|random|greedy|greedy_highest|dqn";
+
+struct EvalOptions {
+  std::string policy;
+  std::string episodes = "500";
+  std::string seed;
+  std::string catalog;
+  std::string checkpoint;  // dqn
+  std::string items;
+  std::string config;
+  std::string lcm_url;
+  std::string workers;     // empty: the cores
+  std::string out;
+};
+
+struct TrainOptions {
+  std::string features;
+  std::string model;
+  std::string steps;
+  std::string out;
+  bool resume = false;
+  std::string seed = "2";
+  std::string catalog;
+  std::string config;
+  std::string lcm_url;
+  std::string eval_episodes = "500";
+  std::string eval_seed = "1";
+  std::string workers;
+  std::string epsilon_decay_steps;  // empty: the agent's default / the config's
+  std::string lr_decay_steps;
+  std::string ensemble;
+};
+
+struct CompareOptions {
+  std::vector<std::string> dirs;
+  std::string out;  // empty: the first folder's parent (as deepbin_compare)
+};
+
+struct ReplayOptions {
+  std::string dir;
+  std::string episode;
+  std::string catalog;
+  std::string view = "oblique";
+  std::string speed = "1";
+};
+
+struct SpyOptions {
+  std::string lcm_url;
+};
+
+/// The main job (run): baselines, a DQN trained beside them, compare, report.
+struct RunOptions {
+  bool quick = false;
+  std::string episodes;     // empty: 500 (--quick: 20)
+  std::string seed = "1";
+  std::string train_steps;  // empty: 30000 (--quick: 800)
+  std::string config;
+};
+
+/// Runs one program to its end, supervised (its own group, stopped on a signal): stdout and
+/// stderr to `log_path` (empty: the launcher's own), stdout to `stdout_path` when given.
+supervisor::ExitStatus runToEnd(const LaunchContext& context, const std::string& name,
+                                const std::vector<std::string>& argv, const std::string& log_path,
+                                const std::string& stdout_path = "");
+
+/// Throws LaunchError with the script's message for a bad option; `check_files`: also that
+/// the files given exist (not for a check before the build).
+void checkEvalOptions(const EvalOptions& options, bool check_files = true);
+void checkTrainOptions(const TrainOptions& options, bool check_files = true);
+
+/// Each returns the command's exit status; errors are LaunchError, supervisor::ChildFailed or
+/// supervisor::StopRequested (the caller prints them; every child is stopped by then).
+/// eval prints DIR/summary.json on stdout (unless `print_summary` is false).
+int runEval(const LaunchContext& context, const EvalOptions& options, bool print_summary = true);
+int runTrain(const LaunchContext& context, const TrainOptions& options);
+/// `quiet`: deepbin_compare's table not printed.
+int runCompare(const LaunchContext& context, const CompareOptions& options, bool quiet = false);
+int runReplay(const LaunchContext& context, const ReplayOptions& options);
+/// Writes runs/<UTC time>/ (every evaluation, dqn_train/, compare.*, graspdb/, report.md) and
+/// prints report.md.
+int runMain(const LaunchContext& context, const RunOptions& options);
+/// Replaces this process with lcm-spy (java); returns only on error (throws).
+int runSpy(const LaunchContext& context, const SpyOptions& options);
+
+}  // namespace deepbin::launcher
