@@ -79,6 +79,26 @@ int main(int argc, char** argv) {
   replay_cmd->add_option("--speed", replay.speed, "playback speed (1)");
   CLI::App* spy_cmd = app.add_subcommand("spy", "lcm-spy with the deepbin message types");
   spy_cmd->add_option("--lcm-url", spy.lcm_url, "LCM URL (default: $LCM_DEFAULT_URL, else LCM's default)");
+  dl::BenchScaleOptions scale;
+  CLI::App* bench_cmd = app.add_subcommand("bench", "benchmarks run as processes (the others: ./deepbin bench)");
+  bench_cmd->require_subcommand(1);
+  CLI::App* scale_cmd = bench_cmd->add_subcommand("scale", "grasp attempts/s end to end with 1, 2, 4 workers (JSON)");
+  scale_cmd->add_option("--seconds", scale.seconds, "recording per worker count (30)");
+  scale_cmd->add_option("--workers", scale.workers, "worker counts (\"1 2 4\")");
+  scale_cmd->add_option("--keep", scale.keep, "keep the logs in this folder");
+  dl::BenchSoakOptions soak;
+  CLI::App* soak_cmd = bench_cmd->add_subcommand("soak", "minutes of training: RSS per process, growth per hour (JSON)");
+  soak_cmd->add_option("--minutes", soak.minutes, "of training (3)");
+  soak_cmd->add_option("--replay-capacity", soak.replay_capacity, "transitions (2000: full early)");
+  soak_cmd->add_option("--checkpoint-every", soak.checkpoint_every, "steps (2000)");
+  soak_cmd->add_option("--sample-s", soak.sample_s, "RSS sampling period (5)");
+  soak_cmd->add_option("--keep", soak.keep, "keep the logs in this folder");
+  dl::BenchFloodOptions flood;
+  CLI::App* flood_cmd = bench_cmd->add_subcommand("flood", "steps/s clean and under a junk flood (JSON)");
+  flood_cmd->add_option("--factor", flood.factor, "junk at this many times the clean message rate (10)");
+  flood_cmd->add_option("--episodes", flood.episodes, "of the oracle evaluation (60)");
+  flood_cmd->add_option("--seconds", flood.seconds, "of the training (20)");
+  flood_cmd->add_option("--keep", flood.keep, "keep the logs in this folder");
   CLI11_PARSE(app, argc, argv);
 
   sv::installStopSignalHandlers();
@@ -90,6 +110,9 @@ int main(int argc, char** argv) {
     if (compare_cmd->parsed()) return dl::runCompare(context, compare);
     if (replay_cmd->parsed()) return dl::runReplay(context, replay);
     if (spy_cmd->parsed()) return dl::runSpy(context, spy);
+    if (scale_cmd->parsed()) return dl::runBenchScale(context, scale);
+    if (soak_cmd->parsed()) return dl::runBenchSoak(context, soak);
+    if (flood_cmd->parsed()) return dl::runBenchFlood(context, flood);
     return 2;
   } catch (const sv::StopRequested& e) {
     std::fprintf(stderr, "[deepbin] %s: every child stopped\n", e.what());

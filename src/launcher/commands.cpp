@@ -5,11 +5,11 @@
 #include "launcher/graspdb_cache.hpp"
 #include "launcher/lcm_choice.hpp"
 #include "launcher/progress_meter.hpp"
+#include "launcher/run_processes.hpp"
 #include "launcher/results.hpp"
 #include "supervisor/stop_signals.hpp"
 #include "supervisor/supervisor.hpp"
 #include "supervisor/tool_paths.hpp"
-#include "transport/logger_probe.hpp"
 
 #include <fmt/format.h>
 #include <unistd.h>
@@ -30,9 +30,6 @@ namespace {
 namespace fs = std::filesystem;
 namespace sv = deepbin::supervisor;
 
-constexpr double kPlannerReadyTimeoutS = 600.0;  // it may build the grasp database first
-constexpr double kSimReadyTimeoutS = 120.0;
-constexpr double kLoggerProbeTimeoutS = 20.0;
 
 bool matches(const std::string& text, const char* pattern) { return std::regex_match(text, std::regex(pattern)); }
 bool isPositiveInteger(const std::string& text) { return matches(text, "[1-9][0-9]*"); }
@@ -70,118 +67,6 @@ sv::ExitStatus runToEnd(const LaunchContext& context, const std::string& name, c
 
 namespace {
 
-/// The log file of worker `worker`'s process `kind` (sim, planner): worker 0 keeps the
-/// one-worker names (sim.log), the others get sim_W.log.
-std::string workerLog(const std::string& kind, int worker, const fs::path& dir) {
-  return (dir / (worker == 0 ? kind + ".log" : fmt::format("{}_{}.log", kind, worker))).string();
-}
-
-/// The children of one evaluation or training run, on one LCM URL.
-class RunProcesses {
- public:
-  RunProcesses(const LaunchContext& context, std::string url)
-      : context_(context), url_(std::move(url)), supervisor_(context.supervisorOptions()) {}
-
-  sv::Supervisor& supervisor() { return supervisor_; }
-
-  /// lcm-logger (Debian's, by path) into `log_file`, waited for until it has recorded a probe.
-  void startLogger(const std::string& log_file, const fs::path& out) {
-    sv::ChildSpec spec;
-    spec.name = "lcm-logger";
-    // (Debian's lcm-logger 1.3.1 lists -l but accepts only the long form --lcm-url=.)
-    spec.argv = {sv::resolveDebianTool("lcm-logger", "liblcm-bin"), "-q", "-f", "--lcm-url=" + url_, log_file};
-    spec.log_path = (out / "lcm-logger.log").string();
-    logger_ = supervisor_.start(spec);
-    transport::waitUntilLoggerRecords(url_, log_file, kLoggerProbeTimeoutS, [this] {
-      if (const int signal = sv::stopSignalReceived()) throw sv::StopRequested(signal);
-      supervisor_.checkServices();
-    });
-  }
-
-  /// deepbin_planner for `worker` (< 0: every worker), waited for until it serves.
-  void startPlanner(const std::string& catalog, const std::string& config, const std::string& log_file, int worker) {
-    const std::string cache = graspdbCachePath(context_, catalog, config);
-    fs::create_directories(fs::path(cache).parent_path());
-    sv::ChildSpec spec;
-    spec.name = worker < 0 ? "deepbin_planner" : fmt::format("deepbin_planner (worker {})", worker);
-    spec.argv = {context_.app("deepbin_planner"), "--lcm-url", url_, "--graspdb-cache", cache};
-    if (!catalog.empty()) spec.argv.insert(spec.argv.end(), {"--catalog", catalog});
-    if (!config.empty()) spec.argv.insert(spec.argv.end(), {"--config", config});
-    if (worker >= 0) spec.argv.insert(spec.argv.end(), {"--worker-id", std::to_string(worker)});
-    spec.log_path = log_file;
-    spec.ready_pipe = true;
-    const sv::Supervisor::Id id = supervisor_.start(spec);
-    supervisor_.waitReady(id, kPlannerReadyTimeoutS);
-    planners_.push_back(id);
-  }
-
-  /// `n` workers: a planner each (when `with_planner`; one planner serves every worker when
-  /// n = 1), started and waited for one by one (the first builds the grasp database cache),
-  /// then one deepbin_sim --worker-id W each with `sim_args`, all waited for until subscribed.
-  void startWorkers(int n, bool with_planner, const std::string& catalog, const std::string& config,
-                    const fs::path& out, const std::vector<std::string>& sim_args) {
-    if (with_planner) {
-      for (int w = 0; w < n; ++w) startPlanner(catalog, config, workerLog("planner", w, out), n == 1 ? -1 : w);
-    }
-    std::vector<sv::Supervisor::Id> sims;
-    for (int w = 0; w < n; ++w) {
-      sv::ChildSpec spec;
-      spec.name = fmt::format("deepbin_sim (worker {})", w);
-      spec.argv = {context_.app("deepbin_sim")};
-      spec.argv.insert(spec.argv.end(), sim_args.begin(), sim_args.end());
-      spec.argv.insert(spec.argv.end(), {"--worker-id", std::to_string(w)});
-      spec.log_path = workerLog("sim", w, out);
-      spec.ready_pipe = true;
-      sims.push_back(supervisor_.start(spec));
-    }
-    for (sv::Supervisor::Id id : sims) supervisor_.waitReady(id, kSimReadyTimeoutS);
-    sims_ = sims;
-  }
-
-  /// Runs the agent to its end, showing its progress under `label`; its exit status.
-  sv::ExitStatus runAgent(const std::vector<std::string>& args, const std::string& log_file, bool append_log,
-                          const std::string& label) {
-    sv::ChildSpec spec;
-    spec.name = "deepbin_agent";
-    spec.argv = {context_.app("deepbin_agent")};
-    spec.argv.insert(spec.argv.end(), args.begin(), args.end());
-    spec.log_path = log_file;
-    spec.append_log = append_log;
-    spec.progress_pipe = true;
-    spec.service = false;
-    agent_ = supervisor_.start(spec);
-    ProgressMeter meter(label, ::isatty(STDERR_FILENO) == 1);
-    const auto show = [&] {
-      for (const std::string& line : supervisor_.takeProgress(*agent_)) {
-        if (const std::optional<AgentProgress> p = parseAgentProgress(line)) meter.update(*p);
-      }
-    };
-    sv::ExitStatus status;
-    try {
-      status = supervisor_.waitExit(*agent_, show);
-    } catch (...) {
-      meter.finish();
-      throw;
-    }
-    show();
-    meter.finish();
-    return status;
-  }
-
-  /// True while lcm-logger is still running.
-  bool loggerRunning() { return logger_ && !supervisor_.exited(*logger_); }
-  std::string logTail(sv::Supervisor::Id id) { return supervisor_.logTail(id, 20); }
-  const std::vector<sv::Supervisor::Id>& sims() const { return sims_; }
-  const std::vector<sv::Supervisor::Id>& planners() const { return planners_; }
-  std::optional<sv::Supervisor::Id> agent() const { return agent_; }
-
- private:
-  const LaunchContext& context_;
-  std::string url_;
-  sv::Supervisor supervisor_;
-  std::optional<sv::Supervisor::Id> logger_, agent_;
-  std::vector<sv::Supervisor::Id> planners_, sims_;
-};
 
 /// Writes the effective run config (the config file, or the defaults, and the sim options)
 /// as out/config.toml with deepbin_sim --dump-config.

@@ -63,6 +63,30 @@ struct SpyOptions {
   std::string lcm_url;
 };
 
+/// bench scale: throughput with 1, 2, 4 workers.
+struct BenchScaleOptions {
+  std::string seconds = "30";    // of recording per worker count
+  std::string workers = "1 2 4";  // the worker counts, blank-separated
+  std::string keep;               // keep the logs here (default: a temporary folder, removed)
+};
+
+/// bench soak: memory over minutes of training.
+struct BenchSoakOptions {
+  std::string minutes = "3";
+  std::string replay_capacity = "2000";  // small, so the replay is full early
+  std::string checkpoint_every = "2000";
+  std::string sample_s = "5";            // RSS sampling period
+  std::string keep;
+};
+
+/// bench flood: steps/s clean and under a junk flood.
+struct BenchFloodOptions {
+  std::string factor = "10";    // junk rate / the clean run's message rate per channel
+  std::string episodes = "60";  // of the oracle evaluation
+  std::string seconds = "20";   // of the training
+  std::string keep;
+};
+
 /// The main job (run): baselines, a DQN trained beside them, compare, report.
 struct RunOptions {
   bool quick = false;
@@ -94,6 +118,10 @@ int runReplay(const LaunchContext& context, const ReplayOptions& options);
 /// Writes runs/<UTC time>/ (every evaluation, dqn_train/, compare.*, graspdb/, report.md) and
 /// prints report.md.
 int runMain(const LaunchContext& context, const RunOptions& options);
+/// Prints one JSON object (see bench_command.cpp).
+int runBenchScale(const LaunchContext& context, const BenchScaleOptions& options);
+int runBenchSoak(const LaunchContext& context, const BenchSoakOptions& options);
+int runBenchFlood(const LaunchContext& context, const BenchFloodOptions& options);
 /// Replaces this process with lcm-spy (java); returns only on error (throws).
 int runSpy(const LaunchContext& context, const SpyOptions& options);
 
