@@ -13,6 +13,7 @@
 #include <sys/wait.h>
 
 #include <chrono>
+#include <cstdlib>
 #include <csignal>
 #include <filesystem>
 #include <fstream>
@@ -165,6 +166,9 @@ TEST_F(LauncherProcess, RunLogHoldsEveryMessageOfTheRun) {
                                         "--lcm-url", th::isolatedUrl(1), "--out", out.string()},
                                        out.string() + ".log");
   ASSERT_EQ(th::waitExitCodeFor(launcher, 300), 0) << th::readFile(out.string() + ".log");
+  // The agent's progress reached the launcher (a line at the end when stderr is no terminal).
+  EXPECT_NE(th::readFile(out.string() + ".log").find("eval highest: 3/3 episodes (100%)"), std::string::npos)
+      << th::readFile(out.string() + ".log");
   const std::map<std::int64_t, int> steps = stepsPerEpisode(out);
   ASSERT_EQ(steps.size(), 3u);
   int total_steps = 0;
@@ -336,4 +340,23 @@ TEST_F(LauncherProcess, RunGivesTrainingAndEachEvaluationItsOwnBus) {
   EXPECT_NE(report.find("grasps on 96 items"), std::string::npos) << report;
   EXPECT_TRUE(fs::exists(dir / "greedy_highest" / "replay_snapshots" / "index.md"));
   EXPECT_TRUE(fs::exists(dir / "compare.json"));
+}
+
+TEST_F(LauncherProcess, LcmToolsAreDebiansNotTheFirstOnPath) {
+  // A wrapper named lcm-logger first on PATH (as the PyPI lcm package installs one) must not
+  // be what the launcher starts.
+  const fs::path out = scratch("tools"), fake_bin = scratch("fake_bin");
+  fs::create_directories(fake_bin);
+  const fs::path marker = fake_bin / "wrapper_ran";
+  th::writeFile(fake_bin / "lcm-logger", "#!/bin/sh\ntouch '" + marker.string() + "'\nexec /usr/bin/lcm-logger \"$@\"\n");
+  fs::permissions(fake_bin / "lcm-logger", fs::perms::owner_all);
+  const std::string path = std::getenv("PATH") ? std::getenv("PATH") : "";
+  ::setenv("PATH", (fake_bin.string() + ":" + path).c_str(), 1);
+  const pid_t launcher = startLauncher({"eval", "--policy", "lowest", "--episodes", "1", "--seed", "2", "--workers", "1",
+                                        "--lcm-url", th::isolatedUrl(7), "--out", out.string()},
+                                       out.string() + ".log");
+  ::setenv("PATH", path.c_str(), 1);
+  ASSERT_EQ(th::waitExitCodeFor(launcher, 300), 0) << th::readFile(out.string() + ".log");
+  EXPECT_FALSE(fs::exists(marker)) << "the lcm-logger first on PATH was started";
+  EXPECT_TRUE(fs::exists(out / "run.lcmlog"));
 }
