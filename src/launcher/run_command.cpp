@@ -6,6 +6,7 @@
 
 #include "launcher/graspdb_cache.hpp"
 #include "launcher/lcm_choice.hpp"
+#include "launcher/progress_meter.hpp"
 #include "launcher/results.hpp"
 
 #include <fmt/format.h>
@@ -300,6 +301,7 @@ int runMain(const LaunchContext& context, const RunOptions& o) {
   if (!o.config.empty()) train.argv.insert(train.argv.end(), {"--config", o.config});
   train.log_path = (run_dir / "train.out").string();
   train.service = false;
+  train.progress_pipe = true;  // its agent's progress, passed on by the training's launcher
   const sv::Supervisor::Id trainer = background.start(train);
 
   std::vector<std::string> times, eval_dirs;
@@ -319,7 +321,15 @@ int runMain(const LaunchContext& context, const RunOptions& o) {
   };
   for (const std::string& policy : kBaselines) evaluate(policy, "");
   const auto wait_started = Clock::now();
-  const sv::ExitStatus train_status = background.waitExit(trainer);
+  ProgressMeter meter("run: training", ::isatty(STDERR_FILENO) == 1);
+  const auto show = [&] {
+    for (const std::string& line : background.takeProgress(trainer)) {
+      if (const std::optional<AgentProgress> p = parseAgentProgress(line)) meter.update(*p);
+    }
+  };
+  show();
+  const sv::ExitStatus train_status = background.waitExit(trainer, show);
+  meter.finish();
   const long train_wait_s = secondsSince(wait_started);
   const bool training_ok = train_status.success() && fs::exists(train_dir / "checkpoint.bin");
   if (training_ok) {

@@ -4,6 +4,7 @@
 #include "launcher/graspdb_cache.hpp"
 #include "launcher/progress_meter.hpp"
 #include "launcher/results.hpp"
+#include "supervisor/child_channel.hpp"
 #include "supervisor/stop_signals.hpp"
 #include "supervisor/tool_paths.hpp"
 #include "transport/logger_probe.hpp"
@@ -99,6 +100,7 @@ sv::ExitStatus RunProcesses::waitAgent(const std::string& label, const std::func
   ProgressMeter meter(label, ::isatty(STDERR_FILENO) == 1);
   const auto show = [&] {
     for (const std::string& line : supervisor_.takeProgress(*agent_)) {
+      sv::reportProgress(line);  // passed on when this launcher reports to one (run's training)
       if (label.empty()) continue;
       if (const std::optional<AgentProgress> p = parseAgentProgress(line)) meter.update(*p);
     }

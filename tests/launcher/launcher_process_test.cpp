@@ -340,6 +340,8 @@ TEST_F(LauncherProcess, RunGivesTrainingAndEachEvaluationItsOwnBus) {
   EXPECT_NE(report.find("grasps on 96 items"), std::string::npos) << report;
   EXPECT_TRUE(fs::exists(dir / "greedy_highest" / "replay_snapshots" / "index.md"));
   EXPECT_TRUE(fs::exists(dir / "compare.json"));
+  // The training's progress, passed on by its launcher, shown while the run waits for it.
+  EXPECT_NE(th::readFile(root.string() + "/run.log").find("run: training: "), std::string::npos);
 }
 
 TEST_F(LauncherProcess, LcmToolsAreDebiansNotTheFirstOnPath) {
