@@ -26,6 +26,7 @@ void addEval(CLI::App& app, dl::EvalOptions& o) {
   app.add_option("--lcm-url", o.lcm_url, "LCM URL (default: $LCM_DEFAULT_URL, else a private one)");
   app.add_option("--workers", o.workers, "simulators (and planners) in parallel (default: the cores)");
   app.add_option("--out", o.out, "output folder: summary.json, episodes.csv, run.lcmlog, logs");
+  app.add_flag("--snapshots", o.snapshots, "render every removal live (deepbin_render beside the simulators) into DIR/snapshots");
 }
 
 void addTrain(CLI::App& app, dl::TrainOptions& o) {
@@ -44,6 +45,7 @@ void addTrain(CLI::App& app, dl::TrainOptions& o) {
   app.add_option("--epsilon-decay-steps", o.epsilon_decay_steps, "steps over which epsilon goes 1 -> 0.1 (20000)");
   app.add_option("--lr-decay-steps", o.lr_decay_steps, "steps over which the learning rate decays (40000)");
   app.add_option("--ensemble", o.ensemble, "networks acting on their mean q (1)");
+  app.add_flag("--snapshots", o.snapshots, "the final evaluation renders every removal live into DIR/eval/snapshots");
 }
 
 }  // namespace

@@ -12,6 +12,7 @@
 #include "supervisor/tool_paths.hpp"
 
 #include <fmt/format.h>
+#include <nlohmann/json.hpp>
 #include <unistd.h>
 
 #include <chrono>
@@ -20,6 +21,7 @@
 #include <cstring>
 #include <fstream>
 #include <iostream>
+#include <optional>
 #include <regex>
 #include <sstream>
 #include <thread>
@@ -123,6 +125,43 @@ void plotCurve(const LaunchContext& context, const fs::path& dir, const std::str
   if (!ok) log("warning: gnuplot failed (see " + (dir / "gnuplot.log").string() + ")");
 }
 
+/// deepbin_render live on the run's bus, before any simulator publishes: the before/after
+/// PNG of every removal, contact sheets and animations into out/snapshots (a queue that holds
+/// every removal of a run, so none is dropped at full speed). Waited for until subscribed.
+sv::Supervisor::Id startLiveRenderer(const LaunchContext& context, RunProcesses& run, const fs::path& out,
+                                     const std::string& catalog) {
+  const fs::path dir = out / "snapshots";
+  fs::remove_all(dir);
+  fs::create_directories(dir);
+  sv::ChildSpec render;
+  render.name = "deepbin_render";
+  render.argv = {context.app("deepbin_render"), "--lcm-url", run.url(), "--out", dir.string(), "--view", "oblique",
+                 "--queue", "100000", "--config", (out / "config.toml").string()};
+  if (!catalog.empty()) render.argv.insert(render.argv.end(), {"--catalog", catalog});
+  render.log_path = (dir / "render.log").string();
+  render.ready_pipe = true;
+  const sv::Supervisor::Id id = run.supervisor().start(render);
+  run.supervisor().waitReady(id, 60.0);
+  return id;
+}
+
+/// Stops the live renderer (SIGTERM: it renders what is queued, writes its pages and exits)
+/// and reports what render_summary.json says was rendered and dropped.
+void finishLiveRenderer(RunProcesses& run, sv::Supervisor::Id renderer, const fs::path& out) {
+  run.supervisor().sendSignal(renderer, SIGTERM);
+  const sv::ExitStatus status = run.supervisor().waitExit(renderer);
+  const fs::path dir = out / "snapshots";
+  if (!status.success()) {
+    std::cerr << run.logTail(renderer);
+    throw LaunchError("snapshots: deepbin_render exited with " + status.describe() + " (log: " +
+                      (dir / "render.log").string() + ")");
+  }
+  const nlohmann::json summary = nlohmann::json::parse(readWhole((dir / "render_summary.json").string()));
+  const int rendered = summary.value("removals_rendered", 0), dropped = summary.value("removals_dropped", 0);
+  log(fmt::format("snapshots: {} removals rendered, {} dropped: {}", rendered, dropped, (dir / "index.md").string()));
+  if (dropped > 0) log(fmt::format("warning: the live renderer dropped {} removals (see {})", dropped, dir.string()));
+}
+
 }  // namespace
 
 void checkEvalOptions(const EvalOptions& o, bool check_files) {
@@ -171,6 +210,8 @@ int runEval(const LaunchContext& context, const EvalOptions& o, bool print_summa
 
   RunProcesses run(context, url);
   run.startLogger((out / "run.lcmlog").string(), out);
+  std::optional<sv::Supervisor::Id> renderer;
+  if (o.snapshots) renderer = startLiveRenderer(context, run, out, o.catalog);
   // The oracles need no candidates; every other policy chooses among the planner's.
   const bool with_planner = o.policy != "lowest" && o.policy != "highest";
   run.startWorkers(workers, with_planner, o.catalog, o.config, out, sim_args);
@@ -184,6 +225,7 @@ int runEval(const LaunchContext& context, const EvalOptions& o, bool print_summa
     std::cerr << tails;
     throw LaunchError(fmt::format("eval {}: deepbin_agent exited with {} (logs in {})", o.policy, status.describe(), o.out));
   }
+  if (renderer) finishLiveRenderer(run, *renderer, out);
   run.supervisor().stopAll();
   const std::string summary_path = (out / "summary.json").string();
   const RunSummary summary = readRunSummary(summary_path);
@@ -284,6 +326,7 @@ int runTrain(const LaunchContext& context, const TrainOptions& o) {
   eval.out = (out / "eval").string();
   eval.catalog = o.catalog;
   eval.config = o.config;
+  eval.snapshots = o.snapshots;
   return runEval(context, eval);
 }
 

@@ -26,6 +26,7 @@ struct EvalOptions {
   std::string lcm_url;
   std::string workers;     // empty: the cores
   std::string out;
+  bool snapshots = false;  // deepbin_render live beside the simulators: DIR/snapshots/
 };
 
 struct TrainOptions {
@@ -44,6 +45,7 @@ struct TrainOptions {
   std::string epsilon_decay_steps;  // empty: the agent's default / the config's
   std::string lr_decay_steps;
   std::string ensemble;
+  bool snapshots = false;  // for the final evaluation (EvalOptions::snapshots)
 };
 
 struct CompareOptions {

@@ -13,6 +13,7 @@
 #include <sys/wait.h>
 
 #include <chrono>
+#include <cmath>
 #include <cstdlib>
 #include <csignal>
 #include <filesystem>
@@ -361,4 +362,33 @@ TEST_F(LauncherProcess, LcmToolsAreDebiansNotTheFirstOnPath) {
   ASSERT_EQ(th::waitExitCodeFor(launcher, 300), 0) << th::readFile(out.string() + ".log");
   EXPECT_FALSE(fs::exists(marker)) << "the lcm-logger first on PATH was started";
   EXPECT_TRUE(fs::exists(out / "run.lcmlog"));
+}
+
+// eval --snapshots renders every removal live beside the simulator; the images are byte for
+// byte those of a replay of the run's log, and the renderer dropped nothing.
+TEST_F(LauncherProcess, LiveSnapshotsEqualTheReplayedOnes) {
+  const fs::path out = scratch("live");
+  const pid_t launcher = startLauncher({"eval", "--policy", "highest", "--episodes", "2", "--seed", "3", "--workers", "1",
+                                        "--lcm-url", th::isolatedUrl(0), "--snapshots", "--out", out.string()},
+                                       out.string() + ".log");
+  ASSERT_EQ(th::waitExitCodeFor(launcher, 300), 0) << th::readFile(out.string() + ".log");
+  const nlohmann::json live = readJson(out / "snapshots" / "render_summary.json");
+  EXPECT_EQ(live.at("removals_dropped").get<int>(), 0);
+  const nlohmann::json summary = readJson(out / "summary.json");
+  const int removed =
+      static_cast<int>(std::lround(summary.at("removed_per_episode").get<double>() * summary.at("episodes").get<int>()));
+  ASSERT_GT(removed, 0);
+  EXPECT_EQ(live.at("removals_rendered").get<int>(), removed);
+  const pid_t replay = startLauncher({"replay", out.string()}, out.string() + "_replay.log");
+  ASSERT_EQ(th::waitExitCodeFor(replay, 300), 0) << th::readFile(out.string() + "_replay.log");
+  int compared = 0;
+  for (const auto& entry : fs::directory_iterator(out / "snapshots")) {
+    const std::string name = entry.path().filename().string();
+    if (entry.path().extension() != ".png" || name.find("_step") == std::string::npos) continue;
+    const fs::path replayed = out / "replay_snapshots" / name;
+    ASSERT_TRUE(fs::exists(replayed)) << name;
+    EXPECT_EQ(th::readFile(entry.path().string()), th::readFile(replayed.string())) << name;
+    ++compared;
+  }
+  EXPECT_EQ(compared, 2 * removed);  // before and after of every removal
 }
