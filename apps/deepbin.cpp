@@ -27,6 +27,7 @@ void addEval(CLI::App& app, dl::EvalOptions& o) {
   app.add_option("--workers", o.workers, "simulators (and planners) in parallel (default: the cores)");
   app.add_option("--out", o.out, "output folder: summary.json, episodes.csv, run.lcmlog, logs");
   app.add_flag("--snapshots", o.snapshots, "render every removal live (deepbin_render beside the simulators) into DIR/snapshots");
+  app.add_option("--snapshot-episode", o.snapshot_episode, "with --snapshots: only this episode id");
 }
 
 void addTrain(CLI::App& app, dl::TrainOptions& o) {

@@ -129,7 +129,7 @@ void plotCurve(const LaunchContext& context, const fs::path& dir, const std::str
 /// PNG of every removal, contact sheets and animations into out/snapshots (a queue that holds
 /// every removal of a run, so none is dropped at full speed). Waited for until subscribed.
 sv::Supervisor::Id startLiveRenderer(const LaunchContext& context, RunProcesses& run, const fs::path& out,
-                                     const std::string& catalog) {
+                                     const std::string& catalog, const std::string& episode) {
   const fs::path dir = out / "snapshots";
   fs::remove_all(dir);
   fs::create_directories(dir);
@@ -138,6 +138,7 @@ sv::Supervisor::Id startLiveRenderer(const LaunchContext& context, RunProcesses&
   render.argv = {context.app("deepbin_render"), "--lcm-url", run.url(), "--out", dir.string(), "--view", "oblique",
                  "--queue", "100000", "--config", (out / "config.toml").string()};
   if (!catalog.empty()) render.argv.insert(render.argv.end(), {"--catalog", catalog});
+  if (!episode.empty()) render.argv.insert(render.argv.end(), {"--episode", episode});
   render.log_path = (dir / "render.log").string();
   render.ready_pipe = true;
   const sv::Supervisor::Id id = run.supervisor().start(render);
@@ -178,6 +179,9 @@ void checkEvalOptions(const EvalOptions& o, bool check_files) {
   }
   if (!isNonNegativeInteger(o.seed)) throw LaunchError("eval: --seed '" + o.seed + "' is not a non-negative integer");
   if (!o.items.empty() && !isPositiveInteger(o.items)) throw LaunchError("eval: --items '" + o.items + "' is not a positive integer");
+  if (!o.snapshot_episode.empty() && !(o.snapshots && isNonNegativeInteger(o.snapshot_episode))) {
+    throw LaunchError("eval: --snapshot-episode '" + o.snapshot_episode + "' needs --snapshots and a non-negative integer");
+  }
   if (!o.catalog.empty() && !isDirectory(o.catalog)) throw LaunchError("eval: --catalog '" + o.catalog + "' is not a directory");
   if (!o.config.empty() && !isFile(o.config)) throw LaunchError("eval: --config '" + o.config + "' is not a file");
   if (o.policy == "dqn") {
@@ -211,7 +215,7 @@ int runEval(const LaunchContext& context, const EvalOptions& o, bool print_summa
   RunProcesses run(context, url);
   run.startLogger((out / "run.lcmlog").string(), out);
   std::optional<sv::Supervisor::Id> renderer;
-  if (o.snapshots) renderer = startLiveRenderer(context, run, out, o.catalog);
+  if (o.snapshots) renderer = startLiveRenderer(context, run, out, o.catalog, o.snapshot_episode);
   // The oracles need no candidates; every other policy chooses among the planner's.
   const bool with_planner = o.policy != "lowest" && o.policy != "highest";
   run.startWorkers(workers, with_planner, o.catalog, o.config, out, sim_args);

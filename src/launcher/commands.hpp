@@ -27,6 +27,7 @@ struct EvalOptions {
   std::string workers;     // empty: the cores
   std::string out;
   bool snapshots = false;  // deepbin_render live beside the simulators: DIR/snapshots/
+  std::string snapshot_episode;  // with snapshots: only this episode id (empty: every episode)
 };
 
 struct TrainOptions {

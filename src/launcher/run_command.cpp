@@ -214,13 +214,18 @@ void writeReport(const LaunchContext& context, const ReportInput& in) {
   }
   const std::vector<fs::path> histograms = filesEnding(dir / "graspdb", "_histogram.png");
   if (!histograms.empty()) r << "![grasp quality and p_g](graspdb/" << histograms.front().filename().string() << ")\n\n";
-  const fs::path snapshots = dir / "greedy_highest" / "replay_snapshots";
+  const fs::path snapshots = dir / "greedy_highest" / "snapshots";
   if (fs::exists(snapshots / "index.md")) {
-    r << "Snapshots of the first greedy_highest episode (before/after each removal, contact sheet,\n"
-         "animation): [greedy_highest/replay_snapshots/index.md](greedy_highest/replay_snapshots/index.md).\n";
+    r << "Snapshots of the first greedy_highest episode, rendered live while it ran (before/after each\n"
+         "removal, contact sheet, animation): [greedy_highest/snapshots/index.md](greedy_highest/snapshots/index.md);\n"
+         "the same episode replayed from its log: [greedy_highest/replay_snapshots/index.md](greedy_highest/replay_snapshots/index.md).\n";
+    if (const auto render = readJsonIfAny(snapshots / "render_summary.json")) {
+      r << integer(*render, "removals_rendered") << " removals rendered live, " << integer(*render, "removals_dropped")
+        << " dropped.\n";
+    }
     const std::vector<fs::path> sheets = filesEnding(snapshots, "_sheet.png");
     if (!sheets.empty()) {
-      r << "\n![episode contact sheet](greedy_highest/replay_snapshots/" << sheets.front().filename().string() << ")\n";
+      r << "\n![episode contact sheet](greedy_highest/snapshots/" << sheets.front().filename().string() << ")\n";
     }
     r << "\n";
   }
@@ -315,6 +320,9 @@ int runMain(const LaunchContext& context, const RunOptions& o) {
     eval.config = o.config;
     eval.out = (run_dir / policy).string();
     eval.lcm_url = privateLcmUrl();
+    // One policy's evaluation is rendered live (its first episode), as the report shows it.
+    eval.snapshots = policy == "greedy_highest";
+    if (eval.snapshots) eval.snapshot_episode = "0";
     runEval(context, eval, false);
     eval_dirs.push_back(eval.out);
     times.push_back(fmt::format("{} {}", policy, secondsSince(t0)));
