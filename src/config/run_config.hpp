@@ -5,7 +5,7 @@
 #include "catalog/catalog.hpp"
 #include "graspdb/grasp_database.hpp"
 #include "gripper/gripper.hpp"
-#include "learner/dqn_agent.hpp"
+#include "learner/dqn_config.hpp"
 #include "learner/robot_time_model.hpp"
 #include "planner/candidate_planner.hpp"
 #include "sim/sim_config.hpp"

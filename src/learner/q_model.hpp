@@ -2,6 +2,7 @@
 // parameters in one flat vector, hand-written backpropagation, and SGD/Adam optimizers.
 #pragma once
 
+#include "learner/optimizer_config.hpp"
 #include "learner/q_features.hpp"
 
 #include <Eigen/Core>
@@ -116,19 +117,6 @@ class QModel {
   std::vector<const float*> action_columns_;
   std::vector<const float*> sample_bases_;  // (samples) the state projection column of each sample
   std::vector<int> hidden2_index_;    // 0 .. hidden2 - 1 (rows of W2 for the gather kernel)
-};
-
-enum class OptimizerKind { Sgd, Adam };
-OptimizerKind parseOptimizerKind(const std::string& name);
-const char* toString(OptimizerKind kind);
-
-struct OptimizerConfig {
-  OptimizerKind kind = OptimizerKind::Adam;
-  double beta1 = 0.9;        // Adam
-  double beta2 = 0.999;      // Adam
-  double epsilon = 1e-8;     // Adam
-  double momentum = 0.0;     // SGD (0: plain gradient step)
-  void validate() const;
 };
 
 /// Gradient-descent step rule with its own state (Adam moments, SGD velocity).
