@@ -6,7 +6,7 @@
 #include "learner/dqn_agent.hpp"
 #include "learner/oracle_policies.hpp"
 #include "learner/q_features.hpp"
-#include "sim/pile_sim.hpp"
+#include "mdp/pile_types.hpp"
 
 #include <cstddef>
 #include <cstdint>

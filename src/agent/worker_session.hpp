@@ -5,7 +5,7 @@
 #include "agent/candidate_policies.hpp"
 #include "learner/episode_stats.hpp"
 #include "learner/q_features.hpp"
-#include "sim/pile_sim.hpp"
+#include "mdp/pile_types.hpp"
 
 #include <chrono>
 #include <cstdint>

@@ -2,7 +2,7 @@
 // greedy (highest p_g) and greedy-highest (the candidate whose item is highest in the pile).
 #pragma once
 
-#include "sim/pile_sim.hpp"
+#include "mdp/pile_types.hpp"
 
 #include <random>
 #include <string>

@@ -4,7 +4,7 @@
 #pragma once
 
 #include "learner/robot_time_model.hpp"
-#include "sim/pile_sim.hpp"
+#include "mdp/pile_types.hpp"
 
 #include <cstdint>
 #include <filesystem>

@@ -2,7 +2,7 @@
 // pile unconditionally. They need no planner and give the lower/upper reference returns.
 #pragma once
 
-#include "sim/pile_sim.hpp"
+#include "mdp/pile_types.hpp"
 
 #include <string>
 

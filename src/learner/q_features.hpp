@@ -3,7 +3,7 @@
 // all candidates of one state plus a small dense action block per candidate.
 #pragma once
 
-#include "sim/pile_sim.hpp"
+#include "mdp/pile_types.hpp"
 
 #include <Eigen/Core>
 

@@ -5,7 +5,7 @@
 
 #include "learner/q_features.hpp"
 #include "learner/sum_tree.hpp"
-#include "sim/pile_sim.hpp"
+#include "mdp/pile_types.hpp"
 
 #include <cstdint>
 #include <filesystem>

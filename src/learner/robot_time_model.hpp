@@ -3,7 +3,7 @@
 // robot time (as Dex-Net 4.0 reports mean picks per hour, MPPH) and not in simulator wall time.
 #pragma once
 
-#include "sim/pile_sim.hpp"
+#include "mdp/pile_types.hpp"
 
 namespace deepbin {
 

@@ -8,12 +8,13 @@
 #include "catalog/catalog.hpp"
 #include "graspdb/grasp.hpp"
 #include "gripper/gripper.hpp"
-#include "planner/gripper_collision.hpp"
 #include "planner/grasp_pose.hpp"
+#include "planner/gripper_collision.hpp"
 #include "planner/seed_code_check.hpp"
 
 #include <Eigen/Geometry>
-#include "sim/pile_sim.hpp"
+#include "mdp/pile_types.hpp"
+#include "sim/sim_config.hpp"
 
 #include <algorithm>
 #include <cstdint>

@@ -4,7 +4,7 @@
 #pragma once
 
 #include "graspdb/grasp.hpp"
-#include "sim/pile_sim.hpp"
+#include "mdp/pile_types.hpp"
 
 #include <Eigen/Geometry>
 #include <optional>

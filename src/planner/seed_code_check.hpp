@@ -12,8 +12,8 @@
 #include "catalog/catalog.hpp"
 #include "graspdb/grasp.hpp"
 #include "gripper/gripper.hpp"
+#include "mdp/pile_types.hpp"
 #include "planner/grasp_pose.hpp"
-#include "sim/pile_sim.hpp"
 
 #include <Eigen/Geometry>
 #include <cstdint>

@@ -143,27 +143,10 @@ void odeInitOnce() {
 
 }  // namespace
 
-double approachTiltRad(const GraspAction& action) {
-  const Eigen::Vector3d approach_up = action.gripper_orientation.normalized() * Eigen::Vector3d::UnitZ();
-  return std::acos(std::clamp(approach_up.z(), -1.0, 1.0));
-}
-
 Eigen::Quaterniond eulerXyzQuaternion(double roll_rad, double pitch_rad, double yaw_rad) {
   return Eigen::Quaterniond(Eigen::AngleAxisd(yaw_rad, Eigen::Vector3d::UnitZ()) *
                             Eigen::AngleAxisd(pitch_rad, Eigen::Vector3d::UnitY()) *
                             Eigen::AngleAxisd(roll_rad, Eigen::Vector3d::UnitX()));
-}
-
-const char* toString(Termination t) {
-  switch (t) {
-    case Termination::NotDone: return "not_done";
-    case Termination::CrateEmpty: return "crate_empty";
-    case Termination::NoCandidate: return "no_candidate";
-    case Termination::NoRemovalStreak: return "no_removal_streak";
-    case Termination::PhysicsFailure: return "physics_failure";
-    case Termination::StepLimit: return "step_limit";
-  }
-  return "unknown";
 }
 
 /// The ODE side of the simulator: world, spaces, the crate, and one body per item in

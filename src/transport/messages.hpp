@@ -2,7 +2,7 @@
 // and the plain structs of sim/pile_sim.hpp, validation with a reason, and safe decoding.
 #pragma once
 
-#include "sim/pile_sim.hpp"
+#include "mdp/pile_types.hpp"
 
 #include <deepbin/grasp_action_t.hpp>
 #include <deepbin/grasp_candidates_t.hpp>

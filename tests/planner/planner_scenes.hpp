@@ -5,7 +5,7 @@
 #include "catalog/catalog.hpp"
 #include "catalog/primitive_parts.hpp"
 #include "graspdb/grasp.hpp"
-#include "sim/pile_sim.hpp"
+#include "mdp/pile_types.hpp"
 
 #include <string>
 #include <vector>
