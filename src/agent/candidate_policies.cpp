@@ -103,11 +103,12 @@ void DqnPolicy::chooseMany(const std::vector<Decision>& decisions, std::vector<C
       errors[i] = fmt::format("{} items, the network has {} item slots", state.items.size(), spec.max_items);
       continue;
     }
+    std::vector<ActionFeatures> actions(candidates.size());
     std::vector<TargetInfo> targets(candidates.size());
     try {
       for (std::size_t k = 0; k < candidates.size(); ++k) {
-        targets[k] = builder_.targetFor(state.items.data(), static_cast<int>(state.items.size()),
-                                        toActionFeatures(candidates[k].grasp));
+        actions[k] = toActionFeatures(candidates[k].grasp);
+        targets[k] = builder_.targetFor(state.items.data(), static_cast<int>(state.items.size()), actions[k]);
       }
     } catch (const std::exception& e) {
       errors[i] = e.what();
@@ -115,9 +116,7 @@ void DqnPolicy::chooseMany(const std::vector<Decision>& decisions, std::vector<C
     }
     const int block = builder_.addState(batch_, state);
     first_sample[i] = batch_.samples();
-    for (std::size_t k = 0; k < candidates.size(); ++k) {
-      builder_.addSample(batch_, block, toActionFeatures(candidates[k].grasp), targets[k]);
-    }
+    for (std::size_t k = 0; k < candidates.size(); ++k) builder_.addSample(batch_, block, actions[k], targets[k]);
   }
   if (batch_.samples() == 0) return;
   agent_.onlineQ(batch_, q_);

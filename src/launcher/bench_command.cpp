@@ -45,6 +45,28 @@ std::string loadAverage() {
 }
 
 /// The last line of `log_file` containing `marker`, empty when none.
+/// The folder of a bench's logs: `keep` (created when missing), else a new one in /tmp that
+/// finishBench removes.
+fs::path benchFolder(const std::string& keep, const std::string& bench) {
+  if (!keep.empty()) {
+    fs::create_directories(keep);
+    return keep;
+  }
+  std::string pattern = "/tmp/deepbin_bench_" + bench + ".XXXXXX";
+  if (::mkdtemp(pattern.data()) == nullptr) throw LaunchError("bench " + bench + ": cannot make a folder in /tmp");
+  return pattern;
+}
+
+/// Ends a bench's JSON with the load before and after and where the logs are, removes a
+/// temporary log folder and prints the JSON.
+void finishBench(Json& json, const std::string& load_before, const std::string& keep, const fs::path& base) {
+  json["loadavg_before"] = load_before;
+  json["loadavg_after"] = loadAverage();
+  json["logs"] = keep.empty() ? "(removed)" : base.string();
+  if (keep.empty()) fs::remove_all(base);
+  std::cout << json.dump() << std::endl;
+}
+
 std::string lastLineWith(const std::string& log_file, const std::string& marker) {
   std::ifstream in(log_file);
   std::string line, last;
@@ -120,15 +142,7 @@ int runBenchScale(const LaunchContext& context, const BenchScaleOptions& o) {
     }
   }
   if (counts.empty()) throw LaunchError("bench scale: --workers '" + o.workers + "' names no worker count");
-  fs::path base;
-  if (!o.keep.empty()) {
-    base = o.keep;
-    fs::create_directories(base);
-  } else {
-    char pattern[] = "/tmp/deepbin_bench_scale.XXXXXX";
-    if (::mkdtemp(pattern) == nullptr) throw LaunchError("bench scale: cannot make a folder in /tmp");
-    base = pattern;
-  }
+  const fs::path base = benchFolder(o.keep, "scale");
   const std::string load_before = loadAverage();
   Json json = Json::object();
   std::optional<double> rate_1, rate_2;
@@ -181,11 +195,7 @@ int runBenchScale(const LaunchContext& context, const BenchScaleOptions& o) {
   json["speedup_2_over_1"] = (rate_1 && rate_2 && *rate_1 > 0) ? Json(rounded(*rate_2 / *rate_1, 3)) : Json(nullptr);
   json["seconds_per_run"] = std::stoi(o.seconds);
   json["cores"] = availableCores();
-  json["loadavg_before"] = load_before;
-  json["loadavg_after"] = loadAverage();
-  json["logs"] = o.keep.empty() ? "(removed)" : base.string();
-  if (o.keep.empty()) fs::remove_all(base);
-  std::cout << json.dump() << std::endl;
+  finishBench(json, load_before, o.keep, base);
   return 0;
 }
 
@@ -246,15 +256,7 @@ int runBenchSoak(const LaunchContext& context, const BenchSoakOptions& o) {
   for (const std::string& v : {o.minutes, o.replay_capacity, o.checkpoint_every, o.sample_s}) {
     if (!std::regex_match(v, std::regex("[1-9][0-9]*"))) throw LaunchError("bench soak: '" + v + "' is not a positive integer");
   }
-  fs::path base;
-  if (!o.keep.empty()) {
-    base = o.keep;
-    fs::create_directories(base);
-  } else {
-    char pattern[] = "/tmp/deepbin_bench_soak.XXXXXX";
-    if (::mkdtemp(pattern) == nullptr) throw LaunchError("bench soak: cannot make a folder in /tmp");
-    base = pattern;
-  }
+  const fs::path base = benchFolder(o.keep, "soak");
   const std::string load_before = loadAverage();
   const std::string url = privateLcmUrl();
   const double sample_s = std::stod(o.sample_s);
@@ -397,11 +399,7 @@ int runBenchSoak(const LaunchContext& context, const BenchSoakOptions& o) {
   out["checkpoint_write_s_max"] = writes.empty() ? Json(nullptr) : Json(rounded(write_max, 4));
   out["episodes"] = field(summary, "episodes");
   out["terminations"] = field(summary, "terminations");
-  out["loadavg_before"] = load_before;
-  out["loadavg_after"] = loadAverage();
-  out["logs"] = o.keep.empty() ? "(removed)" : base.string();
-  if (o.keep.empty()) fs::remove_all(base);
-  std::cout << out.dump() << std::endl;
+  finishBench(out, load_before, o.keep, base);
   return 0;
 }
 
@@ -516,15 +514,7 @@ int runBenchFlood(const LaunchContext& context, const BenchFloodOptions& o) {
     throw LaunchError("bench flood: --episodes '" + o.episodes + "' is not a positive integer");
   }
   if (!std::regex_match(o.seconds, std::regex("[1-9][0-9]*"))) throw LaunchError("bench flood: --seconds '" + o.seconds + "' is not a positive integer");
-  fs::path base;
-  if (!o.keep.empty()) {
-    base = o.keep;
-    fs::create_directories(base);
-  } else {
-    char pattern[] = "/tmp/deepbin_bench_flood.XXXXXX";
-    if (::mkdtemp(pattern) == nullptr) throw LaunchError("bench flood: cannot make a folder in /tmp");
-    base = pattern;
-  }
+  const fs::path base = benchFolder(o.keep, "flood");
   const std::string load_before = loadAverage();
   const std::vector<std::string> channels{"DEEPBIN_PILE_STATE", "DEEPBIN_CANDIDATES", "DEEPBIN_ACTION", "DEEPBIN_STEP_RESULT"};
   const double factor = std::stod(o.factor);
@@ -599,11 +589,7 @@ int runBenchFlood(const LaunchContext& context, const BenchFloodOptions& o) {
   json["factor"] = Json::parse(o.factor);  // (as given: 10, not 10.0)
   json["channels_flooded"] = "DEEPBIN_PILE_STATE DEEPBIN_CANDIDATES DEEPBIN_ACTION DEEPBIN_STEP_RESULT";
   json["cores"] = availableCores();
-  json["loadavg_before"] = load_before;
-  json["loadavg_after"] = loadAverage();
-  json["logs"] = o.keep.empty() ? "(removed)" : base.string();
-  if (o.keep.empty()) fs::remove_all(base);
-  std::cout << json.dump() << std::endl;
+  finishBench(json, load_before, o.keep, base);
   return 0;
 }
 

@@ -343,9 +343,7 @@ FeatureBatch FeatureBuilder::build(const PileState& state, const std::vector<Act
   batch.clear(spec_.stateDim(), spec_.actionDim());
   const int s = addState(batch, state);
   for (const ActionFeatures& a : candidates) {
-    TargetInfo info = target(state.items.data(), static_cast<int>(state.items.size()), a.item_id);
-    if (spec_.kind == FeatureKind::Pile) info.ahead = pushAhead(state.items.data(), static_cast<int>(state.items.size()), a);
-    addSample(batch, s, a, info);
+    addSample(batch, s, a, targetFor(state.items.data(), static_cast<int>(state.items.size()), a));
   }
   batch.actions.conservativeResize(batch.action_dim, batch.samples());
   return batch;

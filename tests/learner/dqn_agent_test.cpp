@@ -165,11 +165,10 @@ struct ChainResult {
   std::vector<double> q_advance, q_stop;
 };
 
-ChainResult learnChain(FeatureKind features, std::uint64_t seed, bool prioritized = false) {
-  const int n = 4;
+// What the small MDPs below learn with: an update every step from 200 transitions on, ε to 0.3
+// over 3000 steps, the learning rate 0.003 -> 0.0005 over 8000.
+DqnConfig chainConfig() {
   DqnConfig c = smallConfig();
-  c.prioritized_replay = prioritized;
-  c.priority_beta_steps = 10000;
   c.learn_every = 1;
   c.learning_starts = 200;
   c.target_update_every = 200;
@@ -178,6 +177,14 @@ ChainResult learnChain(FeatureKind features, std::uint64_t seed, bool prioritize
   c.learning_rate_start = 0.003;
   c.learning_rate_end = 0.0005;
   c.lr_decay_steps = 8000;
+  return c;
+}
+
+ChainResult learnChain(FeatureKind features, std::uint64_t seed, bool prioritized = false) {
+  const int n = 4;
+  DqnConfig c = chainConfig();
+  c.prioritized_replay = prioritized;
+  c.priority_beta_steps = 10000;
   DqnAgent agent(c, features, ModelKind::Mlp, n, seed);
   auto candidates = [&](int k) { return std::vector<ActionFeatures>{act(k, 0.0, 1.0), act(k, 0.05, 0.0)}; };
   int k = 0;
@@ -241,16 +248,7 @@ TEST(Dqn, LearnsChainMdpQValuesStackFeatures) {
 // its top-down grasp always succeeds (reward 1). Optimal: Q(0, push) = 0.9 > Q(0, grasp) = 0.5,
 // Q(1, grasp) = 1; the greedy policy pushes first.
 TEST(Dqn, LearnsThatPushingFirstIsOptimal) {
-  DqnConfig c = smallConfig();
-  c.learn_every = 1;
-  c.learning_starts = 200;
-  c.target_update_every = 200;
-  c.epsilon_decay_steps = 3000;
-  c.epsilon_end = 0.3;
-  c.learning_rate_start = 0.003;
-  c.learning_rate_end = 0.0005;
-  c.lr_decay_steps = 8000;
-  DqnAgent agent(c, FeatureKind::Pile, ModelKind::Mlp, 4, 31);
+  DqnAgent agent(chainConfig(), FeatureKind::Pile, ModelKind::Mlp, 4, 31);
   auto state = [](int k) {
     PileState s;
     s.items.push_back(oneItemState(0, 0.03).items[0]);
