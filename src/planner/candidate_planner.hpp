@@ -11,10 +11,10 @@
 #include "planner/grasp_pose.hpp"
 #include "planner/gripper_collision.hpp"
 #include "planner/seed_code_check.hpp"
+#include "mdp/crate.hpp"
+#include "mdp/pile_types.hpp"
 
 #include <Eigen/Geometry>
-#include "mdp/pile_types.hpp"
-#include "sim/sim_config.hpp"
 
 #include <algorithm>
 #include <cstdint>

@@ -6,9 +6,9 @@
 
 #include "catalog/catalog.hpp"
 #include "gripper/gripper.hpp"
+#include "mdp/crate.hpp"
 #include "mdp/pile_types.hpp"
 #include "planner/grasp_pose.hpp"
-#include "sim/sim_config.hpp"
 
 #include <array>
 #include <cstdint>

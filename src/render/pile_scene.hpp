@@ -7,9 +7,9 @@
 
 #include "catalog/catalog.hpp"
 #include "gripper/gripper.hpp"
+#include "mdp/crate.hpp"
 #include "mdp/pile_types.hpp"
 #include "render/offscreen_renderer.hpp"
-#include "sim/sim_config.hpp"
 
 #include <optional>
 #include <string>

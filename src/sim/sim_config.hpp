@@ -2,14 +2,11 @@
 // lift and the MDP (seed §3.1 with the reference implementation's numbers).
 #pragma once
 
+#include "mdp/crate.hpp"
+
 #include <string>
 
 namespace deepbin {
-
-struct CrateConfig {
-  double inner_size_m = 0.15;   // cubic: inner width, depth and height
-  double wall_m = 0.002;
-};
 
 struct SimConfig {
   CrateConfig crate;
