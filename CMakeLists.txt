@@ -1,8 +1,10 @@
 # deepbin: learning to clear a deep bin of piled items (ODE physics, FCL planning,
 # Eigen Q-learning, LCM between processes). One library per src/ folder, dependencies
-# one way: geometry <- catalog <- gripper, sim <- graspdb <- planner; learner; transport (LCM edge);
-# rollout (in-process episodes) <- python (the Gymnasium environment); supervisor (child
-# processes, no LCM; the apps announce readiness through it) <- launcher (what apps/deepbin runs).
+# one way: geometry <- catalog <- gripper; mdp (plain structs) <- sim, planner (<- graspdb), render,
+# learner; transport (LCM edge, mdp only) <- log_replay, sim_service, planner_service (the sim's and
+# planner's protocols without LCM); rollout (in-process episodes) <- python (the Gymnasium
+# environment); supervisor (child processes, no LCM; the apps announce readiness through it) <-
+# launcher (what apps/deepbin runs). docs/usage.md "Source layout" has the whole map.
 cmake_minimum_required(VERSION 3.22)
 project(deepbin LANGUAGES C CXX)
 
@@ -53,6 +55,9 @@ add_subdirectory(src/config)
 add_subdirectory(src/agent)
 add_subdirectory(src/rollout)
 add_subdirectory(src/transport)
+add_subdirectory(src/log_replay)
+add_subdirectory(src/sim_service)
+add_subdirectory(src/planner_service)
 add_subdirectory(src/launcher)
 add_subdirectory(apps)
 option(DEEPBIN_FUZZ "Build the libFuzzer targets in fuzz/ (needs clang; ./deepbin fuzz)" OFF)

@@ -60,3 +60,7 @@ if(TARGET test_apps)
                    ${CMAKE_BINARY_DIR}/graspdb/builtin.bin)
   set_tests_properties(apps.MultiHost.TrainingAcrossThreeNamespaces PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 600)
 endif()
+# The protocol servers of deepbin_sim and deepbin_planner without processes, and log replay.
+deepbin_test_suite(sim_service deepbin_sim_service)
+deepbin_test_suite(planner_service deepbin_planner_service)
+deepbin_test_suite(log_replay deepbin_log_replay deepbin_sim_service deepbin_config)

@@ -1,5 +1,5 @@
 // The LCM edge: channel names, conversion between the generated deepbin::*_t message types
-// and the plain structs of sim/pile_sim.hpp, validation with a reason, and safe decoding.
+// and the plain structs of mdp/pile_types.hpp, validation with a reason, and safe decoding.
 #pragma once
 
 #include "mdp/pile_types.hpp"
@@ -23,6 +23,8 @@ inline constexpr const char* kPileStateChannel = "DEEPBIN_PILE_STATE";
 inline constexpr const char* kCandidatesChannel = "DEEPBIN_CANDIDATES";
 inline constexpr const char* kActionChannel = "DEEPBIN_ACTION";
 inline constexpr const char* kStepResultChannel = "DEEPBIN_STEP_RESULT";
+/// sim_info_t, published before the first pile state of every episode (what --replay needs).
+inline constexpr const char* kSimInfoChannel = "DEEPBIN_SIM_INFO";
 
 inline constexpr int kMaxItems = 64;       // pile_state_t.num_items, step_result_t id lists
 inline constexpr int kMaxCandidates = 64;  // grasp_candidates_t.num_candidates

@@ -4,7 +4,8 @@
 // leave no process behind; two launchers side by side never share a bus.
 #include "apps/process_harness.hpp"
 #include "transport/messages.hpp"
-#include "transport/sim_log_replay.hpp"
+
+#include <deepbin/sim_info_t.hpp>
 
 #include <gtest/gtest.h>
 #include <lcm/lcm-cpp.hpp>
@@ -186,7 +187,7 @@ TEST_F(LauncherProcess, RunLogHoldsEveryMessageOfTheRun) {
     if (first) first_is_probe = event->channel == "DEEPBIN_LOGGER_PROBE";
     first = false;
     if (event->channel == "DEEPBIN_LOGGER_PROBE") ++probes;
-    if (event->channel == deepbin::replay::kSimInfoChannel) {
+    if (event->channel == deepbin::transport::kSimInfoChannel) {
       deepbin::sim_info_t info;
       ASSERT_GT(info.decode(event->data, 0, event->datalen), 0);
       info_episodes.insert(info.episode_id);
@@ -297,7 +298,7 @@ TEST_F(LauncherProcess, TwoLaunchersSideBySideNeverShareABus) {
     ASSERT_TRUE(log.good());
     int infos = 0;
     while (const lcm::LogEvent* event = log.readNextEvent()) {
-      if (event->channel != deepbin::replay::kSimInfoChannel) continue;
+      if (event->channel != deepbin::transport::kSimInfoChannel) continue;
       deepbin::sim_info_t info;
       ASSERT_GT(info.decode(event->data, 0, event->datalen), 0);
       EXPECT_EQ(info.base_seed, seed) << dir << ": a message of the other launcher's bus";

@@ -5,7 +5,7 @@ at build time (in deepbin.lcmtypes.deepbin), re-exported here. Decode a recorded
 from deepbin.lcmtypes.deepbin import (grasp_action_t, grasp_candidate_t, grasp_candidates_t, item_pose_t,
                                       pile_state_t, sim_info_t, step_result_t)
 
-# The channels of a run (src/transport/messages.hpp, sim_log_replay.hpp) and the type each carries.
+# The channels of a run (src/transport/messages.hpp) and the type each carries.
 CHANNEL_TYPES = {
     "DEEPBIN_PILE_STATE": pile_state_t,
     "DEEPBIN_CANDIDATES": grasp_candidates_t,

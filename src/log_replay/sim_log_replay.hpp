@@ -3,6 +3,8 @@
 // step result with the logged one bit for bit; reports the first mismatch.
 #pragma once
 
+#include "transport/messages.hpp"
+
 #include <deepbin/grasp_action_t.hpp>
 #include <deepbin/pile_state_t.hpp>
 #include <deepbin/sim_info_t.hpp>
@@ -23,7 +25,7 @@ struct RunConfig;  // config/run_config.hpp
 namespace deepbin::replay {
 
 /// Published before the first pile state of every episode (what --replay needs).
-inline constexpr const char* kSimInfoChannel = "DEEPBIN_SIM_INFO";
+using transport::kSimInfoChannel;
 
 using StepKey = std::pair<std::int64_t, int>;  // (episode, step)
 

@@ -1,7 +1,7 @@
 // deepbin_sim --replay (implementation): reads a run.lcmlog (lcm::LogFile, no network), re-executes every
 // episode from its logged seed with the logged actions, and compares each pile state and
 // step result with the logged one bit for bit; reports the first mismatch.
-#include "transport/sim_log_replay.hpp"
+#include "log_replay/sim_log_replay.hpp"
 
 #include "catalog/catalog.hpp"
 #include "config/run_catalog.hpp"
