@@ -53,6 +53,9 @@ add_subdirectory(src/config)
 add_subdirectory(src/agent)
 add_subdirectory(src/rollout)
 add_subdirectory(src/transport)
+# The libFuzzer targets of fuzz/ (= fuzz/corpus/<name>/): built there with -DDEEPBIN_FUZZ=ON,
+# run by `deepbin fuzz` (src/launcher), which knows them by this list.
+set(DEEPBIN_FUZZ_TARGETS pile_state grasp_candidates grasp_action step_result mesh_obj mesh_stl mesh_ply urdf config)
 add_subdirectory(src/launcher)
 add_subdirectory(apps)
 option(DEEPBIN_FUZZ "Build the libFuzzer targets in fuzz/ (needs clang; ./deepbin fuzz)" OFF)

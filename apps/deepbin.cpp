@@ -1,7 +1,9 @@
 // deepbin (build/apps/deepbin): the launcher's command line. `./deepbin` (the script) installs
-// what is missing, configures, builds and execs this for run, eval, train, compare, replay, spy;
-// the work is src/launcher's, the children's supervision src/supervisor's.
+// what is missing, configures, builds and execs this for run, eval, train, compare, replay, spy,
+// bench scale|flood|soak, fuzz and graspdb-path; the work is src/launcher's, the children's
+// supervision src/supervisor's.
 #include "launcher/commands.hpp"
+#include "launcher/graspdb_cache.hpp"
 #include "supervisor/stop_signals.hpp"
 #include "supervisor/supervisor.hpp"
 
@@ -102,6 +104,21 @@ int main(int argc, char** argv) {
   flood_cmd->add_option("--episodes", flood.episodes, "of the oracle evaluation (60)");
   flood_cmd->add_option("--seconds", flood.seconds, "of the training (20)");
   flood_cmd->add_option("--keep", flood.keep, "keep the logs in this folder");
+  dl::FuzzOptions fuzz;
+  CLI::App* fuzz_cmd = app.add_subcommand("fuzz", "the libFuzzer targets (built by ./deepbin fuzz) for S seconds each; "
+                                          "crash inputs into fuzz/corpus/<target>/regressions/ (JSON)");
+  fuzz_cmd->add_option("--seconds", fuzz.seconds, "per target (60)");
+  fuzz_cmd->add_option("target", fuzz.target, "only this target (" + [] {
+    std::string names;
+    for (const std::string& t : dl::fuzzTargets()) names += (names.empty() ? "" : " ") + t;
+    return names;
+  }() + ")");
+  fuzz_cmd->add_option("--fuzz-build", fuzz.fuzz_build, "the clang build with -DDEEPBIN_FUZZ=ON (build-fuzz)");
+  fuzz_cmd->add_option("--corpus", fuzz.corpus, "seeds and regressions/ of each target (fuzz/corpus)");
+  std::string graspdb_catalog, graspdb_config;
+  CLI::App* graspdb_cmd = app.add_subcommand("graspdb-path", "prints the grasp database cache file of a catalog and config");
+  graspdb_cmd->add_option("--catalog", graspdb_catalog, "folder of meshes (default: the built-in catalog)");
+  graspdb_cmd->add_option("--config", graspdb_config, "run config file (TOML; default: every default)");
   CLI11_PARSE(app, argc, argv);
 
   sv::installStopSignalHandlers();
@@ -116,6 +133,11 @@ int main(int argc, char** argv) {
     if (scale_cmd->parsed()) return dl::runBenchScale(context, scale);
     if (soak_cmd->parsed()) return dl::runBenchSoak(context, soak);
     if (flood_cmd->parsed()) return dl::runBenchFlood(context, flood);
+    if (fuzz_cmd->parsed()) return dl::runFuzz(context, fuzz);
+    if (graspdb_cmd->parsed()) {
+      std::cout << dl::graspdbCachePath(context, graspdb_catalog, graspdb_config) << std::endl;
+      return 0;
+    }
     return 2;
   } catch (const sv::StopRequested& e) {
     std::fprintf(stderr, "[deepbin] %s: every child stopped\n", e.what());

@@ -9,8 +9,7 @@ foreach(lib deepbin_transport deepbin_catalog deepbin_geometry deepbin_config)
   target_compile_options(${lib} PRIVATE -fsanitize=fuzzer-no-link ${DEEPBIN_FUZZ_SANITIZERS})
 endforeach()
 
-set(DEEPBIN_FUZZ_TARGETS pile_state grasp_candidates grasp_action step_result mesh_obj mesh_stl mesh_ply urdf config
-    CACHE INTERNAL "fuzz target names (= fuzz/corpus/<name>/)")
+# DEEPBIN_FUZZ_TARGETS: the top-level CMakeLists.txt's list.
 foreach(target ${DEEPBIN_FUZZ_TARGETS})
   add_executable(fuzz_${target} fuzz_target.cpp)
   target_compile_definitions(fuzz_${target} PRIVATE DEEPBIN_FUZZ_TARGET="${target}")

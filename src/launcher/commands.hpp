@@ -1,4 +1,4 @@
-// The launcher's commands: eval, train, compare, replay and spy, doing what the bash script's
+// The launcher's commands: eval, train, compare, replay, spy, bench and fuzz, doing what the bash script's
 // functions of the same names did (same arguments, same files), with the supervisor:
 // children in their own process groups, ready only when they say so, lcm-logger ready once it
 // has recorded a probe, a child that dies reported at once with its log, every child stopped
@@ -90,6 +90,14 @@ struct BenchFloodOptions {
   std::string keep;
 };
 
+/// fuzz: the libFuzzer targets of the fuzz build, S seconds each.
+struct FuzzOptions {
+  std::string seconds = "60";  // per target
+  std::string target;          // empty: every target
+  std::string fuzz_build;      // the clang build with -DDEEPBIN_FUZZ=ON (empty: <root>/build-fuzz)
+  std::string corpus;          // seeds and regressions/ per target (empty: <root>/fuzz/corpus)
+};
+
 /// The main job (run): baselines, a DQN trained beside them, compare, report.
 struct RunOptions {
   bool quick = false;
@@ -125,6 +133,10 @@ int runMain(const LaunchContext& context, const RunOptions& options);
 int runBenchScale(const LaunchContext& context, const BenchScaleOptions& options);
 int runBenchSoak(const LaunchContext& context, const BenchSoakOptions& options);
 int runBenchFlood(const LaunchContext& context, const BenchFloodOptions& options);
+/// The fuzz targets (CMake's DEEPBIN_FUZZ_TARGETS), in their order.
+std::vector<std::string> fuzzTargets();
+/// Runs each target (see fuzz_command.cpp); prints one JSON object; 1 when any found something.
+int runFuzz(const LaunchContext& context, const FuzzOptions& options);
 /// Replaces this process with lcm-spy (java); returns only on error (throws).
 int runSpy(const LaunchContext& context, const SpyOptions& options);
 

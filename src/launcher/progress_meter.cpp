@@ -3,18 +3,20 @@
 
 #include <fmt/format.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 
 namespace deepbin::launcher {
-namespace {
 
-std::string clock(double seconds) {
+std::string clockText(double seconds) {
   if (!std::isfinite(seconds) || seconds < 0) return "?";
   const long s = std::lround(seconds);
   if (s >= 3600) return fmt::format("{}:{:02}:{:02}", s / 3600, (s / 60) % 60, s % 60);
   return fmt::format("{}:{:02}", s / 60, s % 60);
 }
+
+namespace {
 
 /// Done and wanted in the run's own unit, and the unit's name.
 struct Amount {
@@ -39,17 +41,21 @@ std::string ProgressMeter::describe(const AgentProgress& p) {
   const double left_s = rate > 0 ? (a.wanted - a.done) / rate : NAN;
   const double percent = a.wanted > 0 ? 100.0 * a.done / a.wanted : 0.0;
   return fmt::format("{:.0f}/{:.0f} {} ({:.0f}%), {:.2f} {}/s, return {:.3f}, {} left", a.done, a.wanted, a.unit,
-                     percent, rate, a.unit, p.running_return, clock(left_s));
+                     percent, rate, a.unit, p.running_return, clockText(left_s));
 }
 
 void ProgressMeter::update(const AgentProgress& progress) {
-  last_ = progress;
+  const Amount a = amountOf(progress);
+  show(a.wanted > 0 ? a.done / a.wanted : 0.0, describe(progress));
+}
+
+void ProgressMeter::show(double fraction, const std::string& text) {
+  last_text_ = text;
   if (terminal_) {
-    const Amount a = amountOf(progress);
     constexpr int kWidth = 24;
-    const int filled = a.wanted > 0 ? static_cast<int>(std::min(1.0, a.done / a.wanted) * kWidth) : 0;
+    const int filled = static_cast<int>(std::clamp(fraction, 0.0, 1.0) * kWidth);
     std::fprintf(stderr, "\r[deepbin] %s [%s%s] %s\033[K", label_.c_str(), std::string(filled, '#').c_str(),
-                 std::string(kWidth - filled, '.').c_str(), describe(progress).c_str());
+                 std::string(kWidth - filled, '.').c_str(), text.c_str());
     std::fflush(stderr);
     drawn_ = true;
     return;
@@ -57,7 +63,7 @@ void ProgressMeter::update(const AgentProgress& progress) {
   const auto now = std::chrono::steady_clock::now();
   if (std::chrono::duration<double>(now - last_line_at_).count() >= line_every_s_) {
     last_line_at_ = now;
-    std::fprintf(stderr, "[deepbin] %s: %s\n", label_.c_str(), describe(progress).c_str());
+    std::fprintf(stderr, "[deepbin] %s: %s\n", label_.c_str(), text.c_str());
   }
 }
 
@@ -65,8 +71,8 @@ void ProgressMeter::finish() {
   if (terminal_ && drawn_) {
     std::fprintf(stderr, "\n");
     drawn_ = false;
-  } else if (!terminal_ && last_) {
-    std::fprintf(stderr, "[deepbin] %s: %s\n", label_.c_str(), describe(*last_).c_str());
+  } else if (!terminal_ && last_text_) {
+    std::fprintf(stderr, "[deepbin] %s: %s\n", label_.c_str(), last_text_->c_str());
   }
 }
 

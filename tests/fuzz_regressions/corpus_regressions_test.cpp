@@ -6,6 +6,7 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <sstream>
 #include <iostream>
 
 namespace deepbin::fuzz {
@@ -66,6 +67,14 @@ std::vector<std::string> targetNames() {
   std::vector<std::string> names;
   for (const Target& target : allTargets()) names.push_back(target.name);
   return names;
+}
+
+// `deepbin fuzz` runs (and CMake builds) the targets of DEEPBIN_FUZZ_TARGETS: the same as here.
+TEST(FuzzTargets, CMakesListIsEveryCheckedTarget) {
+  std::istringstream words(DEEPBIN_FUZZ_TARGETS);
+  std::vector<std::string> listed;
+  for (std::string w; words >> w;) listed.push_back(w);
+  EXPECT_EQ(listed, targetNames());
 }
 
 INSTANTIATE_TEST_SUITE_P(AllTargets, CorpusRegression, ::testing::ValuesIn(targetNames()),
