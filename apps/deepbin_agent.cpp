@@ -16,6 +16,7 @@
 #include "transport/messages.hpp"
 #include "transport/process_control.hpp"
 #include "supervisor/child_channel.hpp"
+#include "supervisor/exit_stats.hpp"
 
 #include <nlohmann/json.hpp>
 
@@ -24,11 +25,13 @@
 #include <spdlog/spdlog.h>
 
 #include <algorithm>
+#include <chrono>
 #include <cmath>
 #include <filesystem>
 #include <iostream>
 #include <malloc.h>
 #include <memory>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -88,6 +91,9 @@ class LcmAgent {
       return 5;
     }
     coordinator_.finish();
+    // (Its busy time is in the summary; DEEPBIN_STATS_FILE: the launcher's benchmarks read its CPU time.)
+    deepbin::supervisor::writeExitStats({"deepbin_agent", std::chrono::duration<double>(std::chrono::steady_clock::now() - started_).count(),
+                                         std::nullopt, deepbin::supervisor::processCpuSeconds(), {}, {}});
     return 0;
   }
 
@@ -133,6 +139,7 @@ class LcmAgent {
 
   lcm::LCM& lcm_;
   agent::AgentCoordinator coordinator_;
+  const std::chrono::steady_clock::time_point started_ = std::chrono::steady_clock::now();
 };
 
 }  // namespace

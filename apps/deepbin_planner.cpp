@@ -3,6 +3,7 @@
 // with the state's worker, episode and step ids. A re-sent state gets the same reply.
 #include "transport/process_control.hpp"
 #include "supervisor/child_channel.hpp"
+#include "supervisor/exit_stats.hpp"
 #include "catalog/catalog.hpp"
 #include "config/run_catalog.hpp"
 #include "graspdb/grasp_database.hpp"
@@ -68,6 +69,11 @@ class PlannerServer {
     spdlog::info("busy: busy_s={:.3f} wall_s={:.3f} busy_fraction={:.3f} cpu_s={:.3f} states={}", busy_s_, wall_s,
                  wall_s > 0 ? busy_s_ / wall_s : 0.0, static_cast<double>(std::clock()) / CLOCKS_PER_SEC,
                  planned_ + answered_from_cache_);
+    deepbin::supervisor::ExitStats stats{"deepbin_planner", wall_s, busy_s_, deepbin::supervisor::processCpuSeconds(), {},
+                                         {{"states_planned", static_cast<std::int64_t>(planned_)},
+                                          {"answered_from_cache", static_cast<std::int64_t>(answered_from_cache_)}}};
+    for (const auto& [kind, n] : log_.counts()) stats.counts[kind] = static_cast<std::int64_t>(n);
+    deepbin::supervisor::writeExitStats(stats);  // (DEEPBIN_STATS_FILE: the launcher's benchmarks read it)
     return 0;
   }
 

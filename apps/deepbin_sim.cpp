@@ -5,6 +5,7 @@
 // `--inject-explosion EPISODE:STEP` (tests only) makes the physics blow up before that step.
 #include "transport/process_control.hpp"
 #include "supervisor/child_channel.hpp"
+#include "supervisor/exit_stats.hpp"
 #include "catalog/catalog.hpp"
 #include "config/run_catalog.hpp"
 #include "transport/sim_log_replay.hpp"
@@ -110,6 +111,14 @@ class SimServer {
                  "{:.3f} s, reset {:.3f} s)", options_.worker_id, step_busy_s_ + reset_busy_s_, wall_s,
                  wall_s > 0 ? (step_busy_s_ + reset_busy_s_) / wall_s : 0.0,
                  static_cast<double>(std::clock()) / CLOCKS_PER_SEC, steps_executed_, step_busy_s_, reset_busy_s_);
+    deepbin::supervisor::ExitStats stats{"deepbin_sim", wall_s, step_busy_s_ + reset_busy_s_,
+                                         deepbin::supervisor::processCpuSeconds(),
+                                         {{"step", step_busy_s_}, {"reset", reset_busy_s_}},
+                                         {{"steps", steps_executed_}, {"episodes_finished", episodes_finished_},
+                                          {"state_republishes", state_republished_},
+                                          {"duplicate_actions_answered", duplicates_answered_}}};
+    for (const auto& [kind, n] : log_.counts()) stats.counts[kind] = static_cast<std::int64_t>(n);
+    deepbin::supervisor::writeExitStats(stats);  // (DEEPBIN_STATS_FILE: the launcher's benchmarks read it)
     return 0;
   }
 

@@ -2,9 +2,11 @@
 // scale: end-to-end throughput with 1, 2, 4 workers. For each count N:
 // N deepbin_planner + N deepbin_sim + one deepbin_agent (dqn, learning on) on a private URL for
 // T seconds; prints one JSON object (attempts per second, each process's busy and CPU fraction
-// from the "busy:" line it logs on exit, the simulators' split between steps and resets, load).
+// from the exit stats it writes (supervisor/exit_stats.hpp), the simulators' split between steps
+// and resets, load).
 #include "launcher/commands.hpp"
 
+#include "launcher/bench_stats.hpp"
 #include "launcher/lcm_choice.hpp"
 #include "launcher/run_processes.hpp"
 
@@ -44,7 +46,6 @@ std::string loadAverage() {
   return a + " " + b + " " + c;
 }
 
-/// The last line of `log_file` containing `marker`, empty when none.
 /// The folder of a bench's logs: `keep` (created when missing), else a new one in /tmp that
 /// finishBench removes.
 fs::path benchFolder(const std::string& keep, const std::string& bench) {
@@ -67,52 +68,10 @@ void finishBench(Json& json, const std::string& load_before, const std::string& 
   std::cout << json.dump() << std::endl;
 }
 
-std::string lastLineWith(const std::string& log_file, const std::string& marker) {
-  std::ifstream in(log_file);
-  std::string line, last;
-  while (std::getline(in, line)) {
-    if (line.find(marker) != std::string::npos) last = line;
-  }
-  return last;
-}
-
-/// The number after `key=` in `line`, nothing when absent.
-std::optional<double> valueAfter(const std::string& line, const std::string& key) {
-  const std::size_t at = line.find(key + "=");
-  if (at == std::string::npos) return std::nullopt;
-  const char* start = line.c_str() + at + key.size() + 1;
-  char* end = nullptr;
-  const double value = std::strtod(start, &end);
-  if (end == start) return std::nullopt;
-  return value;
-}
-
-double rounded(double value, int decimals) {
-  const double scale = std::pow(10.0, decimals);
-  return std::round(value * scale) / scale;
-}
-
-/// busy_fraction of the "busy:" line a process logs on exit (null when missing).
-Json busyOfLog(const std::string& log_file) {
-  const std::optional<double> v = valueAfter(lastLineWith(log_file, "busy: busy_s="), "busy_fraction");
-  return v ? Json(*v) : Json(nullptr);
-}
-
-/// cpu_s / wall_s of that line: the process's CPU time (below busy_fraction when it waited for a core).
-Json cpuOfLog(const std::string& log_file) {
-  const std::string line = lastLineWith(log_file, "busy: busy_s=");
-  const std::optional<double> wall = valueAfter(line, "wall_s"), cpu = valueAfter(line, "cpu_s");
-  if (!wall || !cpu || *wall <= 0) return nullptr;
-  return rounded(*cpu / *wall, 3);
-}
-
-/// The simulator's "(step X s, reset Y s)" of its last busy line: {X, Y}, zeros when missing.
-std::pair<double, double> stepAndReset(const std::string& log_file) {
-  static const std::regex pattern(R"(\(step ([0-9.]+) s, reset ([0-9.]+) s\))");
-  std::smatch m;
-  const std::string line = lastLineWith(log_file, "(step ");
-  if (!std::regex_search(line, m, pattern)) return {0.0, 0.0};
-  return {std::stod(m[1]), std::stod(m[2])};
+/// `value` as JSON, null when there is none.
+template <typename T>
+Json orNull(const std::optional<T>& value) {
+  return value ? Json(*value) : Json(nullptr);
 }
 
 Json readJsonFile(const fs::path& path) {
@@ -163,7 +122,7 @@ int runBenchScale(const LaunchContext& context, const BenchScaleOptions& o) {
         std::cerr << run.logTail(*run.agent());
         throw LaunchError(fmt::format("bench scale: deepbin_agent exited with {} ({})", status.describe(), out.string()));
       }
-      run.supervisor().stopAll();  // (the simulators and planners log their "busy:" lines on the way out)
+      run.supervisor().stopAll();  // (the simulators and planners write their exit stats on the way out)
     }
     const Json summary = readJsonFile(out / "agent" / "train_summary.json");
     const Json rate = field(summary, "attempts_per_s_total");
@@ -172,18 +131,19 @@ int runBenchScale(const LaunchContext& context, const BenchScaleOptions& o) {
     if (rate.is_number() && n == 2) rate_2 = rate.get<double>();
     Json busy = Json::object(), cpu = Json::object();
     busy["agent"] = field(summary, "agent_busy_fraction");
-    cpu["agent"] = cpuOfLog((out / "agent.log").string());
+    cpu["agent"] = orNull(cpuFractionOfLog((out / "agent.log").string()));
     double step_s = 0.0, reset_s = 0.0;
     for (int w = 0; w < n; ++w) {
       const std::string sim_log = workerLog("sim", w, out), planner_log = workerLog("planner", w, out);
-      busy[fmt::format("sim_{}", w)] = busyOfLog(sim_log);
-      busy[fmt::format("planner_{}", w)] = busyOfLog(planner_log);
-      cpu[fmt::format("sim_{}", w)] = cpuOfLog(sim_log);
-      cpu[fmt::format("planner_{}", w)] = cpuOfLog(planner_log);
-      const auto [step, reset] = stepAndReset(sim_log);
-      step_s += step;
-      reset_s += reset;
+      busy[fmt::format("sim_{}", w)] = orNull(busyFractionOfLog(sim_log));
+      busy[fmt::format("planner_{}", w)] = orNull(busyFractionOfLog(planner_log));
+      cpu[fmt::format("sim_{}", w)] = orNull(cpuFractionOfLog(sim_log));
+      cpu[fmt::format("planner_{}", w)] = orNull(cpuFractionOfLog(planner_log));
+      step_s += secondsOfLog(sim_log, "step").value_or(0.0);
+      reset_s += secondsOfLog(sim_log, "reset").value_or(0.0);
     }
+    step_s = rounded(step_s, 3);
+    reset_s = rounded(reset_s, 3);
     json[fmt::format("busy_fraction_{}", n)] = busy;
     json[fmt::format("cpu_fraction_{}", n)] = cpu;
     json[fmt::format("sim_step_s_{}", n)] = step_s;
@@ -232,17 +192,6 @@ std::optional<double> logLineTime(const std::string& line) {
   tm.tm_isdst = -1;
   const std::time_t seconds = std::mktime(&tm);
   return static_cast<double>(seconds) + std::strtod(line.substr(20, 4).c_str(), nullptr);
-}
-
-/// The sum of the counts "N x <what>" a process logs on exit.
-std::int64_t countOf(const std::string& log_file, const std::string& what) {
-  const std::regex pattern("([0-9]+) x " + what);
-  std::ifstream in(log_file);
-  std::int64_t total = 0;
-  for (std::string line; std::getline(in, line);) {
-    for (std::sregex_iterator it(line.begin(), line.end(), pattern), end; it != end; ++it) total += std::stoll((*it)[1]);
-  }
-  return total;
 }
 
 struct RssSample {
@@ -390,8 +339,8 @@ int runBenchSoak(const LaunchContext& context, const BenchSoakOptions& o) {
   out["rss"] = processes;
   out["samples"] = samples.size();
   out["bad_messages"] = {{"agent", field(summary, "malformed_messages")},
-                         {"sim", countOf((base / "sim.log").string(), "malformed action rejected")},
-                         {"planner", countOf((base / "planner.log").string(), "malformed pile state rejected")}};
+                         {"sim", orNull(countOfLog((base / "sim.log").string(), "malformed action rejected"))},
+                         {"planner", orNull(countOfLog((base / "planner.log").string(), "malformed pile state rejected"))}};
   out["restarts"] = restarts;
   out["resends"] = resends;
   out["checkpoint_writes"] = writes.size();
@@ -494,16 +443,12 @@ std::int64_t udpReceiveBufferErrors() {
   return 0;
 }
 
-/// The last number N of "N <what>" in `log_file` (null when none).
-Json lastCount(const std::string& log_file, const std::string& what) {
-  const std::regex pattern("([0-9]+) " + what);
-  std::ifstream in(log_file);
-  Json last = nullptr;
-  std::smatch m;
-  for (std::string line; std::getline(in, line);) {
-    if (std::regex_search(line, m, pattern)) last = std::stoll(m[1]);
-  }
-  return last;
+/// The re-sends of every worker in an agent's summary (null when it has no "workers").
+Json workerResends(const Json& summary) {
+  if (!summary.contains("workers") || !summary.at("workers").is_array()) return nullptr;
+  std::int64_t total = 0;
+  for (const Json& w : summary.at("workers")) total += w.value("resends", std::int64_t{0});
+  return total;
 }
 
 }  // namespace
@@ -573,8 +518,8 @@ int runBenchFlood(const LaunchContext& context, const BenchFloodOptions& o) {
       json[key + "_wall_s"] = wall;
       json[key + "_steps_per_s"] = steps_per_s;
       json[key + "_malformed_seen_by_agent"] = field(summary, "malformed_messages");
-      json[key + "_agent_resends"] = lastCount((out / "agent.log").string(), "resends,");
-      json[key + "_sim_state_republishes"] = lastCount((out / "sim.log").string(), "state re-publishes");
+      json[key + "_agent_resends"] = workerResends(summary);
+      json[key + "_sim_state_republishes"] = orNull(countOfLog((out / "sim.log").string(), "state_republishes"));
       json[key + "_kernel_rcvbuf_drops_host"] = udpReceiveBufferErrors() - drops0;
       if (mode == "flooded") {
         json[kind + "_junk_per_s_per_channel_target"] = rate;

@@ -5,6 +5,7 @@
 #include "launcher/progress_meter.hpp"
 #include "launcher/results.hpp"
 #include "supervisor/child_channel.hpp"
+#include "supervisor/exit_stats.hpp"
 #include "supervisor/stop_signals.hpp"
 #include "supervisor/tool_paths.hpp"
 #include "transport/logger_probe.hpp"
@@ -55,6 +56,7 @@ sv::Supervisor::Id RunProcesses::startPlanner(const std::string& catalog, const 
   if (!config.empty()) spec.argv.insert(spec.argv.end(), {"--config", config});
   if (worker >= 0) spec.argv.insert(spec.argv.end(), {"--worker-id", std::to_string(worker)});
   spec.log_path = log_file;
+  spec.stats_path = sv::statsPathForLog(log_file);
   spec.ready_pipe = true;
   const sv::Supervisor::Id id = supervisor_.start(spec);
   supervisor_.waitReady(id, kPlannerReadyTimeoutS);
@@ -75,6 +77,7 @@ void RunProcesses::startWorkers(int n, bool with_planner, const std::string& cat
     spec.argv.insert(spec.argv.end(), sim_args.begin(), sim_args.end());
     spec.argv.insert(spec.argv.end(), {"--worker-id", std::to_string(w)});
     spec.log_path = workerLog("sim", w, out);
+    spec.stats_path = sv::statsPathForLog(spec.log_path);
     spec.ready_pipe = true;
     sims.push_back(supervisor_.start(spec));
   }
@@ -89,6 +92,7 @@ sv::Supervisor::Id RunProcesses::startAgent(const std::vector<std::string>& args
   spec.argv = {context_.app("deepbin_agent")};
   spec.argv.insert(spec.argv.end(), args.begin(), args.end());
   spec.log_path = log_file;
+  spec.stats_path = sv::statsPathForLog(log_file);
   spec.append_log = append_log;
   spec.progress_pipe = true;
   spec.service = false;

@@ -1,7 +1,8 @@
 // The children of one evaluation, training or benchmark run on one LCM URL, started in the
 // order that makes a run's log complete and every child ready when the next needs it:
 // lcm-logger (ready once it has recorded a probe), planners one by one (ready once they serve),
-// simulators (ready once subscribed), then the agent (a job, its progress shown).
+// simulators (ready once subscribed), then the agent (a job, its progress shown). Planners,
+// simulators and the agent write their exit stats beside their logs (sim.log -> sim.stats.json).
 #pragma once
 
 #include "launcher/launch_context.hpp"

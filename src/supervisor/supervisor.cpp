@@ -3,6 +3,7 @@
 #include "supervisor/supervisor.hpp"
 
 #include "supervisor/child_channel.hpp"
+#include "supervisor/exit_stats.hpp"
 #include "supervisor/stop_signals.hpp"
 
 #include <fcntl.h>
@@ -18,6 +19,7 @@
 #include <csignal>
 #include <cstring>
 #include <deque>
+#include <filesystem>
 #include <fstream>
 #include <thread>
 
@@ -54,13 +56,14 @@ ExitStatus fromWaitStatus(int status) {
   return s;
 }
 
-/// This process's environment without the handshake variables, plus `extra`.
+/// This process's environment without the handshake and stats variables, plus `extra`.
 std::vector<std::string> childEnvironment(const std::vector<std::string>& extra) {
   std::vector<std::string> env;
   for (char** e = environ; *e != nullptr; ++e) {
     const std::string entry(*e);
     if (entry.rfind(std::string(kReadyFdEnvVar) + "=", 0) == 0) continue;
     if (entry.rfind(std::string(kProgressFdEnvVar) + "=", 0) == 0) continue;
+    if (entry.rfind(std::string(kStatsFileEnvVar) + "=", 0) == 0) continue;
     env.push_back(entry);
   }
   env.insert(env.end(), extra.begin(), extra.end());
@@ -145,6 +148,11 @@ Supervisor::Id Supervisor::start(const ChildSpec& spec) {
   child.spec = spec;
   int ready_write = -1, progress_write = -1;
   std::vector<std::string> extra_env;
+  if (!spec.stats_path.empty()) {
+    std::error_code ignored;
+    std::filesystem::remove(spec.stats_path, ignored);  // (never a previous run's stats)
+    extra_env.push_back(fmt::format("{}={}", kStatsFileEnvVar, spec.stats_path));
+  }
   try {
     if (spec.ready_pipe) {
       std::tie(child.ready_fd, ready_write) = makePipe();

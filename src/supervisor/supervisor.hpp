@@ -25,6 +25,7 @@ struct ChildSpec {
   bool append_log = false;        // else the log is truncated
   bool ready_pipe = false;        // the child announces readiness (announceReady)
   bool progress_pipe = false;     // the child reports progress (reportProgress)
+  std::string stats_path;         // when set: DEEPBIN_STATS_FILE for its exit stats (an old file removed)
   /// A service runs until stopped: its exit before stop() fails the wait loops. A job (the
   /// agent) is expected to exit; its status is the caller's to judge.
   bool service = true;
