@@ -40,7 +40,8 @@ if(TARGET test_render)
   add_dependencies(test_render app_deepbin_render app_deepbin_sim app_deepbin_agent)
 endif()
 deepbin_test_suite(config deepbin_config)
-# The launcher: cache names, results, progress, and build/apps/deepbin run as a process.
+# The launcher: cache paths, bench stats, results, progress, and build/apps/deepbin run as a
+# process (eval, fuzz with a fake fuzz build).
 deepbin_test_suite(launcher deepbin_launcher_core deepbin_transport nlohmann_json::nlohmann_json)
 if(TARGET test_launcher)
   add_dependencies(test_launcher deepbin_launcher)
@@ -49,10 +50,13 @@ endif()
 deepbin_test_suite(fuzz_regressions deepbin_transport deepbin_catalog deepbin_config deepbin_graspdb)
 if(TARGET test_fuzz_regressions)
   target_include_directories(test_fuzz_regressions PRIVATE ${PROJECT_SOURCE_DIR})
+  list(JOIN DEEPBIN_FUZZ_TARGETS " " fuzz_targets)
+  target_compile_definitions(test_fuzz_regressions PRIVATE DEEPBIN_FUZZ_TARGETS="${fuzz_targets}")
 endif()
-# The deepbin script's grasp database cache names (shell functions only, nothing is built or run).
+# Grasp database cache names from `deepbin graspdb-path`, and the script's function equal to it.
 add_test(NAME script.GraspdbCacheNames
-         COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/apps/graspdb_cache_name_test.sh ${PROJECT_SOURCE_DIR}/deepbin)
+         COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/apps/graspdb_cache_name_test.sh ${PROJECT_SOURCE_DIR}/deepbin
+                 $<TARGET_FILE:deepbin_launcher>)
 # Multi-host scale-out test (network namespaces; needs root, else skipped with exit code 77).
 if(TARGET test_apps)
   add_test(NAME apps.MultiHost.TrainingAcrossThreeNamespaces

@@ -1,6 +1,8 @@
 """The Python package finds the grasp database cache the C++ tools use: deepbin.paths names it
-exactly as the deepbin script's graspdb_cache_path does (for the shipped configs, edited ones
-and catalogs), with POSIX cksum's CRC, and shipped configs resolve by name."""
+with the C++ definition (deepbin._core.graspdb_cache_file_name), so its path equals what the
+launcher prints (``build/apps/deepbin graspdb-path``, which the deepbin script uses) for the
+shipped configs, edited ones and catalogs; the same config gives the same name, other grasp
+tables other names; shipped configs resolve by name."""
 
 from __future__ import annotations
 
@@ -12,24 +14,17 @@ from conftest import SOURCE_DIR
 from deepbin import paths
 
 
-def script_cache_path(catalog: str, config: str, build: str) -> str:
-    # The script's two functions only, as tests/apps/graspdb_cache_name_test.sh takes them.
-    program = (f'ROOT="{SOURCE_DIR}"; BUILD="{build}"; '
-               f'eval "$(sed -n \'/^grasp_tables() {{/,/^}}/p;/^graspdb_cache_path() {{/,/^}}/p\' "{SOURCE_DIR}/deepbin")"; '
-               'graspdb_cache_path "$1" "$2"')
-    return subprocess.run(["bash", "-c", program, "_", catalog, config], check=True, capture_output=True,
-                          text=True).stdout.strip()
+def launcher_cache_path(apps_dir, catalog: str, config: str) -> str:
+    args = [str(apps_dir / "deepbin"), "graspdb-path"]
+    if catalog:
+        args += ["--catalog", catalog]
+    if config:
+        args += ["--config", config]
+    return subprocess.run(args, check=True, capture_output=True, text=True).stdout.strip()
 
 
-@pytest.mark.parametrize("data", [b"", b"a", b"hello world\n", bytes(range(256)) * 5])
-def test_cksum_is_posix_cksum(data):
-    out = subprocess.run(["cksum"], input=data, capture_output=True, check=True).stdout.split()[0]
-    assert paths.cksum(data) == int(out)
-
-
-def test_cache_names_match_the_script(tmp_path, monkeypatch, box_catalog):
-    build = tmp_path / "build"
-    monkeypatch.setenv("DEEPBIN_BUILD_DIR", str(build))
+def test_cache_paths_equal_the_launchers(tmp_path, monkeypatch, box_catalog, apps_dir):
+    monkeypatch.setenv("DEEPBIN_BUILD_DIR", str(apps_dir.parent))  # the launcher's own build folder
     default = (SOURCE_DIR / "configs" / "default.toml").read_text()
     edited = {
         "learner_only.toml": default.replace("batch_size = 50", "batch_size = 64"),
@@ -44,12 +39,32 @@ def test_cache_names_match_the_script(tmp_path, monkeypatch, box_catalog):
     names = set()
     for catalog in ["", str(box_catalog), str(box_catalog) + "/"]:
         for config in configs:
-            expected = script_cache_path(catalog, config, str(build))
+            expected = launcher_cache_path(apps_dir, catalog, config)
             got = paths.graspdb_cache_path(catalog or None, config or None)
             assert str(got) == expected, (catalog, config)
             names.add(expected)
-    assert str(build / "graspdb" / "builtin.bin") in names
+    assert str(apps_dir.parent / "graspdb" / "builtin.bin") in names
     assert len(names) > 4  # the grasp tables and catalogs tell the caches apart
+
+
+def test_same_tables_same_name_other_tables_other_name(tmp_path, monkeypatch):
+    monkeypatch.setenv("DEEPBIN_BUILD_DIR", str(tmp_path / "build"))
+    (tmp_path / "a.toml").write_text("[gripper]\nmax_opening_m = 0.04\n")
+    (tmp_path / "a_again.toml").write_text("[gripper]   # the jaws\nmax_opening_m  =  0.04  # same\n[learner]\nbatch_size = 8\n")
+    (tmp_path / "b.toml").write_text("[gripper]\nmax_opening_m = 0.045\n")
+    (tmp_path / "learner.toml").write_text("[learner]\nbatch_size = 8\n")
+    a = paths.graspdb_cache_path(None, tmp_path / "a.toml")
+    assert a.parent == tmp_path / "build" / "graspdb"
+    assert a.name.startswith("builtin-config")
+    assert paths.graspdb_cache_path(None, tmp_path / "a_again.toml") == a
+    assert paths.graspdb_cache_path(None, tmp_path / "b.toml") != a
+    assert paths.graspdb_cache_path(None, tmp_path / "learner.toml").name == "builtin.bin"
+    assert paths.graspdb_cache_path(None, "default").name == "builtin.bin"  # a shipped config by name
+
+
+def test_unreadable_catalog_is_an_error_naming_it(tmp_path):
+    with pytest.raises(RuntimeError, match="no such folder"):
+        paths.graspdb_cache_path(tmp_path / "no such folder")
 
 
 def test_shipped_configs_resolve_by_name():

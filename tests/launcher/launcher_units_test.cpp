@@ -1,6 +1,8 @@
-// The launcher's pieces without processes: grasp database cache names equal to the bash
-// script's (cksum, the tables the database depends on), summary.json read as a typed struct
-// with errors naming file and field, the progress text, private URLs.
+// The launcher's pieces without processes: grasp database cache paths (build/graspdb/ and
+// graspdb's name), the benchmarks' figures from a child's exit stats file, summary.json read as
+// a typed struct with errors naming file and field, the progress text, private URLs.
+#include "graspdb/cache_name.hpp"
+#include "launcher/bench_stats.hpp"
 #include "launcher/graspdb_cache.hpp"
 #include "launcher/lcm_choice.hpp"
 #include "launcher/progress_meter.hpp"
@@ -9,8 +11,6 @@
 #include <gtest/gtest.h>
 #include <unistd.h>
 
-#include <array>
-#include <cstdio>
 #include <filesystem>
 #include <fstream>
 #include <set>
@@ -30,18 +30,6 @@ fs::path scratch(const std::string& name) {
 
 void writeText(const fs::path& path, const std::string& text) { std::ofstream(path, std::ios::binary) << text; }
 
-/// Output of a shell command (its first line).
-std::string shellLine(const std::string& command) {
-  FILE* pipe = ::popen(command.c_str(), "r");
-  if (pipe == nullptr) return "";
-  std::array<char, 4096> buffer{};
-  std::string out;
-  if (std::fgets(buffer.data(), buffer.size(), pipe) != nullptr) out = buffer.data();
-  ::pclose(pipe);
-  while (!out.empty() && out.back() == '\n') out.pop_back();
-  return out;
-}
-
 dl::LaunchContext context() {
   dl::LaunchContext c;
   c.root = DEEPBIN_SOURCE_DIR;
@@ -50,51 +38,38 @@ dl::LaunchContext context() {
   return c;
 }
 
-/// The bash script's graspdb_cache_path for (catalog, config), with BUILD=/build.
-std::string bashCachePath(const std::string& catalog, const std::string& config) {
-  const std::string script = std::string(DEEPBIN_SOURCE_DIR) + "/deepbin";
-  return shellLine("bash -c 'ROOT=\"" + std::string(DEEPBIN_SOURCE_DIR) + "\"; BUILD=/build; eval \"$(sed -n \"/^grasp_tables() {/,/^}/p;/^graspdb_cache_path() {/,/^}/p\" " +
-                   script + ")\"; graspdb_cache_path \"$0\" \"$1\"' '" + catalog + "' '" + config + "'");
-}
-
 }  // namespace
 
-TEST(GraspdbCache, CksumAsPosix) {
-  for (const std::string& text : std::vector<std::string>{"", "a", "hello world\n", "/work/shared/meshes/random_objects\n",
-                                 std::string(300, 'x')}) {
-    const fs::path file = scratch("cksum.txt");
-    writeText(file, text);
-    const std::string expected = shellLine("cksum < '" + file.string() + "' | cut -d' ' -f1");
-    EXPECT_EQ(std::to_string(dl::posixCksum(text)), expected) << "text of " << text.size() << " bytes";
-  }
+TEST(GraspdbCache, InTheBuildsGraspdbFolderNamedByGraspdb) {
+  writeText(scratch("g1.toml"), "[gripper]\nmax_opening_m = 0.04\n");
+  const std::string default_config = std::string(DEEPBIN_SOURCE_DIR) + "/configs/default.toml";
+  EXPECT_EQ(dl::graspdbCachePath(context(), "", ""), "/build/graspdb/builtin.bin");
+  EXPECT_EQ(dl::graspdbCachePath(context(), "", scratch("g1.toml").string()),
+            "/build/graspdb/" + deepbin::graspdbCacheFileName("", scratch("g1.toml").string(), default_config));
+  EXPECT_THROW(dl::graspdbCachePath(context(), "", scratch("missing.toml").string()), dl::LaunchError);
 }
 
-TEST(GraspdbCache, NamesEqualTheScripts) {
-  const std::string root = DEEPBIN_SOURCE_DIR;
-  writeText(scratch("g1.toml"), "[gripper]\nmax_opening_m = 0.04  # narrower\n\n[learner]\nbatch_size = 4\n");
-  writeText(scratch("g2.toml"), "  [ gripper ]  # the jaws\n\tmax_opening_m   =   0.045\t\n# only a comment\n\n");
-  writeText(scratch("q.toml"), "[grasps.quality]\ncone_facets = 6\n[sim]\nerp = 0.3\n");
-  writeText(scratch("learner.toml"), "[learner]\nbatch_size = 3\n");
-  fs::create_directories(scratch("my catalog"));
-  const std::vector<std::pair<std::string, std::string>> cases = {
-      {"", ""},
-      {"", root + "/configs/default.toml"},
-      {"", root + "/configs/seed_code.toml"},
-      {"", root + "/configs/seed_honest.toml"},
-      {"", scratch("g1.toml").string()},
-      {"", scratch("g2.toml").string()},
-      {"", scratch("q.toml").string()},
-      {"", scratch("learner.toml").string()},
-      {scratch("my catalog").string(), ""},
-      {scratch("my catalog").string() + "/", scratch("g1.toml").string()},
-  };
-  std::set<std::string> distinct;
-  for (const auto& [catalog, config] : cases) {
-    const std::string ours = dl::graspdbCachePath(context(), catalog, config);
-    EXPECT_EQ(ours, bashCachePath(catalog, config)) << "catalog '" << catalog << "', config '" << config << "'";
-    distinct.insert(ours);
+TEST(BenchStats, FiguresFromTheStatsFileBesideTheLog) {
+  const fs::path log = scratch("sim_1.log");
+  writeText(log, "[info] worker 1: busy: busy_s=99 wall_s=1 busy_fraction=99 cpu_s=99 (a log line: not read)\n");
+  EXPECT_FALSE(dl::exitStatsOfLog(log.string()).has_value()) << "no stats file: nothing (the JSON's null)";
+  EXPECT_FALSE(dl::busyFractionOfLog(log.string()).has_value());
+  EXPECT_FALSE(dl::countOfLog(log.string(), "state_republishes").has_value());
+  writeText(scratch("sim_1.stats.json"),
+            R"({"process": "deepbin_sim", "wall_s": 30.0, "busy_s": 12.34567, "cpu_s": 10.0,
+                "seconds": {"step": 11.0, "reset": 1.34567}, "counts": {"state_republishes": 7}})");
+  EXPECT_DOUBLE_EQ(*dl::busyFractionOfLog(log.string()), 0.412) << "12.34567 / 30, 3 decimals";
+  EXPECT_DOUBLE_EQ(*dl::cpuFractionOfLog(log.string()), 0.333);
+  EXPECT_EQ(*dl::countOfLog(log.string(), "state_republishes"), 7);
+  EXPECT_EQ(*dl::countOfLog(log.string(), "malformed action rejected"), 0) << "a count never made is 0";
+  EXPECT_DOUBLE_EQ(*dl::secondsOfLog(log.string(), "reset"), 1.34567);
+  writeText(scratch("sim_1.stats.json"), R"({"wall_s": "thirty", "cpu_s": 1})");
+  try {
+    dl::busyFractionOfLog(log.string());
+    ADD_FAILURE() << "no error for a malformed stats file";
+  } catch (const dl::LaunchError& e) {
+    EXPECT_NE(std::string(e.what()).find("sim_1.stats.json: field 'wall_s'"), std::string::npos) << e.what();
   }
-  EXPECT_GE(distinct.size(), 5u) << "different grasp tables must give different names";
 }
 
 TEST(Results, SummaryReadAsTypedStruct) {
