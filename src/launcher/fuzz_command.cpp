@@ -109,8 +109,8 @@ int runFuzz(const LaunchContext& context, const FuzzOptions& o) {
     }
     targets = {o.target};
   }
-  const fs::path build = o.fuzz_build.empty() ? context.root / "build-fuzz" : fs::path(o.fuzz_build);
-  const fs::path corpus = o.corpus.empty() ? context.root / "fuzz" / "corpus" : fs::path(o.corpus);
+  const fs::path build = fs::absolute(o.fuzz_build.empty() ? context.root / "build-fuzz" : fs::path(o.fuzz_build));
+  const fs::path corpus = fs::absolute(o.corpus.empty() ? context.root / "fuzz" / "corpus" : fs::path(o.corpus));
   for (const std::string& t : targets) {
     if (::access((build / "fuzz" / ("fuzz_" + t)).c_str(), X_OK) != 0) {
       throw LaunchError(fmt::format("fuzz: {} is not built (./deepbin fuzz builds it)", (build / "fuzz" / ("fuzz_" + t)).string()));
