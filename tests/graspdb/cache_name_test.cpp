@@ -54,7 +54,7 @@ TEST(CacheName, CksumAsPosix) {
 
 TEST(CacheName, SameTablesSameNameOtherTablesOtherName) {
   writeText(scratch("g1.toml"), "[gripper]\nmax_opening_m = 0.04  # narrower\n\n[learner]\nbatch_size = 4\n");
-  writeText(scratch("g1_again.toml"), "  [ gripper ]  # the jaws\nmax_opening_m   =   0.04\t\n# only a comment\n\n[sim]\nerp = 0.3\n");
+  writeText(scratch("g1_again.toml"), "  [ gripper ]  # the jaws\nmax_opening_m   =   0.04  # same\n# only a comment\n\n[sim]\nerp = 0.3\n");
   writeText(scratch("g2.toml"), "[gripper]\nmax_opening_m = 0.045\n");
   writeText(scratch("q.toml"), "[grasps.quality]\ncone_facets = 6\n");
   writeText(scratch("learner.toml"), "[learner]\nbatch_size = 3\n[planner.check]\ncheck_crate = false\n");

@@ -10,6 +10,7 @@
 #include <sys/stat.h>
 
 #include <csignal>
+#include <cstdio>
 #include <filesystem>
 #include <sstream>
 #include <string>
@@ -64,6 +65,23 @@ fs::path fakeFuzzBuild(const fs::path& dir, const std::string& crashing, const s
   return dir;
 }
 
+/// Starts the launcher with `args`, stdout into `out`, stderr into `err` (apart: the
+/// harness's shared log file would let one overwrite the other).
+pid_t startLauncher(const std::vector<std::string>& args, const fs::path& out, const fs::path& err) {
+  std::fflush(nullptr);
+  const pid_t pid = ::fork();
+  if (pid == 0) {
+    std::freopen(out.c_str(), "w", stdout);
+    std::freopen(err.c_str(), "w", stderr);
+    std::vector<char*> argv{const_cast<char*>(kLauncher.c_str())};
+    for (const std::string& a : args) argv.push_back(const_cast<char*>(a.c_str()));
+    argv.push_back(nullptr);
+    ::execv(argv[0], argv.data());
+    ::_exit(127);
+  }
+  return pid;
+}
+
 /// The JSON line of the launcher's output (nothing parsed when there is none).
 nlohmann::json summaryIn(const std::string& output) {
   std::istringstream lines(output);
@@ -78,11 +96,11 @@ TEST(FuzzCommand, CrashInputLandsInRegressionsAndIsReported) {
   const fs::path build = fakeFuzzBuild(dir / "build-fuzz", "urdf"), corpus = dir / "corpus";
   for (const std::string& t : kTargets) th::writeFile(corpus / t / ("seed_" + t), "a seed");
   fs::remove_all(corpus / "mesh_obj");  // no seeds: the seed maker runs first
-  const fs::path log = dir / "launcher.log";
-  const pid_t launcher = th::spawn({kLauncher, "fuzz", "--seconds", "1", "--fuzz-build", build.string(), "--corpus",
-                                    corpus.string()}, log.string());
+  const fs::path log = dir / "launcher.log", out = dir / "launcher.out";
+  const pid_t launcher = startLauncher({"fuzz", "--seconds", "1", "--fuzz-build", build.string(), "--corpus",
+                                        corpus.string()}, out, log);
   ASSERT_EQ(th::waitExitCodeFor(launcher, 120), 1) << th::readFile(log);
-  const std::string output = th::readFile(log);
+  const std::string output = th::readFile(out) + th::readFile(log);
   EXPECT_EQ(th::readFile(corpus / "urdf" / "regressions" / "crash-0001"), "the crashing bytes") << output;
   EXPECT_TRUE(fs::exists(corpus / "mesh_obj" / "seed_made")) << "the seed maker ran for the target without seeds";
   const std::string args = th::readFile(build / "args_pile_state.txt");
