@@ -1,6 +1,7 @@
 // The planner process's protocol without any transport (implementation): the state checks,
 // the per-worker reply cache and the planning-time statistics.
 #include "planner_service/planner_server.hpp"
+#include "supervisor/exit_stats.hpp"
 
 #include <fmt/format.h>
 #include <spdlog/spdlog.h>
@@ -110,6 +111,11 @@ void PlannerServer::logSummary() const {
   spdlog::info("busy: busy_s={:.3f} wall_s={:.3f} busy_fraction={:.3f} cpu_s={:.3f} states={}", busy_s_, wall_s,
                wall_s > 0 ? busy_s_ / wall_s : 0.0, static_cast<double>(std::clock()) / CLOCKS_PER_SEC,
                planned_ + answered_from_cache_);
+  supervisor::ExitStats stats{"deepbin_planner", wall_s, busy_s_, supervisor::processCpuSeconds(), {},
+                              {{"states_planned", static_cast<std::int64_t>(planned_)},
+                               {"answered_from_cache", static_cast<std::int64_t>(answered_from_cache_)}}};
+  for (const auto& [kind, n] : log_.counts()) stats.counts[kind] = static_cast<std::int64_t>(n);
+  supervisor::writeExitStats(stats);  // (DEEPBIN_STATS_FILE: the launcher's benchmarks read it)
 }
 
 }  // namespace deepbin::planner_service

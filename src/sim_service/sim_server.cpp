@@ -2,6 +2,7 @@
 // the action checks (worker, episode, step, re-send, malformed), the step, fault injection
 // and the re-publish timer.
 #include "sim_service/sim_server.hpp"
+#include "supervisor/exit_stats.hpp"
 
 #include "common/hashing.hpp"
 
@@ -65,6 +66,13 @@ void SimServer::logSummary(const char* why) const {
                "{:.3f} s, reset {:.3f} s)", worker, busy_s, wall_s, wall_s > 0 ? busy_s / wall_s : 0.0,
                static_cast<double>(std::clock()) / CLOCKS_PER_SEC, counts_.steps_executed, counts_.step_busy_s,
                counts_.reset_busy_s);
+  supervisor::ExitStats stats{"deepbin_sim", wall_s, busy_s, supervisor::processCpuSeconds(),
+                              {{"step", counts_.step_busy_s}, {"reset", counts_.reset_busy_s}},
+                              {{"steps", counts_.steps_executed}, {"episodes_finished", counts_.episodes_finished},
+                               {"state_republishes", counts_.state_republished},
+                               {"duplicate_actions_answered", counts_.duplicates_answered}}};
+  for (const auto& [kind, n] : log_.counts()) stats.counts[kind] = static_cast<std::int64_t>(n);
+  supervisor::writeExitStats(stats);  // (DEEPBIN_STATS_FILE: the launcher's benchmarks read it)
 }
 
 void SimServer::startEpisode(std::int64_t episode_id) {
