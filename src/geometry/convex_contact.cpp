@@ -550,146 +550,170 @@ int convexContacts(const ConvexPolyhedron& a, const Eigen::Isometry3d& pose_a,
   return convexContacts(*shape_a, pose_a, shape_b, pose_b, max_contacts, out);
 }
 
-int convexContacts(const ConvexContactShape& a, const Eigen::Isometry3d& pose_a,
-                   const ConvexContactShape& b, const Eigen::Isometry3d& pose_b,
-                   int max_contacts, ContactPoint* out) {
-  if (max_contacts < 1 || out == nullptr) {
-    throw GeometryError("convexContacts: max_contacts must be >= 1 with a non-null output, got " +
-                        std::to_string(max_contacts));
-  }
-  if (!pose_a.matrix().allFinite() || !pose_b.matrix().allFinite()) {
-    throw GeometryError("convexContacts: pose_a or pose_b is not finite");
-  }
-  if (a.vertexCount() < 4 || b.vertexCount() < 4 || a.faceCount() < 4 || b.faceCount() < 4) {
-    throw GeometryError("convexContacts: a ConvexContactShape is empty (not assigned)");
-  }
-  Scratch& work = scratch();
+namespace {
 
-  // Work in A's frame: B's vertices and faces transformed once.
-  const Eigen::Matrix3d rotation = pose_a.linear().transpose() * pose_b.linear();
-  const Eigen::Vector3d translation = pose_a.linear().transpose() * (pose_b.translation() - pose_a.translation());
+// Stage 1: the working frame (A's). B's vertices transformed once into Scratch.
+struct WorkingFrame {
+  Eigen::Matrix3d rotation;     // B's frame to A's
+  Eigen::Vector3d translation;  // B's origin in A's frame [m]
+  Eigen::AlignedBox3d b_bounds;
+  PointSet a_points, b_points;
+};
+
+WorkingFrame expressInFrameOfA(const ConvexContactShape& a, const Eigen::Isometry3d& pose_a,
+                               const ConvexContactShape& b, const Eigen::Isometry3d& pose_b, Scratch& work) {
+  WorkingFrame frame;
+  frame.rotation = pose_a.linear().transpose() * pose_b.linear();
+  frame.translation = pose_a.linear().transpose() * (pose_b.translation() - pose_a.translation());
   const int b_vertex_count = b.vertexCount();
   work.bx.resize(b_vertex_count);
   work.by.resize(b_vertex_count);
   work.bz.resize(b_vertex_count);
-  Eigen::AlignedBox3d b_bounds;
   for (int i = 0; i < b_vertex_count; ++i) {
-    const Eigen::Vector3d p = rotate(rotation, b.vertex(i)) + translation;
+    const Eigen::Vector3d p = rotate(frame.rotation, b.vertex(i)) + frame.translation;
     work.bx[i] = p.x();
     work.by[i] = p.y();
     work.bz[i] = p.z();
-    b_bounds.extend(p);
+    frame.b_bounds.extend(p);
   }
-  PointSet a_points{a.x.data(), a.y.data(), a.z.data(), a.vertexCount(), a.centroid};
-  PointSet b_points{work.bx.data(), work.by.data(), work.bz.data(), b_vertex_count,
-                    rotate(rotation, b.centroid) + translation};
+  frame.a_points = PointSet{a.x.data(), a.y.data(), a.z.data(), a.vertexCount(), a.centroid};
+  frame.b_points = PointSet{work.bx.data(), work.by.data(), work.bz.data(), b_vertex_count,
+                            rotate(frame.rotation, b.centroid) + frame.translation};
+  return frame;
+}
 
-  // Face axes of A, then of B.
-  const FaceResult a_face = bestFace(a.face_normals, a.face_offsets.data(), b_points, -kInfinity, work.upper_bounds);
-  if (a_face.separation > 0.0) return 0;
+// Stage 2: the face axes of A, then of B; the reference face is the best-separating one.
+struct ReferenceFace {
+  bool is_a = true;
+  int face = -1;
+  double separation = -kInfinity;  // <= 0: the face axes' depth is -separation [m]
+  Eigen::Vector3d normal;          // working frame
+  double offset = 0.0;
+};
+
+// False when a face axis separates the bodies (or no reference face exists).
+bool findReferenceFace(const ConvexContactShape& a, const ConvexContactShape& b, const WorkingFrame& frame,
+                       Scratch& work, ReferenceFace& reference) {
+  const FaceResult a_face =
+      bestFace(a.face_normals, a.face_offsets.data(), frame.b_points, -kInfinity, work.upper_bounds);
+  if (a_face.separation > 0.0) return false;
   const int b_face_count = b.faceCount();
   work.b_normals.resize(b_face_count);
   work.b_offsets.resize(b_face_count);
   for (int f = 0; f < b_face_count; ++f) {
-    work.b_normals[f] = rotate(rotation, b.face_normals[f]);
-    work.b_offsets[f] = b.face_offsets[f] + work.b_normals[f].dot(translation);
+    work.b_normals[f] = rotate(frame.rotation, b.face_normals[f]);
+    work.b_offsets[f] = b.face_offsets[f] + work.b_normals[f].dot(frame.translation);
   }
-  const FaceResult b_face = bestFace(work.b_normals, work.b_offsets.data(), a_points,
+  const FaceResult b_face = bestFace(work.b_normals, work.b_offsets.data(), frame.a_points,
                                      a_face.separation + kFaceBias_m, work.upper_bounds);
-  if (b_face.separation > 0.0) return 0;
+  if (b_face.separation > 0.0) return false;
 
-  const bool reference_is_a = !(b_face.face >= 0 && b_face.separation > a_face.separation + kFaceBias_m);
-  const double face_separation = reference_is_a ? a_face.separation : b_face.separation;
-  const int reference_face = reference_is_a ? a_face.face : b_face.face;
-  if (!(face_separation <= 0.0) || reference_face < 0) return 0;  // also rejects NaN
-  const Eigen::Vector3d reference_normal =
-      reference_is_a ? a.face_normals[reference_face] : work.b_normals[reference_face];
-  const double reference_offset = reference_is_a ? a.face_offsets[reference_face] : work.b_offsets[reference_face];
+  reference.is_a = !(b_face.face >= 0 && b_face.separation > a_face.separation + kFaceBias_m);
+  reference.separation = reference.is_a ? a_face.separation : b_face.separation;
+  reference.face = reference.is_a ? a_face.face : b_face.face;
+  if (!(reference.separation <= 0.0) || reference.face < 0) return false;  // also rejects NaN
+  reference.normal = reference.is_a ? a.face_normals[reference.face] : work.b_normals[reference.face];
+  reference.offset = reference.is_a ? a.face_offsets[reference.face] : work.b_offsets[reference.face];
+  return true;
+}
 
-  // No face separates; an edge pair still might. The edge search below only looks at
-  // pairs within `reach` (the face depth) of each other, so it finds a separating pair
-  // only if the gap is below `reach`. A found contact certifies that (two points, one in
-  // each body, closer than `reach`); without one, libccd's MPR (allocation-free) decides.
-  const auto bodies_overlap = [&]() {
-    ccd_t ccd;
-    CCD_INIT(&ccd);
-    ccd.support1 = ccdSupport;
-    ccd.support2 = ccdSupport;
-    ccd.center1 = ccdCenter;
-    ccd.center2 = ccdCenter;
-    ccd.max_iterations = 100;
-    ccd.mpr_tolerance = 1e-12;
-    return ccdMPRIntersect(&a_points, &b_points, &ccd) != 0;
-  };
+// No face separates; an edge pair still might. The edge search only looks at pairs within
+// `reach` (the face depth) of each other, so it finds a separating pair only if the gap is
+// below `reach`. A found contact certifies that (two points, one in each body, closer than
+// `reach`); without one, libccd's MPR (allocation-free) decides.
+bool bodiesOverlap(const PointSet& a_points, const PointSet& b_points) {
+  ccd_t ccd;
+  CCD_INIT(&ccd);
+  ccd.support1 = ccdSupport;
+  ccd.support2 = ccdSupport;
+  ccd.center1 = ccdCenter;
+  ccd.center2 = ccdCenter;
+  ccd.max_iterations = 100;
+  ccd.mpr_tolerance = 1e-12;
+  return ccdMPRIntersect(&a_points, &b_points, &ccd) != 0;
+}
 
-  // Edge pairs. If an edge-edge axis gives the exact depth D, its witness points pA in A
-  // and pB in B are the closest points of the two edges, |pA - pB| = D, and D <= `reach`
-  // (the face axes' depth). Hence only edges that come within `reach` of the other body's
-  // box and of the overlap slab (A and B lie on either side of the reference plane and its
-  // offset by the face separation), and only pairs whose bounding spheres come within
-  // `reach`, can beat the face axes.
-  const double reach = -face_separation + kCullSlack_m;
-  const double slab_high = reference_offset;
-  const double slab_low = reference_offset + face_separation;
-  // Reference body's edges meet [low - reach, high], the incident body's [low, high + reach].
-  const double a_low = reference_is_a ? slab_low - reach : slab_low - kCullSlack_m;
-  const double a_high = reference_is_a ? slab_high + kCullSlack_m : slab_high + reach;
-  const double b_low = reference_is_a ? slab_low - kCullSlack_m : slab_low - reach;
-  const double b_high = reference_is_a ? slab_high + reach : slab_high + kCullSlack_m;
-  const auto keep_edges = [&](const ConvexContactShape& shape, const PointSet& points,
-                              const std::vector<Eigen::Vector3d>& normals, double normal_sign,
-                              const Eigen::Matrix3d& to_working, double low, double high,
-                              const Eigen::AlignedBox3d& other_box, std::vector<unsigned char>& outcodes,
-                              std::vector<KeptEdge>& kept) {
-    // Outcodes (Cohen-Sutherland): an edge misses the region if both ends lie beyond
-    // the same one of its eight bounding planes.
-    const double min_x = other_box.min().x() - reach, max_x = other_box.max().x() + reach;
-    const double min_y = other_box.min().y() - reach, max_y = other_box.max().y() + reach;
-    const double min_z = other_box.min().z() - reach, max_z = other_box.max().z() + reach;
-    outcodes.resize(points.count);
-    for (int i = 0; i < points.count; ++i) {
-      const double height = reference_normal.x() * points.x[i] + reference_normal.y() * points.y[i] +
-                            reference_normal.z() * points.z[i];
-      outcodes[i] = static_cast<unsigned char>(
-          (height < low) | (height > high) << 1 | (points.x[i] < min_x) << 2 | (points.x[i] > max_x) << 3 |
-          (points.y[i] < min_y) << 4 | (points.y[i] > max_y) << 5 | (points.z[i] < min_z) << 6 |
-          (points.z[i] > max_z) << 7);
-    }
-    // Branch-free compaction of the surviving edges (the test is unpredictable).
-    const int edge_count = static_cast<int>(shape.edges.size());
-    work.surviving_edges.resize(edge_count);
-    int surviving = 0;
-    for (int e = 0; e < edge_count; ++e) {
-      work.surviving_edges[surviving] = e;
-      surviving += (outcodes[shape.edge_ends[2 * e]] & outcodes[shape.edge_ends[2 * e + 1]]) == 0;
-    }
-    kept.clear();
-    for (int k = 0; k < surviving; ++k) {
-      const int e = work.surviving_edges[k];
-      const ConvexContactShape::Edge& edge = shape.edges[e];
-      const Eigen::Vector3d p0 = points.point(edge.vertex0), p1 = points.point(edge.vertex1);
-      kept.push_back({e, p0, p1 - p0, 0.5 * (p0 + p1), edge.half_length_m, normal_sign * normals[edge.face0],
-                      normal_sign * normals[edge.face1], rotate(to_working, edge.normals_cross)});
-    }
-  };
-  keep_edges(a, a_points, a.face_normals, 1.0, Eigen::Matrix3d::Identity(), a_low, a_high, b_bounds, work.outcodes_a,
-             work.kept_a_edges);
-  if (!work.kept_a_edges.empty()) {
-    keep_edges(b, b_points, work.b_normals, -1.0, rotation, b_low, b_high, a.bounds, work.outcodes_b,
-               work.kept_b_edges);
-  } else {
-    work.kept_b_edges.clear();
+// Stage 3: the edges that can still beat the face axes. If an edge-edge axis gives the
+// exact depth D, its witness points pA in A and pB in B are the closest points of the two
+// edges, |pA - pB| = D, and D <= `reach` (the face axes' depth). Hence only edges that come
+// within `reach` of the other body's box and of the overlap slab (A and B lie on either side
+// of the reference plane and its offset by the face separation), and only pairs whose
+// bounding spheres come within `reach`, can beat the face axes.
+struct EdgeRegion {
+  Eigen::Vector3d reference_normal;
+  double reach;      // [m]
+  double low, high;  // heights along the reference normal [m]
+  Eigen::AlignedBox3d other_box;
+};
+
+// Reference body's edges meet [low - reach, high], the incident body's [low, high + reach].
+EdgeRegion edgeRegion(const ReferenceFace& reference, bool for_a, const Eigen::AlignedBox3d& other_box) {
+  const double reach = -reference.separation + kCullSlack_m;
+  const double slab_high = reference.offset;
+  const double slab_low = reference.offset + reference.separation;
+  const bool is_reference_body = reference.is_a == for_a;
+  EdgeRegion region;
+  region.reference_normal = reference.normal;
+  region.reach = reach;
+  region.low = is_reference_body ? slab_low - reach : slab_low - kCullSlack_m;
+  region.high = is_reference_body ? slab_high + kCullSlack_m : slab_high + reach;
+  region.other_box = other_box;
+  return region;
+}
+
+void keepEdges(const ConvexContactShape& shape, const PointSet& points, const std::vector<Eigen::Vector3d>& normals,
+               double normal_sign, const Eigen::Matrix3d& to_working, const EdgeRegion& region,
+               std::vector<unsigned char>& outcodes, std::vector<int>& surviving_edges, std::vector<KeptEdge>& kept) {
+  // Outcodes (Cohen-Sutherland): an edge misses the region if both ends lie beyond the same
+  // one of its eight bounding planes.
+  const double reach = region.reach, low = region.low, high = region.high;
+  const Eigen::Vector3d& reference_normal = region.reference_normal;
+  const double min_x = region.other_box.min().x() - reach, max_x = region.other_box.max().x() + reach;
+  const double min_y = region.other_box.min().y() - reach, max_y = region.other_box.max().y() + reach;
+  const double min_z = region.other_box.min().z() - reach, max_z = region.other_box.max().z() + reach;
+  outcodes.resize(points.count);
+  for (int i = 0; i < points.count; ++i) {
+    const double height = reference_normal.x() * points.x[i] + reference_normal.y() * points.y[i] +
+                          reference_normal.z() * points.z[i];
+    outcodes[i] = static_cast<unsigned char>(
+        (height < low) | (height > high) << 1 | (points.x[i] < min_x) << 2 | (points.x[i] > max_x) << 3 |
+        (points.y[i] < min_y) << 4 | (points.y[i] > max_y) << 5 | (points.z[i] < min_z) << 6 |
+        (points.z[i] > max_z) << 7);
   }
+  // Branch-free compaction of the surviving edges (the test is unpredictable).
+  const int edge_count = static_cast<int>(shape.edges.size());
+  surviving_edges.resize(edge_count);
+  int surviving = 0;
+  for (int e = 0; e < edge_count; ++e) {
+    surviving_edges[surviving] = e;
+    surviving += (outcodes[shape.edge_ends[2 * e]] & outcodes[shape.edge_ends[2 * e + 1]]) == 0;
+  }
+  kept.clear();
+  for (int k = 0; k < surviving; ++k) {
+    const int e = surviving_edges[k];
+    const ConvexContactShape::Edge& edge = shape.edges[e];
+    const Eigen::Vector3d p0 = points.point(edge.vertex0), p1 = points.point(edge.vertex1);
+    kept.push_back({e, p0, p1 - p0, 0.5 * (p0 + p1), edge.half_length_m, normal_sign * normals[edge.face0],
+                    normal_sign * normals[edge.face1], rotate(to_working, edge.normals_cross)});
+  }
+}
 
-  double edge_separation = -kInfinity;
-  Eigen::Vector3d edge_axis = Eigen::Vector3d::Zero();  // outward from A, towards B
+// Stage 4: the best-separating edge pair among the kept edges (Gauss-map pruned).
+struct EdgePair {
+  double separation = -kInfinity;
+  Eigen::Vector3d axis = Eigen::Vector3d::Zero();  // outward from A, towards B
   int edge_a = -1, edge_b = -1;
-  for (const KeptEdge& kb : work.kept_b_edges) {
+};
+
+EdgePair bestEdgePair(const std::vector<KeptEdge>& kept_a_edges, const std::vector<KeptEdge>& kept_b_edges,
+                      double reach) {
+  EdgePair best;
+  for (const KeptEdge& kb : kept_b_edges) {
     const Eigen::Vector3d& c = kb.normal0;
     const Eigen::Vector3d& d = kb.normal1;
     const Eigen::Vector3d& dxc = kb.normals_cross;
     const double b_length2 = kb.direction.squaredNorm();
-    for (const KeptEdge& ka : work.kept_a_edges) {
+    for (const KeptEdge& ka : kept_a_edges) {
       // Gauss-map test: do arc (a0, a1) of A and arc (-b0, -b1) of B cross?
       const double cba = c.dot(ka.normals_cross), dba = d.dot(ka.normals_cross);
       if (cba * dba >= 0.0) continue;
@@ -705,66 +729,71 @@ int convexContacts(const ConvexContactShape& a, const Eigen::Isometry3d& pose_a,
       axis /= std::sqrt(length2);
       if (axis.dot(na0 + na1) < 0.0) axis = -axis;
       const double separation = axis.dot(kb.start - ka.start);
-      if (separation > edge_separation) {
-        edge_separation = separation;
-        edge_axis = axis;
-        edge_a = ka.index;
-        edge_b = kb.index;
+      if (separation > best.separation) {
+        best.separation = separation;
+        best.axis = axis;
+        best.edge_a = ka.index;
+        best.edge_b = kb.index;
       }
     }
   }
-  if (edge_separation > 0.0) return 0;
+  return best;
+}
 
-  const Eigen::Matrix3d& to_world = pose_a.linear();
-  if (edge_a >= 0 && edge_separation > face_separation + kEdgeBias_m) {
-    const ConvexContactShape::Edge& a_edge = a.edges[edge_a];
-    const ConvexContactShape::Edge& b_edge = b.edges[edge_b];
-    Eigen::Vector3d closest_a, closest_b;
-    closestPointsOfSegments(a_points.point(a_edge.vertex0), a_points.point(a_edge.vertex1),
-                            b_points.point(b_edge.vertex0), b_points.point(b_edge.vertex1), closest_a, closest_b);
-    if ((closest_a - closest_b).norm() > reach && !bodies_overlap()) return 0;
-    const Eigen::Vector3d position = 0.5 * (closest_a + closest_b);
-    out[0].position = pose_a * position;
-    out[0].normal = to_world * (-edge_axis);
-    out[0].depth_m = -edge_separation;
-    return 1;
-  }
+// Stage 5a: the single contact of an edge-edge axis (0 when the edges are apart and the
+// bodies do not overlap).
+int edgeContact(const ConvexContactShape& a, const ConvexContactShape& b, const Eigen::Isometry3d& pose_a,
+                const WorkingFrame& frame, const EdgePair& pair, double reach, ContactPoint* out) {
+  const ConvexContactShape::Edge& a_edge = a.edges[pair.edge_a];
+  const ConvexContactShape::Edge& b_edge = b.edges[pair.edge_b];
+  Eigen::Vector3d closest_a, closest_b;
+  closestPointsOfSegments(frame.a_points.point(a_edge.vertex0), frame.a_points.point(a_edge.vertex1),
+                          frame.b_points.point(b_edge.vertex0), frame.b_points.point(b_edge.vertex1), closest_a,
+                          closest_b);
+  if ((closest_a - closest_b).norm() > reach && !bodiesOverlap(frame.a_points, frame.b_points)) return 0;
+  const Eigen::Vector3d position = 0.5 * (closest_a + closest_b);
+  out[0].position = pose_a * position;
+  out[0].normal = pose_a.linear() * (-pair.axis);
+  out[0].depth_m = -pair.separation;
+  return 1;
+}
 
-  // Face contact: clip the incident face (of the other body, most anti-parallel among the
-  // faces at its deepest vertex) by the side planes of the reference face.
-  const double exact_depth_m = -face_separation;
-  const ConvexContactShape& reference_shape = reference_is_a ? a : b;
-  const ConvexContactShape& incident_shape = reference_is_a ? b : a;
-  const PointSet& reference_points = reference_is_a ? a_points : b_points;
-  const PointSet& incident_points = reference_is_a ? b_points : a_points;
-  const auto incident_normal = [&](int f) -> Eigen::Vector3d {
-    return reference_is_a ? work.b_normals[f] : a.face_normals[f];
-  };
-  const int deepest_vertex = argMinProjection(incident_points, reference_normal);
+// Stage 5b, face contact: the incident face of the other body is the most anti-parallel one
+// among the faces at its deepest vertex.
+int incidentFace(const ConvexContactShape& incident_shape, int deepest_vertex,
+                 const std::vector<Eigen::Vector3d>& incident_normals, const Eigen::Vector3d& reference_normal) {
   int incident_face = -1;
   double most_opposed = kInfinity;
   for (int k = incident_shape.vertex_face_begin[deepest_vertex];
        k < incident_shape.vertex_face_begin[deepest_vertex + 1]; ++k) {
     const int f = incident_shape.vertex_faces[k];
-    const double alignment = incident_normal(f).dot(reference_normal);
+    const double alignment = incident_normals[f].dot(reference_normal);
     if (alignment < most_opposed) {
       most_opposed = alignment;
       incident_face = f;
     }
   }
+  return incident_face;
+}
+
+// The incident face's polygon clipped by the side planes of the reference face (into
+// work.polygon).
+void clipIncidentFace(const ConvexContactShape& reference_shape, const PointSet& reference_points,
+                      const ReferenceFace& reference, const ConvexContactShape& incident_shape,
+                      const PointSet& incident_points, int incident_face, Scratch& work) {
   std::vector<Eigen::Vector3d>& polygon = work.polygon;
   std::vector<Eigen::Vector3d>& clipped = work.clipped;
   polygon.clear();
   for (int k = incident_shape.face_begin[incident_face]; k < incident_shape.face_begin[incident_face + 1]; ++k) {
     polygon.push_back(incident_points.point(incident_shape.face_vertices[k]));
   }
-  const int reference_begin = reference_shape.face_begin[reference_face];
-  const int reference_end = reference_shape.face_begin[reference_face + 1];
+  const int reference_begin = reference_shape.face_begin[reference.face];
+  const int reference_end = reference_shape.face_begin[reference.face + 1];
   for (int k = reference_begin; k < reference_end && !polygon.empty(); ++k) {
     const Eigen::Vector3d from = reference_points.point(reference_shape.face_vertices[k]);
     const Eigen::Vector3d to =
         reference_points.point(reference_shape.face_vertices[k + 1 < reference_end ? k + 1 : reference_begin]);
-    Eigen::Vector3d side = (to - from).cross(reference_normal);  // outward side-plane normal
+    Eigen::Vector3d side = (to - from).cross(reference.normal);  // outward side-plane normal
     const double side_length = side.norm();
     if (!(side_length > 1e-12)) continue;  // degenerate (repeated) reference vertex
     side /= side_length;
@@ -782,6 +811,21 @@ int convexContacts(const ConvexContactShape& a, const Eigen::Isometry3d& pose_a,
     }
     polygon.swap(clipped);
   }
+}
+
+int faceContact(const ConvexContactShape& a, const ConvexContactShape& b, const Eigen::Isometry3d& pose_a,
+                const WorkingFrame& frame, const ReferenceFace& reference, int max_contacts, Scratch& work,
+                ContactPoint* out) {
+  const double exact_depth_m = -reference.separation;
+  const ConvexContactShape& reference_shape = reference.is_a ? a : b;
+  const ConvexContactShape& incident_shape = reference.is_a ? b : a;
+  const PointSet& reference_points = reference.is_a ? frame.a_points : frame.b_points;
+  const PointSet& incident_points = reference.is_a ? frame.b_points : frame.a_points;
+  const std::vector<Eigen::Vector3d>& incident_normals = reference.is_a ? work.b_normals : a.face_normals;
+  const Eigen::Vector3d& reference_normal = reference.normal;
+  const int deepest_vertex = argMinProjection(incident_points, reference_normal);
+  const int incident_face = incidentFace(incident_shape, deepest_vertex, incident_normals, reference_normal);
+  clipIncidentFace(reference_shape, reference_points, reference, incident_shape, incident_points, incident_face, work);
 
   // Tangent basis of the reference plane, for the area-keeping reduction.
   const Eigen::Vector3d tangent_u = reference_normal.unitOrthogonal();
@@ -789,8 +833,8 @@ int convexContacts(const ConvexContactShape& a, const Eigen::Isometry3d& pose_a,
   std::vector<CandidatePoint>& candidates = work.candidates;
   candidates.clear();
   const double keep_tolerance_m = 1e-9;
-  for (const Eigen::Vector3d& p : polygon) {
-    const double depth = reference_offset - reference_normal.dot(p);
+  for (const Eigen::Vector3d& p : work.polygon) {
+    const double depth = reference.offset - reference_normal.dot(p);
     if (!(depth >= -keep_tolerance_m)) continue;
     const double clamped = std::clamp(depth, 0.0, exact_depth_m);
     candidates.push_back({p, clamped, tangent_u.dot(p), tangent_v.dot(p)});
@@ -798,7 +842,7 @@ int convexContacts(const ConvexContactShape& a, const Eigen::Isometry3d& pose_a,
   if (candidates.empty()) {
     // No certificate of overlap from the clipping: either an edge pair farther apart
     // than `reach` separates the bodies, or clipping lost the contact (sliver faces).
-    if (!bodies_overlap()) return 0;
+    if (!bodiesOverlap(frame.a_points, frame.b_points)) return 0;
     // The single exact point.
     const Eigen::Vector3d p = incident_points.point(deepest_vertex);
     candidates.push_back({p, exact_depth_m, tangent_u.dot(p), tangent_v.dot(p)});
@@ -806,7 +850,7 @@ int convexContacts(const ConvexContactShape& a, const Eigen::Isometry3d& pose_a,
   const double scale_m = (reference_shape.bounds.sizes().norm() + incident_shape.bounds.sizes().norm());
   reduceManifold(candidates, max_contacts, scale_m, work.chosen);
 
-  const Eigen::Vector3d normal_world = to_world * (reference_is_a ? -reference_normal : reference_normal);
+  const Eigen::Vector3d normal_world = pose_a.linear() * (reference.is_a ? -reference_normal : reference_normal);
   int written = 0;
   for (int index : work.chosen) {
     const CandidatePoint& point = candidates[index];
@@ -817,6 +861,47 @@ int convexContacts(const ConvexContactShape& a, const Eigen::Isometry3d& pose_a,
     ++written;
   }
   return written;
+}
+
+}  // namespace
+
+// Pipeline: working frame -> face axes (reference face) -> edge culling -> best edge pair
+// -> the edge contact, or the reference/incident face clipping and its reduced manifold.
+int convexContacts(const ConvexContactShape& a, const Eigen::Isometry3d& pose_a,
+                   const ConvexContactShape& b, const Eigen::Isometry3d& pose_b,
+                   int max_contacts, ContactPoint* out) {
+  if (max_contacts < 1 || out == nullptr) {
+    throw GeometryError("convexContacts: max_contacts must be >= 1 with a non-null output, got " +
+                        std::to_string(max_contacts));
+  }
+  if (!pose_a.matrix().allFinite() || !pose_b.matrix().allFinite()) {
+    throw GeometryError("convexContacts: pose_a or pose_b is not finite");
+  }
+  if (a.vertexCount() < 4 || b.vertexCount() < 4 || a.faceCount() < 4 || b.faceCount() < 4) {
+    throw GeometryError("convexContacts: a ConvexContactShape is empty (not assigned)");
+  }
+  Scratch& work = scratch();
+  const WorkingFrame frame = expressInFrameOfA(a, pose_a, b, pose_b, work);
+  ReferenceFace reference;
+  if (!findReferenceFace(a, b, frame, work, reference)) return 0;
+
+  keepEdges(a, frame.a_points, a.face_normals, 1.0, Eigen::Matrix3d::Identity(),
+            edgeRegion(reference, /*for_a=*/true, frame.b_bounds), work.outcodes_a, work.surviving_edges,
+            work.kept_a_edges);
+  if (!work.kept_a_edges.empty()) {
+    keepEdges(b, frame.b_points, work.b_normals, -1.0, frame.rotation,
+              edgeRegion(reference, /*for_a=*/false, a.bounds), work.outcodes_b, work.surviving_edges,
+              work.kept_b_edges);
+  } else {
+    work.kept_b_edges.clear();
+  }
+  const double reach = -reference.separation + kCullSlack_m;
+  const EdgePair edges = bestEdgePair(work.kept_a_edges, work.kept_b_edges, reach);
+  if (edges.separation > 0.0) return 0;
+  if (edges.edge_a >= 0 && edges.separation > reference.separation + kEdgeBias_m) {
+    return edgeContact(a, b, pose_a, frame, edges, reach, out);
+  }
+  return faceContact(a, b, pose_a, frame, reference, max_contacts, work, out);
 }
 
 }  // namespace deepbin

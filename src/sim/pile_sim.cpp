@@ -577,9 +577,8 @@ void PileSim::seedPhysics(std::uint64_t salt) {
   dRandSetSeed(static_cast<unsigned long>(splitmix64(seed_ ^ splitmix64(salt)) & 0x7fffffffUL));
 }
 
-const PileState& PileSim::reset(std::uint64_t seed, std::int64_t episode_id) {
-  World& w = *world_;
-  w.clearPile();
+void PileSim::beginEpisode(std::uint64_t seed, std::int64_t episode_id) {
+  world_->clearPile();
   seed_ = splitmix64(seed ^ splitmix64(static_cast<std::uint64_t>(episode_id) + 0x5eedULL));
   rng_.seed(seed_);
   reset_stats_ = ResetStats{};
@@ -588,7 +587,9 @@ const PileState& PileSim::reset(std::uint64_t seed, std::int64_t episode_id) {
   actions_without_removal_ = 0;
   state_ = PileState{};
   state_.episode_id = episode_id;
+}
 
+std::vector<int> PileSim::shuffledItemOrder() {
   std::vector<int> order(catalog_.items.size());
   std::iota(order.begin(), order.end(), 0);
   // Fisher-Yates with our own draws (std::shuffle's algorithm is not specified).
@@ -596,85 +597,108 @@ const PileState& PileSim::reset(std::uint64_t seed, std::int64_t episode_id) {
     const std::size_t j = static_cast<std::size_t>(rng_() % i);
     std::swap(order[i - 1], order[j]);
   }
+  return order;
+}
+
+PileSim::DropPose PileSim::drawDropPose(int item_id) {
+  World& w = *world_;
   const double rim_z = config_.crate.inner_size_m;
+  double pile_top = 0.0;
+  for (std::size_t i = 0; i < w.pile.size(); ++i) pile_top = std::max(pile_top, w.bounds(i).max().z());
+  // A random orientation whose footprint fits inside the walls (a few draws at most),
+  // then a jittered position moved inwards until the footprint clears the walls.
+  const CompiledItem& shape = w.compiled[static_cast<std::size_t>(item_id)];
+  const double half_inner = config_.crate.inner_size_m / 2 - 0.001;
+  auto draw_rotation = [&] { return config_.drop_euler_angles ? eulerRotation(rng_) : uniformRotation(rng_); };
+  Eigen::Quaterniond q = draw_rotation();
+  Eigen::AlignedBox3d box = rotatedBounds(shape, q);
+  for (int tries = 0; tries < 20 && (box.sizes().x() > 2 * half_inner || box.sizes().y() > 2 * half_inner); ++tries) {
+    q = draw_rotation();
+    box = rotatedBounds(shape, q);
+  }
+  Eigen::Vector3d p(uniform(rng_, -config_.drop_jitter_m, config_.drop_jitter_m),
+                    uniform(rng_, -config_.drop_jitter_m, config_.drop_jitter_m),
+                    config_.drop_height_m + uniform(rng_, -config_.drop_jitter_m, config_.drop_jitter_m));
+  for (int k = 0; k < 2; ++k) {
+    const double lo = -half_inner - box.min()[k], hi = half_inner - box.max()[k];
+    p[k] = lo <= hi ? std::clamp(p[k], lo, hi) : 0.5 * (lo + hi);
+  }
+  p.z() = std::max({p.z(), rim_z + 0.005 - box.min().z(), pile_top + 0.005 - box.min().z()});
+  // Free fall is done in closed form: the item starts 1 cm above the highest thing under its
+  // footprint with the speed it gains falling from the drop point (v = sqrt(2 g h); air and
+  // ODE's tiny damping left out), so no steps are spent in the air - same path, ~0.2 s less
+  // simulated time per drop. Nothing moves meanwhile: the pile below is at rest.
+  double support_z = 0.0;
+  for (std::size_t i = 0; i < w.pile.size(); ++i) {
+    const Eigen::AlignedBox3d other = w.bounds(i);
+    const bool overlaps = other.min().x() < p.x() + box.max().x() && other.max().x() > p.x() + box.min().x() &&
+                          other.min().y() < p.y() + box.max().y() && other.max().y() > p.y() + box.min().y();
+    if (overlaps) support_z = std::max(support_z, other.max().z());
+  }
+  const double fall_m = std::max(0.0, p.z() + box.min().z() - (support_z + kDropStartGap_m));
+  p.z() -= fall_m;
+  spdlog::debug("drop '{}' at {:.3f} {:.3f} {:.3f}, footprint x [{:.3f}, {:.3f}] y [{:.3f}, {:.3f}] z [{:.3f}, {:.3f}]",
+                catalog_.items[static_cast<std::size_t>(item_id)].name, p.x(), p.y(), p.z(), p.x() + box.min().x(),
+                p.x() + box.max().x(), p.y() + box.min().y(), p.y() + box.max().y(), p.z() + box.min().z(),
+                p.z() + box.max().z());
+  return {p, q, std::sqrt(2.0 * config_.gravity_m_s2 * fall_m)};
+}
+
+bool PileSim::dropItem(int item_id, int attempt, std::int64_t episode_id) {
+  World& w = *world_;
+  const ItemModel& model = catalog_.items[static_cast<std::size_t>(item_id)];
+  const double friction = model.friction >= 0.0 ? model.friction : uniform(rng_, config_.friction_min, config_.friction_max);
+  const DropPose pose = drawDropPose(item_id);
+  w.addItem(item_id, model, pose.position_m, pose.orientation, friction);
+  dBodySetLinearVel(w.pile.back().body, 0, 0, -pose.impact_speed_m_s);
+  // The resting pile stays asleep; ODE wakes every body the falling item touches.
+  seedPhysics(static_cast<std::uint64_t>(attempt));
+  fell_out_during_settle_.clear();
+  const SettleStats stats = settle();
+  reset_stats_.drops.push_back(stats);
+  if (stats.exploded) {
+    reset_stats_.exploded = true;
+    spdlog::warn("episode {}: physics exploded while dropping item '{}'; episode ended", episode_id, model.name);
+    return false;
+  }
+  removeItemsOutsideCrate(episode_id);
+  return true;
+}
+
+void PileSim::removeItemsOutsideCrate(std::int64_t episode_id) {
+  World& w = *world_;
+  // Items that bounced out of the crate are not part of the pile.
+  for (std::size_t i = w.pile.size(); i-- > 0;) {
+    if (w.isOutsideCrate(i)) {
+      const Eigen::Vector3d at = w.position(i);
+      spdlog::debug("episode {}: item '{}' left the crate while dropping (at {:.3f} {:.3f} {:.3f})", episode_id,
+                    catalog_.items[static_cast<std::size_t>(w.pile[i].item_id)].name, at.x(), at.y(), at.z());
+      fell_out_during_settle_.push_back(w.pile[i].item_id);
+      w.removeSlot(i);
+    }
+  }
+  for (int id : fell_out_during_settle_) {
+    spdlog::debug("episode {}: item '{}' lost while dropping", episode_id, catalog_.items[static_cast<std::size_t>(id)].name);
+  }
+  reset_stats_.items_lost += static_cast<int>(fell_out_during_settle_.size());
+}
+
+// Pipeline: clear the pile and seed -> a random item order -> drop items one at a time
+// (pose, settle, remove what bounced out) until the pile is full -> the state.
+const PileState& PileSim::reset(std::uint64_t seed, std::int64_t episode_id) {
+  beginEpisode(seed, episode_id);
+  const std::vector<int> order = shuffledItemOrder();
   std::size_t next = 0;
   int attempts = 0;
   const int max_attempts = config_.items_per_episode + 5;  // replace items that bounce out
-  while (static_cast<int>(w.pile.size()) < config_.items_per_episode && next < order.size() && attempts < max_attempts) {
+  while (static_cast<int>(world_->pile.size()) < config_.items_per_episode && next < order.size() &&
+         attempts < max_attempts) {
     ++attempts;
-    const int item_id = order[next++];
-    const ItemModel& model = catalog_.items[static_cast<std::size_t>(item_id)];
-    const double friction = model.friction >= 0.0 ? model.friction : uniform(rng_, config_.friction_min, config_.friction_max);
-    double pile_top = 0.0;
-    for (std::size_t i = 0; i < w.pile.size(); ++i) pile_top = std::max(pile_top, w.bounds(i).max().z());
-    // A random orientation whose footprint fits inside the walls (a few draws at most),
-    // then a jittered position moved inwards until the footprint clears the walls.
-    const CompiledItem& shape = w.compiled[static_cast<std::size_t>(item_id)];
-    const double half_inner = config_.crate.inner_size_m / 2 - 0.001;
-    auto draw_rotation = [&] { return config_.drop_euler_angles ? eulerRotation(rng_) : uniformRotation(rng_); };
-    Eigen::Quaterniond q = draw_rotation();
-    Eigen::AlignedBox3d box = rotatedBounds(shape, q);
-    for (int tries = 0; tries < 20 && (box.sizes().x() > 2 * half_inner || box.sizes().y() > 2 * half_inner); ++tries) {
-      q = draw_rotation();
-      box = rotatedBounds(shape, q);
-    }
-    Eigen::Vector3d p(uniform(rng_, -config_.drop_jitter_m, config_.drop_jitter_m),
-                      uniform(rng_, -config_.drop_jitter_m, config_.drop_jitter_m),
-                      config_.drop_height_m + uniform(rng_, -config_.drop_jitter_m, config_.drop_jitter_m));
-    for (int k = 0; k < 2; ++k) {
-      const double lo = -half_inner - box.min()[k], hi = half_inner - box.max()[k];
-      p[k] = lo <= hi ? std::clamp(p[k], lo, hi) : 0.5 * (lo + hi);
-    }
-    p.z() = std::max({p.z(), rim_z + 0.005 - box.min().z(), pile_top + 0.005 - box.min().z()});
-    // Free fall is done in closed form: the item starts 1 cm above the highest thing under its
-    // footprint with the speed it gains falling from the drop point (v = sqrt(2 g h); air and
-    // ODE's tiny damping left out), so no steps are spent in the air - same path, ~0.2 s less
-    // simulated time per drop. Nothing moves meanwhile: the pile below is at rest.
-    double support_z = 0.0;
-    for (std::size_t i = 0; i < w.pile.size(); ++i) {
-      const Eigen::AlignedBox3d other = w.bounds(i);
-      const bool overlaps = other.min().x() < p.x() + box.max().x() && other.max().x() > p.x() + box.min().x() &&
-                            other.min().y() < p.y() + box.max().y() && other.max().y() > p.y() + box.min().y();
-      if (overlaps) support_z = std::max(support_z, other.max().z());
-    }
-    const double fall_m = std::max(0.0, p.z() + box.min().z() - (support_z + kDropStartGap_m));
-    p.z() -= fall_m;
-    const double impact_speed_m_s = std::sqrt(2.0 * config_.gravity_m_s2 * fall_m);
-    spdlog::debug("drop '{}' at {:.3f} {:.3f} {:.3f}, footprint x [{:.3f}, {:.3f}] y [{:.3f}, {:.3f}] z [{:.3f}, {:.3f}]", model.name, p.x(), p.y(), p.z(), p.x() + box.min().x(), p.x() + box.max().x(), p.y() + box.min().y(), p.y() + box.max().y(), p.z() + box.min().z(), p.z() + box.max().z());
-    w.addItem(item_id, model, p, q, friction);
-    dBodySetLinearVel(w.pile.back().body, 0, 0, -impact_speed_m_s);
-    // The resting pile stays asleep; ODE wakes every body the falling item touches.
-    seedPhysics(static_cast<std::uint64_t>(attempts));
-    fell_out_during_settle_.clear();
-    const SettleStats stats = settle();
-    reset_stats_.drops.push_back(stats);
-    if (stats.exploded) {
-      reset_stats_.exploded = true;
-      spdlog::warn("episode {}: physics exploded while dropping item '{}'; episode ended", episode_id, model.name);
-      break;
-    }
-    // Items that bounced out of the crate are not part of the pile.
-    for (std::size_t i = w.pile.size(); i-- > 0;) {
-      if (w.isOutsideCrate(i)) {
-        const Eigen::Vector3d at = w.position(i);
-        spdlog::debug("episode {}: item '{}' left the crate while dropping (at {:.3f} {:.3f} {:.3f})", episode_id,
-                      catalog_.items[static_cast<std::size_t>(w.pile[i].item_id)].name, at.x(), at.y(), at.z());
-        fell_out_during_settle_.push_back(w.pile[i].item_id);
-        w.removeSlot(i);
-      }
-    }
-    for (int id : fell_out_during_settle_) {
-      spdlog::debug("episode {}: item '{}' lost while dropping", episode_id, catalog_.items[static_cast<std::size_t>(id)].name);
-    }
-    reset_stats_.items_lost += static_cast<int>(fell_out_during_settle_.size());
+    if (!dropItem(order[next++], attempts, episode_id)) break;
   }
   fell_out_during_settle_.clear();
   refreshState();
-  if (reset_stats_.exploded) {
-    done_ = true;
-  } else if (w.pile.empty()) {
-    done_ = true;
-  }
+  if (reset_stats_.exploded || world_->pile.empty()) done_ = true;
   return state_;
 }
 

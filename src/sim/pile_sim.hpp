@@ -69,6 +69,20 @@ class PileSim {
 
  private:
   struct World;
+  /// Where a dropped item starts: above what is under its footprint, falling at the speed
+  /// gained from the drop height.
+  struct DropPose {
+    Eigen::Vector3d position_m;
+    Eigen::Quaterniond orientation;
+    double impact_speed_m_s;
+  };
+  // The stages of reset: seed and clear; the items' drop order; one item's drop pose; one
+  // item dropped and settled (false: the physics exploded); what bounced out removed.
+  void beginEpisode(std::uint64_t seed, std::int64_t episode_id);
+  std::vector<int> shuffledItemOrder();
+  DropPose drawDropPose(int item_id);
+  bool dropItem(int item_id, int attempt, std::int64_t episode_id);
+  void removeItemsOutsideCrate(std::int64_t episode_id);
   void seedPhysics(std::uint64_t salt);
   void refreshState();
   /// Lifts the item in `slot` kinematically at constant velocity to the lift height
