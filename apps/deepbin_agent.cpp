@@ -233,7 +233,7 @@ int main(int argc, char** argv) {
     }
     if (options.policy != "dqn") {
       if (options.train || !options.checkpoint.empty()) throw std::invalid_argument("--train and --checkpoint are for --policy dqn");
-      std::unique_ptr<deepbin::agent::Policy> policy = deepbin::agent::makeNonLearningPolicy(options.policy, options.seed);
+      std::unique_ptr<deepbin::Policy> policy = deepbin::makeNonLearningPolicy(options.policy);
       spdlog::info("policy '{}', {} episodes, worker {}, seed {}, LCM '{}' (from {})", options.policy,
                    options.episodes, workersText(options), options.seed, url.url, url.source);
       LcmAgent agent(lcm, options, url.url, std::move(policy));

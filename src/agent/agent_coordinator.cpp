@@ -2,6 +2,7 @@
 #include "agent/agent_coordinator.hpp"
 
 #include "agent/training_files.hpp"
+#include "common/hashing.hpp"
 
 #include <fmt/format.h>
 #include <nlohmann/json.hpp>
@@ -62,7 +63,7 @@ std::optional<int> AgentCoordinator::tick() {
                   lcm_url_, options_.first_state_timeout_s);
     return 3;
   }
-  if (policy_->needsCandidates() && !seen_any_candidates_ && first_wait_ &&
+  if (policy_->needsPlanner() && !seen_any_candidates_ && first_wait_ &&
       now - *first_wait_ > seconds(options_.first_candidates_timeout_s)) {
     spdlog::error("no grasp candidates for {} on '{}' within {} s of its first state: is deepbin_planner "
                   "running on this URL with the simulator's catalog?",
@@ -279,7 +280,7 @@ void AgentCoordinator::onPileState(int worker_id, std::uint64_t catalog_hash, Pi
     return;
   }
   w.latest_state = std::move(state);
-  if (policy_->needsCandidates() && !w.waiting_since) {
+  if (policy_->needsPlanner() && !w.waiting_since) {
     w.waiting_since = now_();
     if (!first_wait_) first_wait_ = w.waiting_since;
   }
@@ -314,7 +315,7 @@ void AgentCoordinator::queueIfReady(WorkerSession& w) {
     w.latest_state.reset();
     return;
   }
-  if (policy_->needsCandidates() && w.candidates.find(key) == w.candidates.end()) return;
+  if (policy_->needsPlanner() && w.candidates.find(key) == w.candidates.end()) return;
   w.queued = true;
   ready_.push_back(w.worker_id);
 }
@@ -340,7 +341,7 @@ void AgentCoordinator::decideReady() {
       continue;
     }
     std::vector<PlannedCandidate> candidates;
-    if (policy_->needsCandidates()) {
+    if (policy_->needsPlanner()) {
       const auto found = w.candidates.find(key);
       if (found == w.candidates.end()) continue;
       candidates = std::move(found->second);
@@ -375,12 +376,24 @@ void AgentCoordinator::decideReady() {
     }
     if (trainer_) completeOpenTransition(w, state, item.candidates);
   }
-  std::vector<Decision> decisions;
+  // Each worker's episode has its own generator of policy draws, seeded as the in-process
+  // rollouts seed theirs from the worker's pile seed: the same candidates, the same draws.
+  std::vector<std::vector<GraspAction>> candidates(items.size());
+  std::vector<PolicyDecision> decisions;
   decisions.reserve(items.size());
-  for (const Item& item : items) decisions.push_back({&item.state, &item.candidates});
-  std::vector<Choice> choices;
+  for (std::size_t i = 0; i < items.size(); ++i) {
+    WorkerSession& w = *items[i].w;
+    const PileState& state = items[i].state;
+    if (state.step_index == 0 || w.policy_rng_episode != state.episode_id) {
+      w.policy_rng = episodePolicyRng(workerPileSeed(options_.seed, w.worker_id), state.episode_id);
+      w.policy_rng_episode = state.episode_id;
+    }
+    candidates[i] = policyCandidates(*policy_, state, items[i].candidates);
+    decisions.push_back({&state, &candidates[i], &w.policy_rng});
+  }
+  std::vector<int> indices;
   std::vector<std::string> errors;
-  policy_->chooseMany(decisions, choices, errors);
+  policy_->chooseMany(decisions, indices, errors);
   for (std::size_t i = 0; i < items.size(); ++i) {
     WorkerSession& w = *items[i].w;
     const PileState& state = items[i].state;
@@ -391,7 +404,7 @@ void AgentCoordinator::decideReady() {
                                   state.episode_id, state.step_index, errors[i]));
       continue;
     }
-    const Choice& choice = choices[i];
+    const Choice choice = choiceOf(indices[i], candidates[i], items[i].candidates);
     if (choice.action.kind == GraspAction::Kind::NoCandidate) ++no_candidate_steps_;
     if (trainer_ && w.episode && (choice.action.kind == GraspAction::Kind::Grasp || choice.action.kind == GraspAction::Kind::Push)) {
       w.open.emplace();

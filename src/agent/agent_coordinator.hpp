@@ -63,7 +63,7 @@ class AgentCoordinator {
                    ActionSender send, DqnAgent* trainer = nullptr, std::uint64_t expected_catalog_hash = 0,
                    TimeSource now = &Clock::now);
 
-  bool needsCandidates() const { return policy_->needsCandidates(); }
+  bool needsCandidates() const { return policy_->needsPlanner(); }
 
   // Handlers of the three kinds of message (already decoded and validated).
   void onPileState(int worker_id, std::uint64_t catalog_hash, PileState state);

@@ -11,6 +11,7 @@
 #include <cstdint>
 #include <map>
 #include <optional>
+#include <random>
 #include <utility>
 #include <vector>
 
@@ -53,6 +54,8 @@ struct WorkerSession {
   bool episode_done = false;
   StepKey expected_next{-1, -1};
   std::optional<OpenTransition> open;
+  std::mt19937_64 policy_rng;             // the policy's draws in this worker's episode ...
+  std::int64_t policy_rng_episode = -1;   // ... of this id (episodePolicyRng)
   // Health.
   bool healthy = true;
   bool revived = false;  // heard from again after being lost, no step completed since

@@ -18,6 +18,13 @@ inline std::uint64_t splitmix64(std::uint64_t x) {
   return x ^ (x >> 31);
 }
 
+/// The pile seed of simulator `worker_id` in a run of seed `base_seed` (PileSim::reset gets it
+/// with the episode id; deepbin_sim derives it so), also the seed of the agent's policy draws
+/// for that worker's episodes.
+inline std::uint64_t workerPileSeed(std::uint64_t base_seed, int worker_id) {
+  return splitmix64(base_seed ^ splitmix64(static_cast<std::uint64_t>(worker_id)));
+}
+
 /// FNV-1a, 64 bit. Integers are fed as 8 little-endian bytes, doubles by their bits
 /// (-0 and +0 alike), strings with their length first: same values, same hash, anywhere.
 class Fnv1a64 {

@@ -48,32 +48,39 @@ DqnAgent& EpisodeRunner::agentFor(const std::string& checkpoint) {
     agent_ = std::make_unique<DqnAgent>(
         DqnAgent::loadCheckpoint(checkpoint, static_cast<int>(session_.sim().catalog().items.size())));
     agent_checkpoint_ = checkpoint;
+    policy_.reset();  // a DqnPolicy refers to the agent it was made with
   }
   return *agent_;
+}
+
+Policy& EpisodeRunner::policyFor(const RolloutPolicy& policy, std::uint64_t seed) {
+  if (policy.isDqn()) {
+    DqnAgent& agent = agentFor(policy.checkpoint);
+    if (!policy_ || policy_name_ != policy.name) {
+      policy_ = std::make_unique<DqnPolicy>(agent, /*explore=*/false, seed);
+      policy_name_ = policy.name;
+    }
+  } else if (!policy_ || policy_name_ != policy.name) {
+    policy_ = makeNonLearningPolicy(policy.name);
+    policy_name_ = policy.name;
+  }
+  return *policy_;
 }
 
 RolloutEpisode EpisodeRunner::run(const RolloutPolicy& policy, std::uint64_t seed, std::int64_t episode_id) {
   const auto start = std::chrono::steady_clock::now();
   RolloutEpisode out;
-  std::mt19937_64 policy_rng(splitmix64(splitmix64(seed ^ 0x706f6c696379ULL) + static_cast<std::uint64_t>(episode_id)));
-  session_.reset(seed, episode_id, policy.is_oracle ? CandidateSource::Oracle : CandidateSource::Planner);
+  Policy& chooser = policyFor(policy, seed);
+  std::mt19937_64 policy_rng = episodePolicyRng(seed, episode_id);
+  session_.reset(seed, episode_id, chooser.needsPlanner() ? CandidateSource::Planner : CandidateSource::Oracle);
   out.items_at_start = session_.itemsAtStart();
   std::vector<GraspAction> actions;
   while (!session_.done()) {
-    const PileState& state = session_.state();
-    int index = -1;  // -1: no candidate, the step that ends the episode
-    if (policy.is_oracle) {
-      index = chooseOracleSlot(policy.oracle, state);  // the session's oracle candidates are in slot order
-    } else {
-      actions.clear();
-      for (const Candidate& c : session_.candidates()) actions.push_back(c.action);
-      if (policy.isDqn() && !actions.empty()) {
-        index = agentFor(policy.checkpoint).selectAction(state, toActionFeatures(actions), /*explore=*/false);
-      } else {
-        index = chooseBaselineCandidate(policy.baseline, state, actions, policy_rng);
-      }
-    }
-    session_.step(index);
+    // The session's candidates: the planner's, or one oracle removal per item in slot order
+    // (oracleCandidates). -1: no candidate, the step that ends the episode.
+    actions.clear();
+    for (const Candidate& c : session_.candidates()) actions.push_back(c.action);
+    session_.step(chooser.choose(session_.state(), actions, policy_rng));
   }
   out.candidates_per_step = session_.candidatesPerStep();
   // Why the bin was not cleared: what is left, and how much of it no gripper pose in the

@@ -6,8 +6,10 @@
 
 #include "learner/baseline_policies.hpp"
 #include "learner/dqn_agent.hpp"
+#include "learner/dqn_policy.hpp"
 #include "learner/episode_stats.hpp"
 #include "learner/oracle_policies.hpp"
+#include "learner/policy.hpp"
 #include "planner/candidate_planner.hpp"
 #include "rollout/bin_picking_session.hpp"
 #include "rollout/rollout_setup.hpp"
@@ -51,8 +53,9 @@ class EpisodeRunner {
   /// Throws std::invalid_argument for a missing catalog/database or a bad config.
   explicit EpisodeRunner(const RolloutSetup& setup);
   /// Runs episode `episode_id` of `seed` to its end on a BinPickingSession: the policy
-  /// chooses a candidate index at each state (the oracles among the session's oracle
-  /// removals). The random policy draws from a generator seeded from (seed, episode_id) only.
+  /// chooses a candidate index at each state through the Policy interface (the oracles among
+  /// the session's oracle removals). The random policy draws from episodePolicyRng(seed,
+  /// episode_id), as the agent process does for a worker of that pile seed.
   /// A dqn policy's checkpoint is loaded on first use (and again when the path changes);
   /// throws CheckpointError for a bad file or one trained on a catalog of another size.
   RolloutEpisode run(const RolloutPolicy& policy, std::uint64_t seed, std::int64_t episode_id);
@@ -62,10 +65,13 @@ class EpisodeRunner {
 
  private:
   DqnAgent& agentFor(const std::string& checkpoint);
+  Policy& policyFor(const RolloutPolicy& policy, std::uint64_t seed);
 
   BinPickingSession session_;
   std::unique_ptr<DqnAgent> agent_;
   std::string agent_checkpoint_;
+  std::unique_ptr<Policy> policy_;  // of policy_name_ (a dqn one over agent_)
+  std::string policy_name_;
 };
 
 /// Episodes first_episode .. first_episode + count - 1 on `workers` forked processes (0 = one

@@ -53,7 +53,7 @@ struct SentAction {
 /// A coordinator for the oracle policy `lowest` (no candidates needed) on a fake clock.
 struct OracleHarness {
   explicit OracleHarness(AgentOptions options)
-      : coordinator(options, "memq://", makeNonLearningPolicy("lowest", 1),
+      : coordinator(options, "memq://", makeNonLearningPolicy("lowest"),
                     [this](int worker_id, const PendingAction& a) { sent.push_back({worker_id, a.key, a.action.kind}); },
                     nullptr, 0, [this] { return now; }) {
     coordinator.start();
@@ -221,7 +221,7 @@ TEST(AgentCoordinator, CatalogMismatchStopsTheRun) {
   AgentOptions options = multiWorkerOptions(0, 5);
   std::vector<SentAction> sent;
   Clock::time_point now = Clock::time_point{} + 10s;
-  AgentCoordinator c(options, "memq://", makeNonLearningPolicy("lowest", 1),
+  AgentCoordinator c(options, "memq://", makeNonLearningPolicy("lowest"),
                      [&](int w, const PendingAction& a) { sent.push_back({w, a.key, a.action.kind}); }, nullptr,
                      /*expected_catalog_hash=*/0xabc, [&] { return now; });
   c.start();

@@ -1,6 +1,5 @@
-// Tests of the agent's policies: the random choice is a function of (seed, state) only,
-// whatever order the states of several workers arrive in; the DQN's batched choice over
-// several workers is the one it makes for each alone.
+// Tests of the agent's side of the Policy interface: the DQN's batched choice over several
+// workers is the one it makes for each alone; planned candidates and choices translate.
 #include "agent/candidate_policies.hpp"
 
 #include <gtest/gtest.h>
@@ -29,8 +28,8 @@ std::vector<PlannedCandidate> candidatesFor(const PileState& s) {
   for (const ItemPose& p : s.items) {
     PlannedCandidate c;
     c.grasp.item_id = p.item_id;
-    c.grasp.p_grasp = 0.5;
-    c.grasp_index = p.item_id;
+    c.grasp.p_grasp = 0.5 + 0.1 * p.item_id;
+    c.grasp_index = 10 + p.item_id;
     out.push_back(c);
   }
   return out;
@@ -53,33 +52,34 @@ TEST(DqnPolicy, BatchedChoicesEqualSingleChoices) {
         std::mt19937_64 rng(5);
         std::uniform_real_distribution<double> u(0.0, 1.0);
         std::vector<PileState> states(30);
-        std::vector<std::vector<PlannedCandidate>> candidates(30);
-        std::vector<Decision> decisions;
+        std::vector<std::vector<GraspAction>> candidates(30);
+        std::vector<PolicyDecision> decisions;
         for (std::size_t i = 0; i < states.size(); ++i) {
           for (int id = 0; id < 6; ++id) {
             ItemPose p;
             p.item_id = (id * 5 + static_cast<int>(i)) % 12;
             p.position_m = Eigen::Vector3d(0.1 * u(rng) - 0.05, 0.1 * u(rng) - 0.05, 0.12 * u(rng));
             states[i].items.push_back(p);
-            PlannedCandidate c;
-            c.grasp.item_id = p.item_id;
-            c.grasp.depth_m = 0.03 * u(rng);
-            c.grasp.p_grasp = u(rng);
+            GraspAction c;
+            c.item_id = p.item_id;
+            c.depth_m = 0.03 * u(rng);
+            c.p_grasp = u(rng);
             candidates[i].push_back(c);
           }
-          decisions.push_back({&states[i], &candidates[i]});
+          decisions.push_back({&states[i], &candidates[i], &rng});
         }
-        std::vector<Choice> batched;
+        std::vector<int> batched;
         std::vector<std::string> errors;
         policy.chooseMany(decisions, batched, errors);
         ASSERT_EQ(batched.size(), states.size());
         std::set<int> chosen_items;
         for (std::size_t i = 0; i < states.size(); ++i) {
           EXPECT_TRUE(errors[i].empty()) << errors[i];
-          const Choice single = policy.choose(states[i], candidates[i]);
-          EXPECT_EQ(batched[i].action.item_id, single.action.item_id)
+          const int single = policy.choose(states[i], candidates[i], rng);
+          ASSERT_GE(single, 0);
+          EXPECT_EQ(batched[i], single)
               << toString(kind) << " unit " << unit << " ensemble " << ensemble << " decision " << i;
-          chosen_items.insert(single.action.item_id);
+          chosen_items.insert(candidates[i][static_cast<std::size_t>(single)].item_id);
         }
         EXPECT_GT(chosen_items.size(), 1u);  // the network's choice depends on the state
       }
@@ -87,27 +87,34 @@ TEST(DqnPolicy, BatchedChoicesEqualSingleChoices) {
   }
 }
 
-TEST(CandidateBaselinePolicy, RandomChoiceDependsOnTheSeedAndTheStateOnly) {
-  std::vector<PileState> states;
-  for (int k = 0; k < 40; ++k) states.push_back(stateOf(k / 4, k % 4, 0.001 * k));
-  CandidateBaselinePolicy forward(BaselinePolicy::Random, 7), backward(BaselinePolicy::Random, 7);
-  std::vector<int> first(states.size()), second(states.size());
-  for (std::size_t k = 0; k < states.size(); ++k) first[k] = forward.choose(states[k], candidatesFor(states[k])).grasp_index;
-  for (std::size_t k = states.size(); k-- > 0;) second[k] = backward.choose(states[k], candidatesFor(states[k])).grasp_index;
-  EXPECT_EQ(first, second);  // the other order (another interleaving of workers), the same choices
-  std::set<int> seen(first.begin(), first.end());
-  EXPECT_GT(seen.size(), 2u);  // and they are spread over the candidates
-  CandidateBaselinePolicy other_seed(BaselinePolicy::Random, 8);
-  int differ = 0;
-  for (std::size_t k = 0; k < states.size(); ++k) {
-    differ += other_seed.choose(states[k], candidatesFor(states[k])).grasp_index != first[k] ? 1 : 0;
-  }
-  EXPECT_GT(differ, 10);  // ~30 of 40 expected for independent draws over 4 candidates
+TEST(CandidatePolicies, PlannedGraspsKeepTheirIndexOraclesGetOneRemovalPerItem) {
+  const PileState state = stateOf(3, 1, 0.0);
+  const std::vector<PlannedCandidate> planned = candidatesFor(state);
+  const std::unique_ptr<Policy> greedy = makeNonLearningPolicy("greedy");
+  const std::vector<GraspAction> actions = policyCandidates(*greedy, state, planned);
+  ASSERT_EQ(actions.size(), planned.size());
+  std::mt19937_64 rng(1);
+  const int index = greedy->choose(state, actions, rng);
+  ASSERT_EQ(index, 3);  // the largest p_grasp
+  const Choice choice = choiceOf(index, actions, planned);
+  EXPECT_EQ(choice.action.item_id, 3);
+  EXPECT_EQ(choice.grasp_index, 13);
+
+  const std::unique_ptr<Policy> lowest = makeNonLearningPolicy("lowest");
+  const std::vector<GraspAction> removals = policyCandidates(*lowest, state, {});
+  ASSERT_EQ(removals.size(), state.items.size());
+  for (const GraspAction& a : removals) EXPECT_EQ(a.kind, GraspAction::Kind::OracleRemove);
+  const Choice removal = choiceOf(lowest->choose(state, removals, rng), removals, {});
+  EXPECT_EQ(removal.action.item_id, 0);  // the lowest item
+  EXPECT_EQ(removal.grasp_index, -1);
 }
 
-TEST(CandidateBaselinePolicy, NoCandidateEndsTheEpisode) {
-  CandidateBaselinePolicy policy(BaselinePolicy::Greedy, 1);
-  EXPECT_EQ(policy.choose(stateOf(0, 0, 0.0), {}).action.kind, GraspAction::Kind::NoCandidate);
+TEST(CandidatePolicies, NoCandidateEndsTheEpisode) {
+  const std::unique_ptr<Policy> policy = makeNonLearningPolicy("greedy");
+  std::mt19937_64 rng(1);
+  const int index = policy->choose(stateOf(0, 0, 0.0), {}, rng);
+  EXPECT_EQ(index, -1);
+  EXPECT_EQ(choiceOf(index, {}, {}).action.kind, GraspAction::Kind::NoCandidate);
 }
 
 }  // namespace

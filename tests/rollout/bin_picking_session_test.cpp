@@ -4,6 +4,8 @@
 // starts an episode on exactly the given poses.
 #include "rollout/bin_picking_session.hpp"
 
+#include "rollout/rollout_fixture.hpp"
+
 #include "graspdb/grasp_database.hpp"
 #include "learner/baseline_policies.hpp"
 #include "learner/oracle_policies.hpp"
@@ -14,26 +16,7 @@
 namespace deepbin {
 namespace {
 
-struct Fixture {
-  Catalog catalog;
-  GraspDatabase database;
-  RolloutSetup setup;
-  Fixture() {
-    const Catalog all = builtinCatalog();
-    for (std::size_t i = 0; i < all.items.size(); i += 8) catalog.items.push_back(all.items[i]);  // one per category
-    GraspSamplingParams sampling;
-    sampling.max_grasps_per_item = 30;
-    database = buildGraspDatabase(catalog, setup.gripper, sampling, 1);
-    setup.catalog = &catalog;
-    setup.database = &database;
-    setup.sim.items_per_episode = 5;
-  }
-};
-
-const Fixture& fixture() {
-  static const Fixture f;
-  return f;
-}
+const testing::RolloutFixture& fixture() { return testing::rolloutFixture(); }
 
 TEST(BinPickingSession, BaselineIndicesGiveTheRunnersEpisode) {
   BinPickingSession session(fixture().setup);

@@ -3,6 +3,8 @@
 // and bad policy names and checkpoints are refused.
 #include "rollout/episode_runner.hpp"
 
+#include "rollout/rollout_fixture.hpp"
+
 #include "graspdb/grasp_database.hpp"
 
 #include <gtest/gtest.h>
@@ -13,26 +15,7 @@
 namespace deepbin {
 namespace {
 
-struct Fixture {
-  Catalog catalog;
-  GraspDatabase database;
-  RolloutSetup setup;
-  Fixture() {
-    const Catalog all = builtinCatalog();
-    for (std::size_t i = 0; i < all.items.size(); i += 8) catalog.items.push_back(all.items[i]);  // one per category
-    GraspSamplingParams sampling;
-    sampling.max_grasps_per_item = 30;
-    database = buildGraspDatabase(catalog, setup.gripper, sampling, 1);
-    setup.catalog = &catalog;
-    setup.database = &database;
-    setup.sim.items_per_episode = 5;
-  }
-};
-
-const Fixture& fixture() {
-  static const Fixture f;
-  return f;
-}
+const testing::RolloutFixture& fixture() { return testing::rolloutFixture(); }
 
 void expectSameEpisode(const RolloutEpisode& a, const RolloutEpisode& b) {
   EXPECT_EQ(a.record.episode_id, b.record.episode_id);
