@@ -39,6 +39,7 @@ pkg_check_modules(TINYXML2 REQUIRED IMPORTED_TARGET tinyxml2)
 # Libraries in dependency order (each uses only those above it); apps and tests last.
 add_subdirectory(lcmtypes)
 add_subdirectory(src/common)
+add_subdirectory(src/files)
 add_subdirectory(src/supervisor)
 add_subdirectory(src/geometry)
 add_subdirectory(src/catalog)

@@ -4,7 +4,7 @@ if(sources)
   add_library(deepbin_graspdb STATIC ${sources})
   target_include_directories(deepbin_graspdb PUBLIC ${PROJECT_SOURCE_DIR}/src)
   target_link_libraries(deepbin_graspdb PUBLIC deepbin_catalog deepbin_gripper Threads::Threads
-                        PRIVATE Qhull::qhullcpp Qhull::qhull_r fmt::fmt spdlog::spdlog)
+                        PRIVATE deepbin_files Qhull::qhullcpp Qhull::qhull_r fmt::fmt spdlog::spdlog)
 else()
   add_library(deepbin_graspdb INTERFACE)
   target_include_directories(deepbin_graspdb INTERFACE ${PROJECT_SOURCE_DIR}/src)

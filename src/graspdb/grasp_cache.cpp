@@ -1,22 +1,30 @@
-// The grasp database cache file: little-endian header (magic, version, key, counts, FC90,
-// payload size, FNV-1a/64 checksum) and payload, validated field by field on load,
-// written atomically (temporary file + rename).
+// The grasp database cache file: a files/container_file.hpp container (kind "DEEPBNGD",
+// version 2) whose little-endian payload starts with the key, the counts, FC90 and the doubles
+// per grasp, then the items; validated field by field on load, written atomically. Files of
+// the first format (version 1: the same fields in a 64-byte header of its own) still load.
 #include "graspdb/grasp_database.hpp"
 
 #include "common/hashing.hpp"
+#include "files/atomic_file.hpp"
+#include "files/container_file.hpp"
 
 #include <spdlog/spdlog.h>
 
-#include <atomic>
 #include <cmath>
 #include <fstream>
 #include <sstream>
-#include <unistd.h>
 
 namespace deepbin {
 namespace {
 
+// The container's kind, and the first format's magic.
 constexpr char kMagic[8] = {'D', 'E', 'E', 'P', 'B', 'N', 'G', 'D'};
+// The file layout's version (the container's); kGraspDatabaseFormatVersion, in the key, is
+// what the grasps mean and stays 1.
+constexpr std::uint32_t kCacheFileVersion = 2;
+// The payload's leading fields: key, item count, grasp count, FC90, doubles per grasp.
+constexpr std::size_t kPayloadHeaderBytes = 40;
+// The first format: its own 64-byte header, the checksum at byte 56.
 constexpr std::size_t kHeaderBytes = 64;
 constexpr std::size_t kChecksumOffset = 56;
 constexpr std::size_t kDoublesPerGrasp = 21;
@@ -24,9 +32,6 @@ constexpr std::uint64_t kMaxFileBytes = 1ULL << 30;  // refuse to read anything 
 
 void putU64(std::string& out, std::uint64_t value) {
   for (int i = 0; i < 8; ++i) out.push_back(static_cast<char>(value >> (8 * i)));
-}
-void putU32(std::string& out, std::uint32_t value) {
-  for (int i = 0; i < 4; ++i) out.push_back(static_cast<char>(value >> (8 * i)));
 }
 void putF64(std::string& out, double value) {
   std::uint64_t bits;
@@ -54,7 +59,7 @@ double getF64(const std::string& in, std::size_t at) {
   return value;
 }
 
-/// FNV-1a/64 of the whole file except the 8 checksum bytes.
+/// The first format's checksum: FNV-1a/64 of the whole file except the 8 checksum bytes.
 std::uint64_t fileChecksum(const std::string& bytes) {
   Fnv1a64 h;
   h.bytes(bytes.data(), kChecksumOffset);
@@ -71,62 +76,40 @@ std::string hex(std::uint64_t value) {
 }  // namespace
 
 void saveGraspDatabase(const GraspDatabase& database, const std::filesystem::path& path) {
-  std::string payload;
+  std::string items;
   std::uint64_t grasp_count = 0;
   for (const ItemGrasps& item : database.items) {
-    putU64(payload, item.grasps.size());
+    putU64(items, item.grasps.size());
     for (const Grasp& g : item.grasps) {
-      putVector(payload, g.center_m);
-      putVector(payload, g.axis);
-      putF64(payload, g.width_m);
-      putVector(payload, g.contact1_m);
-      putVector(payload, g.contact2_m);
-      putVector(payload, g.normal1);
-      putVector(payload, g.normal2);
-      putF64(payload, g.ferrari_canny);
-      putF64(payload, g.p_grasp);
+      putVector(items, g.center_m);
+      putVector(items, g.axis);
+      putF64(items, g.width_m);
+      putVector(items, g.contact1_m);
+      putVector(items, g.contact2_m);
+      putVector(items, g.normal1);
+      putVector(items, g.normal2);
+      putF64(items, g.ferrari_canny);
+      putF64(items, g.p_grasp);
       ++grasp_count;
     }
-    putU64(payload, item.candidate_ferrari_canny.size());
-    for (const double fc : item.candidate_ferrari_canny) putF64(payload, fc);
+    putU64(items, item.candidate_ferrari_canny.size());
+    for (const double fc : item.candidate_ferrari_canny) putF64(items, fc);
   }
-  std::string bytes(kMagic, sizeof(kMagic));
-  putU32(bytes, kGraspDatabaseFormatVersion);
-  putU32(bytes, static_cast<std::uint32_t>(kDoublesPerGrasp));
-  putU64(bytes, database.key);
-  putU64(bytes, database.items.size());
-  putU64(bytes, grasp_count);
-  putF64(bytes, database.fc90);
-  putU64(bytes, payload.size());
-  putU64(bytes, 0);  // checksum, filled below
-  bytes += payload;
-  const std::uint64_t checksum = fileChecksum(bytes);
-  for (int i = 0; i < 8; ++i) bytes[kChecksumOffset + i] = static_cast<char>(checksum >> (8 * i));
-
-  static std::atomic<unsigned> counter{0};
+  std::string payload;
+  putU64(payload, database.key);
+  putU64(payload, database.items.size());
+  putU64(payload, grasp_count);
+  putF64(payload, database.fc90);
+  putU64(payload, kDoublesPerGrasp);
+  payload += items;
   if (path.has_parent_path()) std::filesystem::create_directories(path.parent_path());
-  std::filesystem::path temporary = path;
-  temporary += ".tmp." + std::to_string(::getpid()) + "." + std::to_string(counter++);
-  {
-    std::ofstream out(temporary, std::ios::binary | std::ios::trunc);
-    out.write(bytes.data(), static_cast<std::streamsize>(bytes.size()));
-    out.flush();
-    if (!out) {
-      std::error_code ignored;
-      std::filesystem::remove(temporary, ignored);
-      throw std::runtime_error("saveGraspDatabase: cannot write " + temporary.string());
-    }
-  }
-  std::error_code error;
-  std::filesystem::rename(temporary, path, error);
-  if (error) {
-    std::filesystem::remove(temporary, error);
-    throw std::runtime_error("saveGraspDatabase: cannot rename " + temporary.string() + " to " + path.string());
-  }
+  writeContainerFile(path, kMagic, kCacheFileVersion, payload);
 }
 
-bool tryLoadGraspDatabase(const std::filesystem::path& path, std::uint64_t expected_key,
-                          std::size_t expected_items, GraspDatabase& database, std::string& why) {
+namespace {
+
+// Stage 1 of a load: the whole file in memory.
+bool readCacheFile(const std::filesystem::path& path, std::string& bytes, std::string& why) {
   std::error_code error;
   if (!std::filesystem::is_regular_file(path, error)) {
     why = "no cache file at " + path.string();
@@ -137,15 +120,34 @@ bool tryLoadGraspDatabase(const std::filesystem::path& path, std::uint64_t expec
     why = path.string() + ": unreadable or larger than 1 GiB";
     return false;
   }
-  std::string bytes(static_cast<std::size_t>(size), '\0');
-  {
-    std::ifstream in(path, std::ios::binary);
-    in.read(bytes.data(), static_cast<std::streamsize>(bytes.size()));
-    if (!in) {
-      why = path.string() + ": read failed";
-      return false;
-    }
+  bytes.assign(static_cast<std::size_t>(size), '\0');
+  std::ifstream in(path, std::ios::binary);
+  in.read(bytes.data(), static_cast<std::streamsize>(bytes.size()));
+  if (!in) {
+    why = path.string() + ": read failed";
+    return false;
   }
+  return true;
+}
+
+// What the header says about the payload.
+struct CacheHeader {
+  std::uint64_t key = 0, item_count = 0, grasp_count = 0;
+  double fc90 = 0.0;
+  std::size_t items_at = 0;  // where the items start in the bytes read
+};
+
+// Key, item count, grasp count and FC90, in this order from `at` (both layouts).
+void readHeaderFields(const std::string& bytes, std::size_t at, CacheHeader& header) {
+  header.key = getU64(bytes, at);
+  header.item_count = getU64(bytes, at + 8);
+  header.grasp_count = getU64(bytes, at + 16);
+  header.fc90 = getF64(bytes, at + 24);
+}
+
+// Stage 2, the first format (version 1): magic, version, sizes and checksum of its header.
+bool readFirstFormatHeader(const std::filesystem::path& path, const std::string& bytes, CacheHeader& header,
+                           std::string& why) {
   if (bytes.size() < kHeaderBytes) {
     why = path.string() + ": truncated header (" + std::to_string(bytes.size()) + " bytes)";
     return false;
@@ -157,7 +159,7 @@ bool tryLoadGraspDatabase(const std::filesystem::path& path, std::uint64_t expec
   const std::uint32_t version = getU32(bytes, 8);
   if (version != kGraspDatabaseFormatVersion || getU32(bytes, 12) != kDoublesPerGrasp) {
     why = path.string() + ": format version " + std::to_string(version) + ", expected " +
-          std::to_string(kGraspDatabaseFormatVersion);
+          std::to_string(kCacheFileVersion) + " (or " + std::to_string(kGraspDatabaseFormatVersion) + ")";
     return false;
   }
   const std::uint64_t payload_size = getU64(bytes, 48);
@@ -173,92 +175,147 @@ bool tryLoadGraspDatabase(const std::filesystem::path& path, std::uint64_t expec
           " (corrupt)";
     return false;
   }
-  const std::uint64_t key = getU64(bytes, 16);
-  if (key != expected_key) {
-    why = path.string() + ": stale (key " + hex(key) + ", the catalog, gripper and parameters give " +
+  readHeaderFields(bytes, 16, header);
+  header.items_at = kHeaderBytes;
+  return true;
+}
+
+// Stage 2, the container (version 2): `bytes` becomes its payload, whose leading fields are
+// the header's.
+bool readContainerHeader(const std::filesystem::path& path, std::string& bytes, CacheHeader& header,
+                         std::string& why) {
+  try {
+    bytes = parseContainer(bytes, path.string(), kMagic, kCacheFileVersion, kCacheFileVersion).payload;
+  } catch (const FileError& error) {
+    why = error.what();
+    return false;
+  }
+  if (bytes.size() < kPayloadHeaderBytes) {
+    why = path.string() + ": payload of " + std::to_string(bytes.size()) + " bytes, shorter than its header";
+    return false;
+  }
+  if (getU64(bytes, 32) != kDoublesPerGrasp) {
+    why = path.string() + ": " + std::to_string(getU64(bytes, 32)) + " doubles per grasp, expected " +
+          std::to_string(kDoublesPerGrasp);
+    return false;
+  }
+  readHeaderFields(bytes, 0, header);
+  header.items_at = kPayloadHeaderBytes;
+  return true;
+}
+
+// Stage 3: the header against what the caller expects (key, catalog size, FC90).
+bool checkCacheHeader(const std::filesystem::path& path, const CacheHeader& header, std::uint64_t expected_key,
+                      std::size_t expected_items, std::string& why) {
+  if (header.key != expected_key) {
+    why = path.string() + ": stale (key " + hex(header.key) + ", the catalog, gripper and parameters give " +
           hex(expected_key) + ")";
     return false;
   }
-  const std::uint64_t item_count = getU64(bytes, 24), grasp_count = getU64(bytes, 32);
-  const double fc90 = getF64(bytes, 40);
-  if (item_count != expected_items) {
-    why = path.string() + ": " + std::to_string(item_count) + " items, the catalog has " +
+  if (header.item_count != expected_items) {
+    why = path.string() + ": " + std::to_string(header.item_count) + " items, the catalog has " +
           std::to_string(expected_items);
     return false;
   }
-  if (!std::isfinite(fc90) || fc90 < 0.0) {
+  if (!std::isfinite(header.fc90) || header.fc90 < 0.0) {
     why = path.string() + ": FC90 is not a finite non-negative number";
     return false;
   }
-  GraspDatabase loaded;
-  loaded.key = key;
-  loaded.fc90 = fc90;
-  loaded.items.resize(static_cast<std::size_t>(item_count));
-  std::size_t at = kHeaderBytes;
-  std::uint64_t grasps_read = 0;
+  return true;
+}
+
+// Reads one grasp at `at` (kDoublesPerGrasp doubles, known to be there); false if a value is
+// not finite.
+bool readGrasp(const std::string& bytes, std::size_t& at, Grasp& g) {
   auto vector = [&](std::size_t& offset) {
     Eigen::Vector3d v(getF64(bytes, offset), getF64(bytes, offset + 8), getF64(bytes, offset + 16));
     offset += 24;
     return v;
   };
-  for (std::uint64_t i = 0; i < item_count; ++i) {
-    if (bytes.size() - at < 8) {
-      why = path.string() + ": payload ends before item " + std::to_string(i);
+  g.center_m = vector(at);
+  g.axis = vector(at);
+  g.width_m = getF64(bytes, at); at += 8;
+  g.contact1_m = vector(at);
+  g.contact2_m = vector(at);
+  g.normal1 = vector(at);
+  g.normal2 = vector(at);
+  g.ferrari_canny = getF64(bytes, at); at += 8;
+  g.p_grasp = getF64(bytes, at); at += 8;
+  return g.center_m.allFinite() && g.axis.allFinite() && std::isfinite(g.width_m) && g.contact1_m.allFinite() &&
+         g.contact2_m.allFinite() && g.normal1.allFinite() && g.normal2.allFinite() &&
+         std::isfinite(g.ferrari_canny) && std::isfinite(g.p_grasp);
+}
+
+// Stage 4: one item's grasps and candidate FC values at `at`; `why` names the item.
+bool readItem(const std::filesystem::path& path, const std::string& bytes, std::uint64_t i, std::size_t& at,
+              ItemGrasps& item, std::string& why) {
+  if (bytes.size() - at < 8) {
+    why = path.string() + ": payload ends before item " + std::to_string(i);
+    return false;
+  }
+  const std::uint64_t count = getU64(bytes, at);
+  at += 8;
+  if (count > (bytes.size() - at) / (kDoublesPerGrasp * 8)) {
+    why = path.string() + ": item " + std::to_string(i) + " claims " + std::to_string(count) +
+          " grasps, more than the payload holds";
+    return false;
+  }
+  item.grasps.resize(static_cast<std::size_t>(count));
+  for (Grasp& g : item.grasps) {
+    if (!readGrasp(bytes, at, g)) {
+      why = path.string() + ": non-finite value in a grasp of item " + std::to_string(i);
       return false;
-    }
-    const std::uint64_t count = getU64(bytes, at);
-    at += 8;
-    if (count > (bytes.size() - at) / (kDoublesPerGrasp * 8)) {
-      why = path.string() + ": item " + std::to_string(i) + " claims " + std::to_string(count) +
-            " grasps, more than the payload holds";
-      return false;
-    }
-    std::vector<Grasp>& grasps = loaded.items[i].grasps;
-    grasps.resize(static_cast<std::size_t>(count));
-    for (Grasp& g : grasps) {
-      g.center_m = vector(at);
-      g.axis = vector(at);
-      g.width_m = getF64(bytes, at); at += 8;
-      g.contact1_m = vector(at);
-      g.contact2_m = vector(at);
-      g.normal1 = vector(at);
-      g.normal2 = vector(at);
-      g.ferrari_canny = getF64(bytes, at); at += 8;
-      g.p_grasp = getF64(bytes, at); at += 8;
-      const bool finite = g.center_m.allFinite() && g.axis.allFinite() && std::isfinite(g.width_m) &&
-                          g.contact1_m.allFinite() && g.contact2_m.allFinite() && g.normal1.allFinite() &&
-                          g.normal2.allFinite() && std::isfinite(g.ferrari_canny) && std::isfinite(g.p_grasp);
-      if (!finite) {
-        why = path.string() + ": non-finite value in a grasp of item " + std::to_string(i);
-        return false;
-      }
-    }
-    grasps_read += count;
-    if (bytes.size() - at < 8) {
-      why = path.string() + ": payload ends inside item " + std::to_string(i);
-      return false;
-    }
-    const std::uint64_t candidates = getU64(bytes, at);
-    at += 8;
-    if (candidates > (bytes.size() - at) / 8) {
-      why = path.string() + ": item " + std::to_string(i) + " claims " + std::to_string(candidates) +
-            " candidate values, more than the payload holds";
-      return false;
-    }
-    std::vector<double>& candidate_fc = loaded.items[i].candidate_ferrari_canny;
-    candidate_fc.resize(static_cast<std::size_t>(candidates));
-    for (double& fc : candidate_fc) {
-      fc = getF64(bytes, at);
-      at += 8;
-      if (!std::isfinite(fc)) {
-        why = path.string() + ": non-finite candidate FC in item " + std::to_string(i);
-        return false;
-      }
     }
   }
-  if (at != bytes.size() || grasps_read != grasp_count) {
+  if (bytes.size() - at < 8) {
+    why = path.string() + ": payload ends inside item " + std::to_string(i);
+    return false;
+  }
+  const std::uint64_t candidates = getU64(bytes, at);
+  at += 8;
+  if (candidates > (bytes.size() - at) / 8) {
+    why = path.string() + ": item " + std::to_string(i) + " claims " + std::to_string(candidates) +
+          " candidate values, more than the payload holds";
+    return false;
+  }
+  item.candidate_ferrari_canny.resize(static_cast<std::size_t>(candidates));
+  for (double& fc : item.candidate_ferrari_canny) {
+    fc = getF64(bytes, at);
+    at += 8;
+    if (!std::isfinite(fc)) {
+      why = path.string() + ": non-finite candidate FC in item " + std::to_string(i);
+      return false;
+    }
+  }
+  return true;
+}
+
+}  // namespace
+
+// Pipeline: read the file -> header (the container's, or the first format's: magic, version,
+// sizes, checksum) -> header against the expected key and catalog -> items -> every byte and
+// grasp accounted for.
+bool tryLoadGraspDatabase(const std::filesystem::path& path, std::uint64_t expected_key,
+                          std::size_t expected_items, GraspDatabase& database, std::string& why) {
+  std::string bytes;
+  CacheHeader header;
+  if (!readCacheFile(path, bytes, why)) return false;
+  const bool header_read = isContainer(bytes) ? readContainerHeader(path, bytes, header, why)
+                                              : readFirstFormatHeader(path, bytes, header, why);
+  if (!header_read || !checkCacheHeader(path, header, expected_key, expected_items, why)) return false;
+  GraspDatabase loaded;
+  loaded.key = header.key;
+  loaded.fc90 = header.fc90;
+  loaded.items.resize(static_cast<std::size_t>(header.item_count));
+  std::size_t at = header.items_at;
+  std::uint64_t grasps_read = 0;
+  for (std::uint64_t i = 0; i < header.item_count; ++i) {
+    if (!readItem(path, bytes, i, at, loaded.items[i], why)) return false;
+    grasps_read += loaded.items[i].grasps.size();
+  }
+  if (at != bytes.size() || grasps_read != header.grasp_count) {
     why = path.string() + ": " + std::to_string(grasps_read) + " grasps read, header says " +
-          std::to_string(grasp_count);
+          std::to_string(header.grasp_count);
     return false;
   }
   database = std::move(loaded);

@@ -49,15 +49,17 @@ std::uint64_t graspDatabaseKey(const Catalog& catalog, const ParallelJawGripper&
 GraspDatabase buildGraspDatabase(const Catalog& catalog, const ParallelJawGripper& gripper,
                                  const GraspSamplingParams& params, int threads = 0);
 
-/// The cache file: magic "DEEPBNGD", format version, key, item and grasp counts, FC90,
-/// payload size and an FNV-1a/64 checksum of every other byte, then per item its grasp count,
-/// its grasps (21 little-endian doubles each), its candidate count and candidate FC values.
-/// The version is hashed into the key too: bump it when the layout OR the sampling / metric
-/// code changes its results, so that old cache files are rebuilt.
+/// The cache file: a files/container_file.hpp container of kind "DEEPBNGD", file version 2,
+/// whose payload holds the key, item and grasp counts, FC90 and the doubles per grasp, then per
+/// item its grasp count, its grasps (21 little-endian doubles each), its candidate count and
+/// candidate FC values. Files of the first layout (file version 1: the same fields in a 64-byte
+/// header of its own) still load. This version is what the grasps mean and is hashed into the
+/// key: bump it when the sampling / metric code changes its results, so that old cache files
+/// are rebuilt.
 inline constexpr std::uint32_t kGraspDatabaseFormatVersion = 1;
 
-/// Writes `database` to `path` atomically (a temporary file beside it, then rename);
-/// creates the parent folder. Throws std::runtime_error naming the path on I/O failure.
+/// Writes `database` to `path` atomically (files/atomic_file.hpp); creates the parent folder.
+/// Throws std::runtime_error (FileError) naming the path on I/O failure.
 void saveGraspDatabase(const GraspDatabase& database, const std::filesystem::path& path);
 
 /// Reads a cache file. Returns false with `why` set (missing, truncated, bad magic, other

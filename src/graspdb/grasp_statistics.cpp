@@ -1,9 +1,12 @@
 // Grasp database figures, the FC / p_g histogram CSV and its gnuplot rendering.
 #include "graspdb/grasp_statistics.hpp"
 
+#include "files/atomic_file.hpp"
+
 #include <algorithm>
 #include <cstdlib>
 #include <fstream>
+#include <sstream>
 #include <stdexcept>
 
 namespace deepbin {
@@ -65,15 +68,14 @@ GraspHistogram graspHistogram(const GraspDatabase& database, int bins) {
 
 void writeHistogramCsv(const GraspHistogram& histogram, const std::filesystem::path& csv_path) {
   if (csv_path.has_parent_path()) std::filesystem::create_directories(csv_path.parent_path());
-  std::ofstream out(csv_path);
+  std::ostringstream out;
   out << "bin,fc_lo,fc_hi,fc_count,pg_lo,pg_hi,pg_count\n";
   const double fc_step = histogram.fc_upper / histogram.bins, pg_step = 0.9 / histogram.bins;
   for (int b = 0; b < histogram.bins; ++b) {
     out << b << ',' << b * fc_step << ',' << (b + 1) * fc_step << ',' << histogram.fc_counts[b] << ','
         << b * pg_step << ',' << (b + 1) * pg_step << ',' << histogram.pg_counts[b] << '\n';
   }
-  out.flush();
-  if (!out) throw std::runtime_error("writeHistogramCsv: cannot write " + csv_path.string());
+  writeFileAtomically(csv_path, out.str());
 }
 
 bool plotHistogramPng(const std::filesystem::path& csv_path, const std::filesystem::path& png_path, double fc90,
@@ -85,7 +87,7 @@ bool plotHistogramPng(const std::filesystem::path& csv_path, const std::filesyst
   std::filesystem::path script_path = png_path;
   script_path += ".gp";
   {
-    std::ofstream script(script_path);
+    std::ostringstream script;
     script << "if (strstrt(GPVAL_TERMINALS, 'pngcairo') > 0) { set terminal pngcairo size 1000,420 } "
               "else { set terminal png size 1000,420 }\n"
            << "set output '" << png_path.string() << "'\n"
@@ -99,8 +101,10 @@ bool plotHistogramPng(const std::filesystem::path& csv_path, const std::filesyst
            << "set title 'grasp success probability p_g (stored grasps)'\nset xlabel 'p_g'\n"
            << "plot '" << csv_path.string() << "' every ::1 using (($5+$6)/2):7:($6-$5) with boxes lc rgb '#ed7d31'\n"
            << "unset multiplot\n";
-    if (!script) {
-      why = "cannot write " + script_path.string();
+    try {
+      writeFileAtomically(script_path, script.str());
+    } catch (const FileError& error) {
+      why = error.what();
       return false;
     }
   }

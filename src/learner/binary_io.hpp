@@ -1,6 +1,8 @@
-// Binary blobs for the learner's checkpoint and replay files: a little-endian writer/reader,
-// FNV-1a-64 checksum, and a durable atomic file write (tmp, fsync, rename, fsync folder).
+// Binary blobs for the learner's checkpoint and replay files: a little-endian writer/reader of
+// the payloads that files/container_file.hpp wraps (header, checksum) and writes atomically.
 #pragma once
+
+#include "files/container_file.hpp"
 
 #include <Eigen/Core>
 
@@ -14,25 +16,6 @@
 #include <vector>
 
 namespace deepbin {
-
-std::uint64_t fnv1a64(const char* data, std::size_t size);
-
-/// Container of a file: magic (8 bytes), version (uint32), payload size (uint64), payload,
-/// FNV-1a-64 of the payload (uint64). Written with writeFileDurably.
-void writeContainerFile(const std::filesystem::path& path, const char magic[8], std::uint32_t version,
-                        const std::string& payload);
-/// Reads and validates the container; returns the payload. Throws std::runtime_error whose
-/// message names the file and the problem (missing, truncated, bad magic, other version,
-/// checksum mismatch).
-std::string readContainerFile(const std::filesystem::path& path, const char magic[8], std::uint32_t version);
-/// The same for a reader of versions [oldest_version, version]; the file's version goes to
-/// `*file_version`.
-std::string readContainerFile(const std::filesystem::path& path, const char magic[8], std::uint32_t oldest_version,
-                              std::uint32_t version, std::uint32_t* file_version);
-
-/// Writes `contents` to a temporary file beside `path`, fsyncs it, renames it over `path`
-/// and fsyncs the folder: after a crash at any moment `path` is the old or the new file.
-void writeFileDurably(const std::filesystem::path& path, const std::string& contents);
 
 class BlobWriter {
  public:

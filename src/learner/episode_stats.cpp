@@ -2,6 +2,8 @@
 // the episodes.csv row parser.
 #include "learner/episode_stats.hpp"
 
+#include "files/atomic_file.hpp"
+
 #include <algorithm>
 #include <charconv>
 #include <cmath>
@@ -102,31 +104,6 @@ EvaluationSummary summarize(const std::vector<EpisodeRecord>& episodes, double w
   EpisodeTotals totals;
   for (const EpisodeRecord& e : episodes) totals.add(e);
   return totals.summary(wall_s);
-}
-
-void writeFileAtomically(const std::filesystem::path& path, const std::string& contents) {
-  const std::filesystem::path tmp = path.string() + fmt::format(".tmp.{}", ::getpid());
-  {
-    std::ofstream out(tmp, std::ios::binary | std::ios::trunc);
-    if (!out) {
-      throw std::runtime_error(fmt::format("cannot open '{}' for writing: {}", tmp.string(), std::strerror(errno)));
-    }
-    out << contents;
-    out.flush();
-    if (!out) {
-      const std::string cause = std::strerror(errno);
-      out.close();
-      std::error_code ignored;
-      std::filesystem::remove(tmp, ignored);  // never leave a partial file behind; `path` is untouched
-      throw std::runtime_error(fmt::format("writing '{}' failed: {}", tmp.string(), cause));
-    }
-  }
-  std::error_code ec;
-  std::filesystem::rename(tmp, path, ec);
-  if (ec) {
-    std::filesystem::remove(tmp);
-    throw std::runtime_error(fmt::format("cannot rename '{}' to '{}': {}", tmp.string(), path.string(), ec.message()));
-  }
 }
 
 void writeSummaryJson(const std::filesystem::path& path, const EvaluationSummary& s, const EvaluationInfo& info) {
@@ -319,14 +296,10 @@ EvaluationSummary EpisodeTotals::summary(double wall_s) const {
 }
 
 StreamedCsvFile::StreamedCsvFile(std::filesystem::path path, std::string header)
-    : path_(std::move(path)), tmp_(path_.string() + fmt::format(".partial.{}", ::getpid())), header_(std::move(header)) {}
+    : path_(std::move(path)), header_(std::move(header)) {}
 
-StreamedCsvFile::~StreamedCsvFile() {
-  if (!opened_) return;
-  out_.close();
-  std::error_code ignored;
-  std::filesystem::remove(tmp_, ignored);  // not committed: the run did not finish; `path` is untouched
-}
+// Not committed (the run did not finish): the writer removes its temporary; `path` is untouched.
+StreamedCsvFile::~StreamedCsvFile() = default;
 
 void StreamedCsvFile::open() {
   opened_ = true;
@@ -334,89 +307,57 @@ void StreamedCsvFile::open() {
     std::error_code ignored;
     std::filesystem::create_directories(path_.parent_path(), ignored);
   }
-  out_.open(tmp_, std::ios::binary | std::ios::trunc);
-  if (!out_) {
+  try {
+    writer_ = std::make_unique<AtomicFileWriter>(path_);
+    writer_->append(header_);
+  } catch (const FileError& e) {
     failed_ = true;
-    failure_ = fmt::format("cannot open '{}' for writing: {}", tmp_.string(), std::strerror(errno));
-    return;
+    failure_ = e.what();
+    writer_.reset();
   }
-  out_ << header_;
 }
 
 void StreamedCsvFile::append(const std::string& rows) {
   if (!opened_) open();
   if (failed_) return;
-  out_ << rows;
-  if (!out_) {
+  try {
+    writer_->append(rows);
+  } catch (const FileError& e) {
     failed_ = true;
-    failure_ = fmt::format("writing '{}' failed: {}", tmp_.string(), std::strerror(errno));
+    failure_ = e.what();
+    writer_.reset();
   }
 }
 
 void StreamedCsvFile::commit() {
   if (!opened_) open();
-  if (!failed_) {
-    out_.flush();
-    if (!out_) {
-      failed_ = true;
-      failure_ = fmt::format("writing '{}' failed: {}", tmp_.string(), std::strerror(errno));
-    }
-  }
-  out_.close();
-  opened_ = false;  // (the destructor has nothing left to remove after this)
-  std::error_code ec;
-  if (failed_) {
-    std::filesystem::remove(tmp_, ec);
-    throw std::runtime_error(failure_);
-  }
-  std::filesystem::rename(tmp_, path_, ec);
-  if (ec) {
-    std::filesystem::remove(tmp_, ec);
-    throw std::runtime_error(fmt::format("cannot rename '{}' to '{}': {}", tmp_.string(), path_.string(), ec.message()));
-  }
+  opened_ = false;
+  std::unique_ptr<AtomicFileWriter> writer = std::move(writer_);
+  if (failed_) throw FileError(failure_);
+  writer->commit();
 }
 
 void rewriteCsvKeepingRows(const std::filesystem::path& path, const std::string& header, std::size_t kept_rows,
                            const std::string& tail) {
-  const std::filesystem::path tmp = path.string() + fmt::format(".tmp.{}", ::getpid());
-  std::string error;
-  {
-    std::ofstream out(tmp, std::ios::binary | std::ios::trunc);
-    if (!out) {
-      throw std::runtime_error(fmt::format("cannot open '{}' for writing: {}", tmp.string(), std::strerror(errno)));
-    }
-    out << header;
-    if (kept_rows > 0) {
-      std::ifstream in(path, std::ios::binary);
-      std::string line;
-      std::size_t copied = 0;
-      if (in && std::getline(in, line)) {  // (its header)
-        while (copied < kept_rows && std::getline(in, line)) {
-          out << line << '\n';
-          ++copied;
-        }
-      }
-      if (copied < kept_rows) {
-        error = fmt::format("'{}' has {} data rows, expected at least {} (written earlier by this run): not rewritten",
-                            path.string(), copied, kept_rows);
+  AtomicFileWriter out(path);  // until commit(), `path` is untouched
+  out.append(header);
+  if (kept_rows > 0) {
+    std::ifstream in(path, std::ios::binary);
+    std::string line;
+    std::size_t copied = 0;
+    if (in && std::getline(in, line)) {  // (its header)
+      while (copied < kept_rows && std::getline(in, line)) {
+        out.append(line + '\n');
+        ++copied;
       }
     }
-    if (error.empty()) {
-      out << tail;
-      out.flush();
-      if (!out) error = fmt::format("writing '{}' failed: {}", tmp.string(), std::strerror(errno));
+    if (copied < kept_rows) {
+      throw FileError(fmt::format("'{}' has {} data rows, expected at least {} (written earlier by this run): not "
+                                  "rewritten", path.string(), copied, kept_rows));
     }
   }
-  std::error_code ec;
-  if (!error.empty()) {
-    std::filesystem::remove(tmp, ec);  // never leave a partial file behind; `path` is untouched
-    throw std::runtime_error(error);
-  }
-  std::filesystem::rename(tmp, path, ec);
-  if (ec) {
-    std::filesystem::remove(tmp, ec);
-    throw std::runtime_error(fmt::format("cannot rename '{}' to '{}': {}", tmp.string(), path.string(), ec.message()));
-  }
+  out.append(tail);
+  out.commit();
 }
 
 WelchTTest welchTTest(double mean_a, double sd_a, int n_a, double mean_b, double sd_b, int n_b) {

@@ -3,6 +3,7 @@
 // efficiency, picks per hour in simulated robot time, speed), and atomic JSON/CSV output.
 #pragma once
 
+#include "files/atomic_file.hpp"
 #include "learner/robot_time_model.hpp"
 #include "mdp/pile_types.hpp"
 
@@ -10,6 +11,7 @@
 #include <filesystem>
 #include <fstream>
 #include <map>
+#include <memory>
 #include <string>
 #include <vector>
 
@@ -191,9 +193,9 @@ class StreamedCsvFile {
 
  private:
   void open();
-  std::filesystem::path path_, tmp_;
+  std::filesystem::path path_;
   std::string header_;
-  std::ofstream out_;
+  std::unique_ptr<AtomicFileWriter> writer_;
   bool opened_ = false, failed_ = false;
   std::string failure_;
 };
@@ -223,8 +225,5 @@ void writeSummaryJson(const std::filesystem::path& path, const EvaluationSummary
                       const EvaluationInfo& info);
 /// One header line and one row per episode, atomically as above.
 void writeEpisodesCsv(const std::filesystem::path& path, const std::vector<EpisodeRecord>& episodes);
-
-/// Writes `contents` to `path` through a temporary file and a rename.
-void writeFileAtomically(const std::filesystem::path& path, const std::string& contents);
 
 }  // namespace deepbin

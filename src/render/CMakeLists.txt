@@ -7,4 +7,4 @@ add_library(deepbin_render STATIC ${sources})
 # Only OSMesa, never libGL as well (with both, glGetString returns NULL).
 target_link_libraries(deepbin_render
   PUBLIC deepbin_sim deepbin_gripper Threads::Threads
-  PRIVATE PkgConfig::OSMESA PNG::PNG fmt::fmt spdlog::spdlog nlohmann_json::nlohmann_json)
+  PRIVATE deepbin_files PkgConfig::OSMESA PNG::PNG fmt::fmt spdlog::spdlog nlohmann_json::nlohmann_json)

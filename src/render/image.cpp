@@ -1,12 +1,15 @@
 // RGB image helpers and PNG I/O through libpng (setjmp error handling kept in one place).
 #include "render/image.hpp"
 
+#include "files/atomic_file.hpp"
+
 #include <png.h>
 
 #include <algorithm>
 #include <csetjmp>
 #include <cstdio>
 #include <memory>
+#include <string>
 
 #include <fmt/format.h>
 
@@ -100,6 +103,12 @@ struct FileCloser {
   void operator()(std::FILE* f) const { std::fclose(f); }
 };
 using File = std::unique_ptr<std::FILE, FileCloser>;
+
+// libpng's output into memory (the file is then written atomically).
+void appendToString(png_structp png, png_bytep data, png_size_t size) {
+  static_cast<std::string*>(png_get_io_ptr(png))->append(reinterpret_cast<const char*>(data), size);
+}
+void flushNothing(png_structp) {}
 }  // namespace
 
 void writePng(const std::filesystem::path& path, const Image& image) {
@@ -107,8 +116,7 @@ void writePng(const std::filesystem::path& path, const Image& image) {
     throw ImageError(fmt::format("writePng '{}': image {} x {} with {} bytes is inconsistent", path.string(),
                                  image.width, image.height, image.rgb.size()));
   }
-  File file(std::fopen(path.c_str(), "wb"));
-  if (!file) throw ImageError(fmt::format("writePng: cannot open '{}' for writing", path.string()));
+  std::string encoded;
   png_structp png = png_create_write_struct(PNG_LIBPNG_VER_STRING, nullptr, nullptr, nullptr);
   png_infop info = png ? png_create_info_struct(png) : nullptr;
   if (!png || !info) {
@@ -119,7 +127,7 @@ void writePng(const std::filesystem::path& path, const Image& image) {
     png_destroy_write_struct(&png, &info);
     throw ImageError(fmt::format("writePng '{}': libpng failed while writing", path.string()));
   }
-  png_init_io(png, file.get());
+  png_set_write_fn(png, &encoded, appendToString, flushNothing);
   // Fast filters and a low compression level: snapshots are many and written often.
   png_set_compression_level(png, 3);
   png_set_filter(png, 0, PNG_FILTER_SUB | PNG_FILTER_UP);
@@ -131,7 +139,11 @@ void writePng(const std::filesystem::path& path, const Image& image) {
   }
   png_write_end(png, nullptr);
   png_destroy_write_struct(&png, &info);
-  if (std::fflush(file.get()) != 0) throw ImageError(fmt::format("writePng: cannot write '{}'", path.string()));
+  try {
+    writeFileAtomically(path, encoded);
+  } catch (const FileError& error) {
+    throw ImageError(fmt::format("writePng: {}", error.what()));
+  }
 }
 
 Image readPng(const std::filesystem::path& path) {

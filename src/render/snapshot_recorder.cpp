@@ -2,9 +2,12 @@
 // the files written per removal, per episode and per run.
 #include "render/snapshot_recorder.hpp"
 
+#include "files/atomic_file.hpp"
+
 #include <algorithm>
 #include <chrono>
 #include <fstream>
+#include <sstream>
 
 #include <fmt/format.h>
 #include <nlohmann/json.hpp>
@@ -282,7 +285,7 @@ void SnapshotRecorder::finalizeEpisode(int worker_id, std::int64_t episode_id) {
   const std::string stem = episodeStem(worker_id, episode_id);
   writePng(options_.out_dir / (stem + "_sheet.png"), contactSheet(record.tiles, options_.sheet_columns, 4, {255, 255, 255}));
   // The animation: the snapshots in order, cycled by a few lines of JavaScript.
-  std::ofstream html(options_.out_dir / (stem + "_animation.html"));
+  std::ostringstream html;
   html << "<!DOCTYPE html>\n<!-- deepbin: animation of " << stem << " (before/after of each removal) -->\n"
        << "<html><head><meta charset=\"utf-8\"><title>" << stem << "</title></head><body>\n"
        << "<p id=\"caption\"></p><img id=\"frame\" width=\"640\" height=\"480\">\n<script>\nconst frames = [\n";
@@ -292,12 +295,13 @@ void SnapshotRecorder::finalizeEpisode(int worker_id, std::int64_t episode_id) {
   html << "];\nlet i = 0;\nfunction show() {\n  document.getElementById('frame').src = frames[i];\n"
        << "  document.getElementById('caption').textContent = frames[i];\n  i = (i + 1) % frames.length;\n}\n"
        << "show();\nsetInterval(show, 700);\n</script>\n</body></html>\n";
+  writeFileAtomically(options_.out_dir / (stem + "_animation.html"), html.str());
   std::lock_guard<std::mutex> q(queue_mutex_);
   ++stats_.episodes_finalized;
 }
 
 void SnapshotRecorder::writeIndex() {
-  std::ofstream md(options_.out_dir / "index.md");
+  std::ostringstream md;
   md << "# Snapshots\n\n"
      << "Each removal or push: `*_before.png` (target item outlined in white; the gripper at the grasp pose "
      << "with fingers at the grasp opening, palm and wrist stub, tilted with the approach; a push: the closed "
@@ -327,6 +331,7 @@ void SnapshotRecorder::writeIndex() {
                         step.before_file, step.after_file, step.removal.after ? "" : " (reconstructed)");
     }
   }
+  writeFileAtomically(options_.out_dir / "index.md", md.str());
 }
 
 void SnapshotRecorder::writeSummary() {
@@ -351,7 +356,7 @@ void SnapshotRecorder::writeSummary() {
       {"render_ms_median", median(s.render_ms)},
       {"png_ms_median", median(s.png_ms)},
   };
-  std::ofstream(options_.out_dir / "render_summary.json") << j.dump(2) << "\n";
+  writeFileAtomically(options_.out_dir / "render_summary.json", j.dump(2) + "\n");
 }
 
 void SnapshotRecorder::finish() {

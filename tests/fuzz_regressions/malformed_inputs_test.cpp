@@ -215,12 +215,13 @@ void putF64(std::string& bytes, std::size_t at, double value) {
   std::memcpy(&bits, &value, 8);
   putU64(bytes, at, bits);
 }
-/// Recomputes the FNV-1a/64 checksum (every byte but the checksum's own 8 at 56..63).
+/// Recomputes the container's FNV-1a/64 checksum (of bytes 0..31, then of the payload after
+/// the 40-byte header; stored at bytes 32..39).
 void fixChecksum(std::string& bytes) {
   Fnv1a64 h;
-  h.bytes(bytes.data(), 56);
-  h.bytes(bytes.data() + 64, bytes.size() - 64);
-  putU64(bytes, 56, h.value());
+  h.bytes(bytes.data(), 32);
+  h.bytes(bytes.data() + 40, bytes.size() - 40);
+  putU64(bytes, 32, h.value());
 }
 
 }  // namespace
@@ -236,7 +237,7 @@ TEST(MalformedGraspDatabase, ValidChecksumWithLyingCountsOrNanIsRefusedWithTheRe
   ASSERT_TRUE(tryLoadGraspDatabase(path, database.key, 2, loaded, why)) << why;
   EXPECT_EQ(loaded.items[0].grasps.size(), 2u);
 
-  constexpr std::size_t kPayload = 64, kGraspBytes = 21 * 8;
+  constexpr std::size_t kPayload = 80, kGraspBytes = 21 * 8;  // the items, after both headers
   struct Lie {
     std::string name;
     std::function<void(std::string&)> edit;
@@ -247,17 +248,17 @@ TEST(MalformedGraspDatabase, ValidChecksumWithLyingCountsOrNanIsRefusedWithTheRe
       {"item 0 claims a huge grasp count", [](std::string& b) { putU64(b, kPayload, 1ULL << 60); },
        "item 0 claims 1152921504606846976 grasps, more than the payload holds"},
       {"item 0 claims one grasp fewer", [](std::string& b) { putU64(b, kPayload, 1); }, ""},
-      {"header grasp count lies", [](std::string& b) { putU64(b, 32, 4); }, "3 grasps read, header says 4"},
+      {"header grasp count lies", [](std::string& b) { putU64(b, 56, 4); }, "3 grasps read, header says 4"},
       {"NaN in a grasp", [&](std::string& b) { putF64(b, kPayload + 8 + 3 * 8, nan); },
        "non-finite value in a grasp of item 0"},
       {"inf candidate FC",
        [&](std::string& b) { putF64(b, kPayload + 8 + 2 * kGraspBytes + 8, std::numeric_limits<double>::infinity()); },
        "non-finite candidate FC in item 0"},
-      {"NaN FC90", [&](std::string& b) { putF64(b, 40, nan); }, "FC90 is not a finite non-negative number"},
+      {"NaN FC90", [&](std::string& b) { putF64(b, 64, nan); }, "FC90 is not a finite non-negative number"},
       {"huge candidate count",
        [](std::string& b) { putU64(b, kPayload + 8 + 2 * kGraspBytes, ~0ULL); },
        "item 0 claims 18446744073709551615 candidate values, more than the payload holds"},
-      {"item count", [](std::string& b) { putU64(b, 24, 3); }, "3 items, the catalog has 2"},
+      {"item count", [](std::string& b) { putU64(b, 48, 3); }, "3 items, the catalog has 2"},
   };
   for (const Lie& lie : lies) {
     SCOPED_TRACE(lie.name);

@@ -3,6 +3,7 @@
 #include "graspdb/grasp_database.hpp"
 #include "graspdb/grasp_statistics.hpp"
 #include "catalog/primitive_parts.hpp"
+#include "common/hashing.hpp"
 
 #include <gtest/gtest.h>
 
@@ -170,10 +171,11 @@ TEST(GraspDatabaseCache, ReusedWhenValidRebuiltWhenMissingStaleTruncatedOrCorrup
   flipped_payload[good.size() / 2] = static_cast<char>(flipped_payload[good.size() / 2] ^ 0x10);
   flipped_magic[0] = 'X';
   other_version[8] = static_cast<char>(other_version[8] + 1);
-  flipped_count[24] = static_cast<char>(flipped_count[24] ^ 0x01);  // item count in the header
+  flipped_count[48] = static_cast<char>(flipped_count[48] ^ 0x01);  // item count, in the payload's header
   const std::vector<Damage> damages = {
       {"truncated", good.substr(0, good.size() - 13), "truncated"},
-      {"header only", good.substr(0, 40), "truncated header"},
+      {"container header only", good.substr(0, 40), "truncated"},
+      {"shorter than a header", good.substr(0, 30), "truncated header"},
       {"empty", "", "truncated header"},
       {"flipped payload byte", flipped_payload, "checksum"},
       {"flipped header count", flipped_count, "checksum"},
@@ -193,6 +195,53 @@ TEST(GraspDatabaseCache, ReusedWhenValidRebuiltWhenMissingStaleTruncatedOrCorrup
     expectSameDatabase(built, again);
     EXPECT_EQ(readBytes(path), good) << "the rebuilt file is the same bytes";
   }
+  std::filesystem::remove(path);
+}
+
+// The first layout (file version 1): magic, version, doubles per grasp, key, item and grasp
+// counts, FC90, items' size and a checksum of every other byte in a 64-byte header, then the
+// items; made here from a container file's fields.
+std::string firstLayoutOf(const std::string& container) {
+  const std::string payload = container.substr(40);
+  const std::string items = payload.substr(40);
+  auto u64 = [](std::uint64_t v) {
+    std::string out;
+    for (int i = 0; i < 8; ++i) out.push_back(static_cast<char>(v >> (8 * i)));
+    return out;
+  };
+  std::string bytes = "DEEPBNGD";
+  bytes += std::string("\x01\0\0\0\x15\0\0\0", 8);  // version 1, 21 doubles per grasp
+  bytes += payload.substr(0, 32) + u64(items.size()) + u64(0) + items;
+  Fnv1a64 h;
+  h.bytes(bytes.data(), 56);
+  h.bytes(bytes.data() + 64, bytes.size() - 64);
+  bytes.replace(56, 8, u64(h.value()));
+  return bytes;
+}
+
+TEST(GraspDatabaseCache, FilesOfTheFirstLayoutStillLoad) {
+  const std::filesystem::path path = scratchFile("first_layout.bin");
+  const Catalog catalog = smallCatalog();
+  const GraspDatabase built = buildGraspDatabase(catalog, {}, fastParams(), 2);
+  saveGraspDatabase(built, path);
+  const std::string container = readBytes(path);
+  ASSERT_EQ(container.compare(0, 8, "DEEPBINC"), 0);
+  const std::string first = firstLayoutOf(container);
+  writeBytes(path, first);
+  GraspDatabase loaded;
+  std::string why;
+  ASSERT_TRUE(tryLoadGraspDatabase(path, built.key, catalog.items.size(), loaded, why)) << why;
+  expectSameDatabase(built, loaded);
+  std::string flipped = first;
+  flipped[first.size() / 2] = static_cast<char>(flipped[first.size() / 2] ^ 0x08);
+  writeBytes(path, flipped);
+  EXPECT_FALSE(tryLoadGraspDatabase(path, built.key, catalog.items.size(), loaded, why));
+  EXPECT_NE(why.find("checksum"), std::string::npos) << why;
+  // Reused as it is, and rewritten in the container when rebuilt.
+  writeBytes(path, first);
+  GraspDatabaseOrigin origin;
+  loadOrBuildGraspDatabase(path, catalog, {}, fastParams(), 2, &origin);
+  EXPECT_FALSE(origin.rebuilt) << origin.reason;
   std::filesystem::remove(path);
 }
 

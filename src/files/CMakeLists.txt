@@ -1,0 +1,5 @@
+# deepbin_files: the one way files are written (atomically: temporary file, fsync, rename) and
+# the one binary container (magic, kind, version, payload size, checksum) of checkpoints,
+# replay files and the grasp database cache.
+add_library(deepbin_files STATIC atomic_file.cpp container_file.cpp)
+target_link_libraries(deepbin_files PUBLIC deepbin_common PRIVATE fmt::fmt)
