@@ -321,15 +321,20 @@ void AgentCoordinator::queueIfReady(WorkerSession& w) {
 }
 
 /// Decides for every ready worker at once (one forward pass for the dqn policy).
+/// Pipeline: the ready decisions -> episode bookkeeping (and training's open transitions) ->
+/// the policy's choices -> the actions sent.
 void AgentCoordinator::decideReady() {
   if (ready_.empty()) return;
   BusyScope busy(busy_s_);
-  struct Item {
-    WorkerSession* w;
-    PileState state;
-    std::vector<PlannedCandidate> candidates;
-  };
-  std::vector<Item> items;
+  std::vector<ReadyDecision> items = takeReadyDecisions();
+  if (items.empty()) return;
+  for (ReadyDecision& item : items) beginStep(item);
+  chooseFor(items);
+  for (ReadyDecision& item : items) act(item);
+}
+
+std::vector<AgentCoordinator::ReadyDecision> AgentCoordinator::takeReadyDecisions() {
+  std::vector<ReadyDecision> items;
   items.reserve(ready_.size());
   for (const int id : ready_) {
     WorkerSession& w = workers_.at(id);
@@ -348,75 +353,87 @@ void AgentCoordinator::decideReady() {
       w.candidates.erase(w.candidates.begin(), std::next(found));
       w.waiting_since.reset();
     }
-    items.push_back({&w, std::move(*w.latest_state), std::move(candidates)});
+    ReadyDecision item;
+    item.w = &w;
+    item.state = std::move(*w.latest_state);
+    item.planned = std::move(candidates);
+    items.push_back(std::move(item));
     w.latest_state.reset();
   }
   ready_.clear();
-  if (items.empty()) return;
-  // Episode bookkeeping and the previous step's transition, before choosing.
-  for (Item& item : items) {
-    WorkerSession& w = *item.w;
-    const PileState& state = item.state;
-    const StepKey key{state.episode_id, state.step_index};
-    if (state.step_index == 0) {
-      if (w.episode && !w.episode_done) {
-        ++w.discarded;
-        warnRateLimited(fmt::format("worker {}: episode {} ended without its final result; dropped from the "
-                                    "statistics", w.worker_id, w.episode->record(0).episode_id));
-      }
-      w.episode.emplace(state.episode_id, options_.gamma, static_cast<int>(state.items.size()), options_.time_model);
-      w.episode_done = false;
-      w.episode_started_at = now_();
-    } else if (!w.episode || w.episode_done || w.expected_next != key) {
-      // Joined in the middle of an episode or missed a step: nothing to record for it.
-      warnRateLimited(fmt::format("worker {}: state episode {} step {} is not the expected next step: not recorded",
-                                  w.worker_id, state.episode_id, state.step_index));
-      w.episode.reset();
-      w.open.reset();
+  return items;
+}
+
+// Episode bookkeeping and the previous step's transition, before choosing.
+void AgentCoordinator::beginStep(ReadyDecision& item) {
+  WorkerSession& w = *item.w;
+  const PileState& state = item.state;
+  const StepKey key{state.episode_id, state.step_index};
+  if (state.step_index == 0) {
+    if (w.episode && !w.episode_done) {
+      ++w.discarded;
+      warnRateLimited(fmt::format("worker {}: episode {} ended without its final result; dropped from the "
+                                  "statistics", w.worker_id, w.episode->record(0).episode_id));
     }
-    if (trainer_) completeOpenTransition(w, state, item.candidates);
+    w.episode.emplace(state.episode_id, options_.gamma, static_cast<int>(state.items.size()), options_.time_model);
+    w.episode_done = false;
+    w.episode_started_at = now_();
+  } else if (!w.episode || w.episode_done || w.expected_next != key) {
+    // Joined in the middle of an episode or missed a step: nothing to record for it.
+    warnRateLimited(fmt::format("worker {}: state episode {} step {} is not the expected next step: not recorded",
+                                w.worker_id, state.episode_id, state.step_index));
+    w.episode.reset();
+    w.open.reset();
   }
-  // Each worker's episode has its own generator of policy draws, seeded as the in-process
-  // rollouts seed theirs from the worker's pile seed: the same candidates, the same draws.
-  std::vector<std::vector<GraspAction>> candidates(items.size());
+  if (trainer_) completeOpenTransition(w, state, item.planned);
+}
+
+// Each worker's episode has its own generator of policy draws, seeded as the in-process
+// rollouts seed theirs from the worker's pile seed: the same candidates, the same draws.
+void AgentCoordinator::chooseFor(std::vector<ReadyDecision>& items) {
   std::vector<PolicyDecision> decisions;
   decisions.reserve(items.size());
-  for (std::size_t i = 0; i < items.size(); ++i) {
-    WorkerSession& w = *items[i].w;
-    const PileState& state = items[i].state;
+  for (ReadyDecision& item : items) {
+    WorkerSession& w = *item.w;
+    const PileState& state = item.state;
     if (state.step_index == 0 || w.policy_rng_episode != state.episode_id) {
       w.policy_rng = episodePolicyRng(workerPileSeed(options_.seed, w.worker_id), state.episode_id);
       w.policy_rng_episode = state.episode_id;
     }
-    candidates[i] = policyCandidates(*policy_, state, items[i].candidates);
-    decisions.push_back({&state, &candidates[i], &w.policy_rng});
+    item.candidates = policyCandidates(*policy_, state, item.planned);
+    decisions.push_back({&item.state, &item.candidates, &w.policy_rng});
   }
   std::vector<int> indices;
   std::vector<std::string> errors;
   policy_->chooseMany(decisions, indices, errors);
   for (std::size_t i = 0; i < items.size(); ++i) {
-    WorkerSession& w = *items[i].w;
-    const PileState& state = items[i].state;
-    const StepKey key{state.episode_id, state.step_index};
-    if (!errors[i].empty()) {
-      // A planner answer that does not fit the state; the re-published state will bring a new one.
-      warnRateLimited(fmt::format("worker {} episode {} step {}: policy could not choose: {}", w.worker_id,
-                                  state.episode_id, state.step_index, errors[i]));
-      continue;
-    }
-    const Choice choice = choiceOf(indices[i], candidates[i], items[i].candidates);
-    if (choice.action.kind == GraspAction::Kind::NoCandidate) ++no_candidate_steps_;
-    if (trainer_ && w.episode && (choice.action.kind == GraspAction::Kind::Grasp || choice.action.kind == GraspAction::Kind::Push)) {
-      w.open.emplace();
-      w.open->state = state;
-      w.open->action = toActionFeatures(choice.action);
-      w.open->key = key;
-    }
-    w.pending = PendingAction{key, choice.action, choice.grasp_index};
-    w.pending_first_sent_at = now_();
-    w.last_acted = key;
-    sendPending(w);
+    items[i].index = indices[i];
+    items[i].error = std::move(errors[i]);
   }
+}
+
+void AgentCoordinator::act(const ReadyDecision& item) {
+  WorkerSession& w = *item.w;
+  const PileState& state = item.state;
+  const StepKey key{state.episode_id, state.step_index};
+  if (!item.error.empty()) {
+    // A planner answer that does not fit the state; the re-published state will bring a new one.
+    warnRateLimited(fmt::format("worker {} episode {} step {}: policy could not choose: {}", w.worker_id,
+                                state.episode_id, state.step_index, item.error));
+    return;
+  }
+  const Choice choice = choiceOf(item.index, item.candidates, item.planned);
+  if (choice.action.kind == GraspAction::Kind::NoCandidate) ++no_candidate_steps_;
+  if (trainer_ && w.episode && (choice.action.kind == GraspAction::Kind::Grasp || choice.action.kind == GraspAction::Kind::Push)) {
+    w.open.emplace();
+    w.open->state = state;
+    w.open->action = toActionFeatures(choice.action);
+    w.open->key = key;
+  }
+  w.pending = PendingAction{key, choice.action, choice.grasp_index};
+  w.pending_first_sent_at = now_();
+  w.last_acted = key;
+  sendPending(w);
 }
 
 void AgentCoordinator::sendPending(WorkerSession& w) {

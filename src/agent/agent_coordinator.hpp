@@ -111,7 +111,21 @@ class AgentCoordinator {
   void markLost(WorkerSession& w, Clock::time_point now);
   void restartSession(WorkerSession& w, const char* why);
   void queueIfReady(WorkerSession& w);
+  /// A worker's state about to be decided: its planned candidates, the policy's candidates
+  /// (planned or oracle), then the policy's choice or why it could not choose.
+  struct ReadyDecision {
+    WorkerSession* w = nullptr;
+    PileState state;
+    std::vector<PlannedCandidate> planned;
+    std::vector<GraspAction> candidates;
+    int index = -1;
+    std::string error;
+  };
   void decideReady();
+  std::vector<ReadyDecision> takeReadyDecisions();
+  void beginStep(ReadyDecision& item);
+  void chooseFor(std::vector<ReadyDecision>& items);
+  void act(const ReadyDecision& item);
   void sendPending(WorkerSession& w);
   void completeOpenTransition(WorkerSession& w, const PileState& state, const std::vector<PlannedCandidate>& candidates);
   void observe(WorkerSession& w, bool has_next, const PileState& next_state, std::vector<ActionFeatures> next);
