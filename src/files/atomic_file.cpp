@@ -3,7 +3,6 @@
 
 #include <fmt/format.h>
 
-#include <atomic>
 #include <cerrno>
 #include <cstring>
 
@@ -18,9 +17,8 @@ namespace {
 }
 
 std::filesystem::path temporaryFor(const std::filesystem::path& path) {
-  static std::atomic<unsigned> counter{0};
   std::filesystem::path tmp = path;
-  tmp += fmt::format(".tmp-{}-{}", ::getpid(), counter++);
+  tmp += fmt::format(".tmp-{}", ::getpid());
   return tmp;
 }
 

@@ -1,7 +1,8 @@
 // Writing a file so that it is either the old or the whole new file, never half of one: the
-// bytes go to `<path>.tmp-<pid>-<n>` in the same folder, are flushed and fsynced, and the
+// bytes go to `<path>.tmp-<pid>` in the same folder, are flushed and fsynced, and the
 // temporary is renamed over `path` (then the folder is fsynced). A failure throws FileError
 // naming the path and the system's reason, removes the temporary and leaves `path` as it was.
+// One writer of a path per process at a time (a second one would share its temporary).
 #pragma once
 
 #include <cstdio>

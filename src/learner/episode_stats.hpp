@@ -177,7 +177,7 @@ std::string episodesCsvRow(const EpisodeRecord& e);
 EpisodeRecord parseEpisodesCsvRow(const std::string& line);
 
 /// A CSV file written row by row as the rows happen, into a temporary beside `path`
-/// (`path`.partial.<pid>), renamed to `path` by commit(): the file appears whole or not at all,
+/// (an AtomicFileWriter's), renamed to `path` by commit(): the file appears whole or not at all,
 /// and nothing of it stays in memory. A temporary not committed is removed by the destructor.
 class StreamedCsvFile {
  public:

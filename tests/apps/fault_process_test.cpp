@@ -279,7 +279,7 @@ TEST(FaultProcess, UnwritableRunFolderAndCheckpointGiveClearErrorsAndKeepTheLast
   const std::filesystem::path log = temp.path / "agent.log";
   ASSERT_TRUE(waitFor(50, [&] { return lastCheckpointSteps(log) >= 10; })) << run.logs();
   const std::filesystem::path checkpoint_tmp =
-      run.out / ("checkpoint.bin.tmp." + std::to_string(run.agent));  // binary_io's temporary name
+      run.out / ("checkpoint.bin.tmp-" + std::to_string(run.agent));  // files/atomic_file's temporary name
   // (Retried: the agent may be writing that very temporary file at this moment.)
   std::error_code blocked_error;
   for (int i = 0; i < 500 && !std::filesystem::create_directories(checkpoint_tmp / "blocked", blocked_error); ++i) {

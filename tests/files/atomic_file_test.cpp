@@ -61,7 +61,8 @@ TEST(AtomicFile, AWriteReplacesTheWholeFileAndLeavesNoTemporary) {
   streamed.append("one,");
   streamed.append(std::string("two"));
   EXPECT_EQ(text(file), "new\n") << "visible before commit";
-  EXPECT_EQ(streamed.temporaryPath().parent_path(), dir.path);  // beside the file: the rename stays on one disk
+  // Beside the file (the rename stays on one disk), named by the process.
+  EXPECT_EQ(streamed.temporaryPath(), dir.path / ("summary.json.tmp-" + std::to_string(::getpid())));
   streamed.commit();
   EXPECT_EQ(text(file), "one,two");
   EXPECT_EQ(dir.entries(), 1);

@@ -710,7 +710,7 @@ TEST(Checkpoint, KillDuringSaveLeavesACompleteCheckpoint) {
     EXPECT_TRUE(p == first.online().parameters() || p == second.online().parameters()) << "round " << round;
   }
   for (const auto& entry : std::filesystem::directory_iterator(std::filesystem::temp_directory_path())) {
-    if (entry.path().string().rfind(path + ".tmp.", 0) == 0) std::filesystem::remove(entry.path());
+    if (entry.path().string().rfind(path + ".tmp-", 0) == 0) std::filesystem::remove(entry.path());
   }
   std::filesystem::remove(path);
 }
