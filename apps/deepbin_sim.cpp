@@ -6,6 +6,7 @@
 // `--inject-explosion EPISODE:STEP` (tests only) makes the physics blow up before that step.
 #include "catalog/catalog.hpp"
 #include "config/run_catalog.hpp"
+#include "files/atomic_file.hpp"
 #include "log_replay/sim_log_replay.hpp"
 #include "sim/pile_sim.hpp"
 #include "sim_service/sim_server.hpp"
@@ -111,10 +112,7 @@ deepbin::RunConfig effectiveConfig(const SimOptions& options) {
 int dumpConfig(const deepbin::RunConfig& run_config, const std::string& path) {
   try {
     const std::string text = deepbin::dumpRunConfig(run_config);
-    std::ofstream out(path, std::ios::binary | std::ios::trunc);
-    out << text;
-    out.close();
-    if (!out) throw std::runtime_error("cannot write '" + path + "'");
+    deepbin::writeFileAtomically(path, text);
   } catch (const std::exception& e) {
     std::cerr << "deepbin_sim --dump-config: " << e.what() << std::endl;
     return 1;

@@ -63,7 +63,7 @@ class AgentCoordinator {
                    ActionSender send, DqnAgent* trainer = nullptr, std::uint64_t expected_catalog_hash = 0,
                    TimeSource now = &Clock::now);
 
-  bool needsCandidates() const { return policy_->needsCandidates(); }
+  bool needsCandidates() const { return policy_->needsPlanner(); }
 
   // Handlers of the three kinds of message (already decoded and validated).
   void onPileState(int worker_id, std::uint64_t catalog_hash, PileState state);
@@ -111,7 +111,21 @@ class AgentCoordinator {
   void markLost(WorkerSession& w, Clock::time_point now);
   void restartSession(WorkerSession& w, const char* why);
   void queueIfReady(WorkerSession& w);
+  /// A worker's state about to be decided: its planned candidates, the policy's candidates
+  /// (planned or oracle), then the policy's choice or why it could not choose.
+  struct ReadyDecision {
+    WorkerSession* w = nullptr;
+    PileState state;
+    std::vector<PlannedCandidate> planned;
+    std::vector<GraspAction> candidates;
+    int index = -1;
+    std::string error;
+  };
   void decideReady();
+  std::vector<ReadyDecision> takeReadyDecisions();
+  void beginStep(ReadyDecision& item);
+  void chooseFor(std::vector<ReadyDecision>& items);
+  void act(const ReadyDecision& item);
   void sendPending(WorkerSession& w);
   void completeOpenTransition(WorkerSession& w, const PileState& state, const std::vector<PlannedCandidate>& candidates);
   void observe(WorkerSession& w, bool has_next, const PileState& next_state, std::vector<ActionFeatures> next);

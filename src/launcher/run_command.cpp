@@ -3,6 +3,7 @@
 // comparison, the grasp database's figures, snapshots of the first greedy_highest episode
 // and runs/<UTC time>/report.md, filled from the results read as typed structs.
 #include "launcher/commands.hpp"
+#include "files/atomic_file.hpp"
 
 #include "launcher/graspdb_cache.hpp"
 #include "launcher/lcm_choice.hpp"
@@ -231,9 +232,11 @@ void writeReport(const LaunchContext& context, const ReportInput& in) {
   }
   r << "Per-episode rows: `<policy>/episodes.csv`; LCM traffic: `<policy>/run.lcmlog`; statistics:\n"
        "`compare.json`.\n";
-  std::ofstream out(dir / "report.md", std::ios::binary | std::ios::trunc);
-  out << r.str();
-  if (!out) throw LaunchError("cannot write " + (dir / "report.md").string());
+  try {
+    writeFileAtomically(dir / "report.md", r.str());
+  } catch (const FileError& e) {
+    throw LaunchError(e.what());
+  }
 }
 
 /// The grasp database's summary and histograms, and snapshots of the first greedy_highest

@@ -31,7 +31,7 @@ const char* toString(ActionOutcome outcome) {
 SimServer::SimServer(PileSim& sim, SimServerOptions options, std::uint64_t catalog_hash, SimOutbox& outbox,
                      TimeSource now)
     : sim_(sim), options_(std::move(options)), catalog_hash_(catalog_hash),
-      pile_seed_(splitmix64(options_.seed ^ splitmix64(static_cast<std::uint64_t>(options_.worker_id)))),
+      pile_seed_(workerPileSeed(options_.seed, options_.worker_id)),
       outbox_(outbox), now_(std::move(now)) {
   limits_.catalog_size = static_cast<int>(sim.catalog().items.size());
 }

@@ -1,5 +1,6 @@
 // A process's exit stats file: written by the child, read by the launcher (see exit_stats.hpp).
 #include "supervisor/exit_stats.hpp"
+#include "files/atomic_file.hpp"
 
 #include <nlohmann/json.hpp>
 #include <unistd.h>
@@ -68,18 +69,7 @@ void writeExitStatsFile(const std::string& path, const ExitStats& stats) {
   j["cpu_s"] = stats.cpu_s;
   j["seconds"] = stats.seconds;
   j["counts"] = stats.counts;
-  const std::string temporary = path + ".tmp." + std::to_string(::getpid());
-  {
-    std::ofstream out(temporary, std::ios::trunc);
-    out << j.dump(2) << '\n';
-    out.flush();
-    if (!out) throw std::runtime_error("cannot write exit stats to '" + temporary + "'");
-  }
-  if (std::rename(temporary.c_str(), path.c_str()) != 0) {
-    const int saved = errno;
-    std::remove(temporary.c_str());
-    throw std::runtime_error("cannot move exit stats to '" + path + "': " + std::strerror(saved));
-  }
+  writeFileAtomically(path, j.dump(2) + "\n");  // (throws FileError naming the file)
 }
 
 bool writeExitStats(const ExitStats& stats) {
