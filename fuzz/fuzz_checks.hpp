@@ -10,14 +10,17 @@
 
 #include <unistd.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdint>
+#include <cstdlib>
 #include <cstring>
 #include <filesystem>
 #include <fstream>
 #include <functional>
 #include <stdexcept>
 #include <string>
+#include <system_error>
 #include <vector>
 
 namespace deepbin::fuzz {
@@ -53,11 +56,24 @@ Outcome checkMessage(const std::uint8_t* data, std::size_t size) {
   return Outcome::Accepted;
 }
 
-/// A folder of this process's own under the temp dir, for the bytes-as-a-file targets.
+/// A folder of this process's own under the temp dir, for the bytes-as-a-file targets; removed
+/// when the process exits normally (a crash keeps it, beside the crash input).
 inline std::filesystem::path scratchDir(const std::string& what) {
   const std::filesystem::path dir =
       std::filesystem::temp_directory_path() / ("deepbin_fuzz_" + what + "_" + std::to_string(::getpid()));
   std::filesystem::create_directories(dir);
+  static std::vector<std::filesystem::path> made;  // (each folder once; removed at exit)
+  if (std::find(made.begin(), made.end(), dir) == made.end()) {
+    if (made.empty()) {
+      std::atexit([] {
+        for (const std::filesystem::path& d : made) {
+          std::error_code ignored;
+          std::filesystem::remove_all(d, ignored);
+        }
+      });
+    }
+    made.push_back(dir);
+  }
   return dir;
 }
 

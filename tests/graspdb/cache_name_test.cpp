@@ -4,6 +4,8 @@
 // is named after its folder, an unreadable config or folder is an error naming it.
 #include "graspdb/cache_name.hpp"
 
+#include "scratch_dir.hpp"
+
 #include <gtest/gtest.h>
 #include <unistd.h>
 
@@ -20,8 +22,7 @@ namespace fs = std::filesystem;
 namespace {
 
 fs::path scratch(const std::string& name) {
-  const fs::path dir = fs::temp_directory_path() / ("deepbin_cache_name_" + std::to_string(::getpid()));
-  fs::create_directories(dir);
+  const fs::path dir = deepbin::test::processScratchDir("deepbin_cache_name");
   return dir / name;
 }
 

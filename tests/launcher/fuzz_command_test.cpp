@@ -5,6 +5,8 @@
 // unknown target is refused with the list, and SIGTERM stops the running fuzzer.
 #include "apps/process_harness.hpp"
 
+#include "scratch_dir.hpp"
+
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
 #include <sys/stat.h>
@@ -27,7 +29,7 @@ const std::vector<std::string> kTargets{"pile_state", "grasp_candidates", "grasp
                                         "mesh_stl", "mesh_ply", "urdf", "config"};
 
 fs::path scratch(const std::string& name) {
-  const fs::path dir = fs::temp_directory_path() / ("deepbin_fuzz_command_test_" + std::to_string(::getpid())) / name;
+  const fs::path dir = deepbin::test::processScratchDir("deepbin_fuzz_command_test") / name;
   fs::remove_all(dir);
   fs::create_directories(dir);
   return dir;

@@ -5,6 +5,8 @@
 #include "apps/process_harness.hpp"
 #include "transport/messages.hpp"
 
+#include "scratch_dir.hpp"
+
 #include <deepbin/sim_info_t.hpp>
 
 #include <gtest/gtest.h>
@@ -35,7 +37,7 @@ namespace {
 const std::string kLauncher = th::kApps + "deepbin";
 
 fs::path scratch(const std::string& name) {
-  const fs::path dir = fs::temp_directory_path() / ("deepbin_launcher_test_" + std::to_string(::getpid())) / name;
+  const fs::path dir = deepbin::test::processScratchDir("deepbin_launcher_test") / name;
   fs::remove_all(dir);
   fs::create_directories(dir.parent_path());
   return dir;

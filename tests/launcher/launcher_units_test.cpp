@@ -8,6 +8,8 @@
 #include "launcher/progress_meter.hpp"
 #include "launcher/results.hpp"
 
+#include "scratch_dir.hpp"
+
 #include <gtest/gtest.h>
 #include <unistd.h>
 
@@ -23,8 +25,7 @@ namespace fs = std::filesystem;
 namespace {
 
 fs::path scratch(const std::string& name) {
-  const fs::path dir = fs::temp_directory_path() / ("deepbin_launcher_units_" + std::to_string(::getpid()));
-  fs::create_directories(dir);
+  const fs::path dir = deepbin::test::processScratchDir("deepbin_launcher_units");
   return dir / name;
 }
 

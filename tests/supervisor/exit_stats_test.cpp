@@ -5,6 +5,8 @@
 #include "supervisor/exit_stats.hpp"
 #include "supervisor/supervisor.hpp"
 
+#include "scratch_dir.hpp"
+
 #include <gtest/gtest.h>
 #include <unistd.h>
 
@@ -20,8 +22,7 @@ namespace fs = std::filesystem;
 namespace {
 
 fs::path scratch(const std::string& name) {
-  const fs::path dir = fs::temp_directory_path() / ("deepbin_exit_stats_test_" + std::to_string(::getpid()));
-  fs::create_directories(dir);
+  const fs::path dir = deepbin::test::processScratchDir("deepbin_exit_stats_test");
   return dir / name;
 }
 

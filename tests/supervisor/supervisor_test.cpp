@@ -7,6 +7,8 @@
 #include "supervisor/supervisor.hpp"
 #include "supervisor/tool_paths.hpp"
 
+#include "scratch_dir.hpp"
+
 #include <gtest/gtest.h>
 #include <signal.h>
 #include <unistd.h>
@@ -27,8 +29,7 @@ using Clock = std::chrono::steady_clock;
 namespace {
 
 fs::path scratch(const std::string& name) {
-  const fs::path dir = fs::temp_directory_path() / ("deepbin_supervisor_test_" + std::to_string(::getpid()));
-  fs::create_directories(dir);
+  const fs::path dir = deepbin::test::processScratchDir("deepbin_supervisor_test");
   return dir / name;
 }
 
