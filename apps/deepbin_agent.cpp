@@ -149,8 +149,19 @@ std::string workersText(const deepbin::agent::AgentOptions& options) {
   return options.workers > 0 ? fmt::format("any ({} expected)", options.workers) : std::to_string(options.worker_id);
 }
 
-int main(int argc, char** argv) {
+namespace {
+
+/// The command line: the agent's options, the config file and which config-backed options were given.
+struct AgentCommandLine {
   deepbin::agent::AgentOptions options;
+  std::string config_path;
+  // Given on the command line (they override [learner] of the config file).
+  bool epsilon_decay_given = false, lr_decay_given = false, replay_capacity_given = false, ensemble_given = false;
+};
+
+/// The command line into `cmd`; an exit code when the process must stop (--help, bad input).
+std::optional<int> parseCommandLine(int argc, char** argv, AgentCommandLine& cmd) {
+  deepbin::agent::AgentOptions& options = cmd.options;
   CLI::App app{"deepbin_agent: runs a policy against a deepbin_sim (and deepbin_planner) over LCM and writes "
                "evaluation statistics"};
   app.add_option("--lcm-url", options.lcm_url, "LCM URL (default: $LCM_DEFAULT_URL, else LCM's default)");
@@ -205,10 +216,114 @@ int main(int argc, char** argv) {
                  "(default: [learner] ensemble_size, 1; a resume keeps the checkpoint's)")
       ->check(CLI::Range(1, 64));
   app.add_flag("--resume", options.resume, "training: continue from DIR/checkpoint.bin (and DIR/replay.bin)");
-  std::string config_path;
-  app.add_option("--config", config_path, "the run's config file (TOML; default: every default): its catalog "
+  app.add_option("--config", cmd.config_path, "the run's config file (TOML; default: every default): its catalog "
                  "options, gripper and crate (dqn: the catalog's size and hash), [sim] gamma and [learner] (DQN settings)");
   CLI11_PARSE(app, argc, argv);
+  cmd.epsilon_decay_given = app.count("--epsilon-decay-steps") > 0;
+  cmd.lr_decay_given = app.count("--lr-decay-steps") > 0;
+  cmd.replay_capacity_given = app.count("--replay-capacity") > 0;
+  cmd.ensemble_given = app.count("--ensemble") > 0;
+  return std::nullopt;
+}
+
+/// The config file's settings into the options; the command-line options override [learner] when given.
+void applyConfig(AgentCommandLine& cmd, const deepbin::RunConfig& run_config) {
+  deepbin::agent::AgentOptions& options = cmd.options;
+  options.gamma = run_config.sim.gamma;
+  // [learner] of the config; the command-line options override it when given.
+  if (!cmd.epsilon_decay_given) options.epsilon_decay_steps = run_config.learner.dqn.epsilon_decay_steps;
+  if (!cmd.lr_decay_given) options.lr_decay_steps = run_config.learner.dqn.lr_decay_steps;
+  if (!cmd.replay_capacity_given) options.replay_capacity = run_config.learner.dqn.replay_capacity;
+  if (!cmd.ensemble_given) options.ensemble_size = run_config.learner.dqn.ensemble_size;
+  options.running_average_episodes = run_config.learner.running_average_episodes;
+  options.time_model = run_config.metrics;
+}
+
+/// --train --resume: the DQN agent of DIR/checkpoint.bin (and DIR/replay.bin), checked against the options.
+std::unique_ptr<deepbin::DqnAgent> resumeDqnAgent(const AgentCommandLine& cmd, int catalog_size) {
+  const deepbin::agent::AgentOptions& options = cmd.options;
+  const std::filesystem::path out(options.out_dir);
+  auto dqn = std::make_unique<deepbin::DqnAgent>(
+      deepbin::DqnAgent::loadCheckpoint((out / "checkpoint.bin").string(), catalog_size));
+  if (dqn->featureKind() != deepbin::parseFeatureKind(options.features) ||
+      dqn->modelKind() != deepbin::parseModelKind(options.model)) {
+    throw std::invalid_argument(fmt::format("--resume: {} holds features {} / model {}, not the requested {} / {}",
+                                            (out / "checkpoint.bin").string(), deepbin::toString(dqn->featureKind()),
+                                            deepbin::toString(dqn->modelKind()), options.features, options.model));
+  }
+  if (cmd.replay_capacity_given) {
+    spdlog::warn("--replay-capacity is ignored with --resume: the checkpoint's replay capacity is kept");
+  }
+  if (cmd.ensemble_given && options.ensemble_size != dqn->ensembleSize()) {
+    throw std::invalid_argument(fmt::format("--resume: {} holds an ensemble of {} networks, not the requested {}",
+                                            (out / "checkpoint.bin").string(), dqn->ensembleSize(), options.ensemble_size));
+  }
+  if (std::filesystem::exists(out / "replay.bin")) dqn->loadReplay((out / "replay.bin").string());
+  spdlog::info("resumed from {} at {} steps, {} updates, {} transitions in replay", (out / "checkpoint.bin").string(),
+               dqn->steps(), dqn->updates(), dqn->replay().size());
+  return dqn;
+}
+
+/// The DQN agent: resumed, new (--train) or a trained checkpoint's (evaluation).
+std::unique_ptr<deepbin::DqnAgent> makeDqnAgent(const AgentCommandLine& cmd, const deepbin::RunConfig& run_config,
+                                                int catalog_size) {
+  const deepbin::agent::AgentOptions& options = cmd.options;
+  const std::filesystem::path out(options.out_dir);
+  if (options.train) {
+    if (!options.checkpoint.empty()) throw std::invalid_argument("--train writes DIR/checkpoint.bin; use --resume, not --checkpoint");
+    // A run folder that cannot be made fails now (the error names it), not at the first checkpoint.
+    std::filesystem::create_directories(out);
+    if (options.resume) return resumeDqnAgent(cmd, catalog_size);
+    deepbin::DqnConfig config = run_config.learner.dqn;
+    config.gamma = run_config.sim.gamma;
+    config.epsilon_decay_steps = options.epsilon_decay_steps;
+    config.lr_decay_steps = options.lr_decay_steps;
+    config.replay_capacity = options.replay_capacity;
+    config.ensemble_size = options.ensemble_size;
+    // Every candidate the planner can propose is kept in replay (with pushes: up to 30 per state).
+    config.max_candidates = std::max(config.max_candidates, run_config.planner.maxCandidates(config.max_items));
+    return std::make_unique<deepbin::DqnAgent>(config, deepbin::parseFeatureKind(options.features),
+                                               deepbin::parseModelKind(options.model), catalog_size, options.seed);
+  }
+  if (options.checkpoint.empty()) throw std::invalid_argument("--policy dqn needs --checkpoint FILE (or --train)");
+  return std::make_unique<deepbin::DqnAgent>(deepbin::DqnAgent::loadCheckpoint(options.checkpoint, catalog_size));
+}
+
+/// Opens LCM, makes the policy and runs the agent until its episodes (or steps) are done: the exit code.
+int serve(const AgentCommandLine& cmd, const deepbin::RunConfig& run_config) {
+  const deepbin::agent::AgentOptions& options = cmd.options;
+  const tx::ResolvedLcmUrl url = tx::resolveLcmUrl(options.lcm_url, options.allow_off_host);
+  lcm::LCM lcm(url.url);
+  if (!lcm.good()) {
+    spdlog::error("cannot open LCM at '{}' (from {})", url.url, url.source);
+    return 1;
+  }
+  if (options.policy != "dqn") {
+    if (options.train || !options.checkpoint.empty()) throw std::invalid_argument("--train and --checkpoint are for --policy dqn");
+    std::unique_ptr<deepbin::Policy> policy = deepbin::makeNonLearningPolicy(options.policy);
+    spdlog::info("policy '{}', {} episodes, worker {}, seed {}, LCM '{}' (from {})", options.policy,
+                 options.episodes, workersText(options), options.seed, url.url, url.source);
+    LcmAgent agent(lcm, options, url.url, std::move(policy));
+    return agent.run();
+  }
+  // The catalog the simulator uses (same config, import and fit filter), for its size and hash.
+  const deepbin::Catalog catalog = deepbin::loadRunCatalog(options.catalog_dir, run_config);
+  const int catalog_size = static_cast<int>(catalog.items.size());
+  std::unique_ptr<deepbin::DqnAgent> dqn = makeDqnAgent(cmd, run_config, catalog_size);
+  spdlog::info("policy dqn ({}; features {}, model {}, {} steps trained), worker {}, seed {}, LCM '{}' (from {})",
+               options.train ? fmt::format("training to {} steps", options.train_steps) : "greedy evaluation",
+               deepbin::toString(dqn->featureKind()), deepbin::toString(dqn->modelKind()), dqn->steps(),
+               workersText(options), options.seed, url.url, url.source);
+  LcmAgent agent(lcm, options, url.url, std::make_unique<deepbin::agent::DqnPolicy>(*dqn, options.train, options.seed),
+                 options.train ? dqn.get() : nullptr, catalog.hash());
+  return agent.run();
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  AgentCommandLine cmd;
+  if (const std::optional<int> exit_code = parseCommandLine(argc, argv, cmd)) return *exit_code;
   // Large buffers (a checkpoint's replay image, several MB) from mmap, so their memory goes back
   // to the system after each save; glibc's dynamic threshold would otherwise keep them in the
   // heap and the resident size would jump by a replay image for minutes (seen in bench soak).
@@ -216,86 +331,16 @@ int main(int argc, char** argv) {
   // A bad config file stops us before anything starts: its error (file:line:column) and exit code 2.
   deepbin::RunConfig run_config;
   try {
-    run_config = deepbin::loadRunConfigOrDefaults(config_path);
+    run_config = deepbin::loadRunConfigOrDefaults(cmd.config_path);
   } catch (const std::exception& e) {
     std::cerr << "deepbin_agent: " << e.what() << std::endl;
     return 2;
   }
-  options.gamma = run_config.sim.gamma;
-  // [learner] of the config; the command-line options above override it when given.
-  if (!app.count("--epsilon-decay-steps")) options.epsilon_decay_steps = run_config.learner.dqn.epsilon_decay_steps;
-  if (!app.count("--lr-decay-steps")) options.lr_decay_steps = run_config.learner.dqn.lr_decay_steps;
-  if (!app.count("--replay-capacity")) options.replay_capacity = run_config.learner.dqn.replay_capacity;
-  if (!app.count("--ensemble")) options.ensemble_size = run_config.learner.dqn.ensemble_size;
-  options.running_average_episodes = run_config.learner.running_average_episodes;
-  options.time_model = run_config.metrics;
+  applyConfig(cmd, run_config);
 
   tx::installStopSignalHandlers();
   try {
-    const tx::ResolvedLcmUrl url = tx::resolveLcmUrl(options.lcm_url, options.allow_off_host);
-    lcm::LCM lcm(url.url);
-    if (!lcm.good()) {
-      spdlog::error("cannot open LCM at '{}' (from {})", url.url, url.source);
-      return 1;
-    }
-    if (options.policy != "dqn") {
-      if (options.train || !options.checkpoint.empty()) throw std::invalid_argument("--train and --checkpoint are for --policy dqn");
-      std::unique_ptr<deepbin::Policy> policy = deepbin::makeNonLearningPolicy(options.policy);
-      spdlog::info("policy '{}', {} episodes, worker {}, seed {}, LCM '{}' (from {})", options.policy,
-                   options.episodes, workersText(options), options.seed, url.url, url.source);
-      LcmAgent agent(lcm, options, url.url, std::move(policy));
-      return agent.run();
-    }
-    // The catalog the simulator uses (same config, import and fit filter), for its size and hash.
-    const deepbin::Catalog catalog = deepbin::loadRunCatalog(options.catalog_dir, run_config);
-    const int catalog_size = static_cast<int>(catalog.items.size());
-    std::unique_ptr<deepbin::DqnAgent> dqn;
-    const std::filesystem::path out(options.out_dir);
-    if (options.train) {
-      if (!options.checkpoint.empty()) throw std::invalid_argument("--train writes DIR/checkpoint.bin; use --resume, not --checkpoint");
-      // A run folder that cannot be made fails now (the error names it), not at the first checkpoint.
-      std::filesystem::create_directories(out);
-      if (options.resume) {
-        dqn = std::make_unique<deepbin::DqnAgent>(deepbin::DqnAgent::loadCheckpoint((out / "checkpoint.bin").string(), catalog_size));
-        if (dqn->featureKind() != deepbin::parseFeatureKind(options.features) ||
-            dqn->modelKind() != deepbin::parseModelKind(options.model)) {
-          throw std::invalid_argument(fmt::format("--resume: {} holds features {} / model {}, not the requested {} / {}",
-                                                  (out / "checkpoint.bin").string(), deepbin::toString(dqn->featureKind()),
-                                                  deepbin::toString(dqn->modelKind()), options.features, options.model));
-        }
-        if (app.count("--replay-capacity")) {
-          spdlog::warn("--replay-capacity is ignored with --resume: the checkpoint's replay capacity is kept");
-        }
-        if (app.count("--ensemble") && options.ensemble_size != dqn->ensembleSize()) {
-          throw std::invalid_argument(fmt::format("--resume: {} holds an ensemble of {} networks, not the requested {}",
-                                                  (out / "checkpoint.bin").string(), dqn->ensembleSize(), options.ensemble_size));
-        }
-        if (std::filesystem::exists(out / "replay.bin")) dqn->loadReplay((out / "replay.bin").string());
-        spdlog::info("resumed from {} at {} steps, {} updates, {} transitions in replay", (out / "checkpoint.bin").string(),
-                     dqn->steps(), dqn->updates(), dqn->replay().size());
-      } else {
-        deepbin::DqnConfig config = run_config.learner.dqn;
-        config.gamma = run_config.sim.gamma;
-        config.epsilon_decay_steps = options.epsilon_decay_steps;
-        config.lr_decay_steps = options.lr_decay_steps;
-        config.replay_capacity = options.replay_capacity;
-        config.ensemble_size = options.ensemble_size;
-        // Every candidate the planner can propose is kept in replay (with pushes: up to 30 per state).
-        config.max_candidates = std::max(config.max_candidates, run_config.planner.maxCandidates(config.max_items));
-        dqn = std::make_unique<deepbin::DqnAgent>(config, deepbin::parseFeatureKind(options.features),
-                                                  deepbin::parseModelKind(options.model), catalog_size, options.seed);
-      }
-    } else {
-      if (options.checkpoint.empty()) throw std::invalid_argument("--policy dqn needs --checkpoint FILE (or --train)");
-      dqn = std::make_unique<deepbin::DqnAgent>(deepbin::DqnAgent::loadCheckpoint(options.checkpoint, catalog_size));
-    }
-    spdlog::info("policy dqn ({}; features {}, model {}, {} steps trained), worker {}, seed {}, LCM '{}' (from {})",
-                 options.train ? fmt::format("training to {} steps", options.train_steps) : "greedy evaluation",
-                 deepbin::toString(dqn->featureKind()), deepbin::toString(dqn->modelKind()), dqn->steps(),
-                 workersText(options), options.seed, url.url, url.source);
-    LcmAgent agent(lcm, options, url.url, std::make_unique<deepbin::agent::DqnPolicy>(*dqn, options.train, options.seed),
-                   options.train ? dqn.get() : nullptr, catalog.hash());
-    return agent.run();
+    return serve(cmd, run_config);
   } catch (const std::exception& e) {
     spdlog::error("deepbin_agent: {}", e.what());
     return 1;

@@ -31,6 +31,7 @@
 #include <cstdlib>
 #include <iostream>
 #include <map>
+#include <optional>
 #include <random>
 #include <set>
 #include <utility>
@@ -716,10 +717,24 @@ nlohmann::json benchEpisodes(const EpisodesBenchOptions& opt) {
   return out;
 }
 
-int main(int argc, char** argv) {
-  CLI::App app{"deepbin benchmarks: each prints one JSON object"};
-  app.require_subcommand(1);
+/// The command line: each subcommand's options, which one was given and which options were.
+struct BenchCommandLine {
+  bool verbose = false;
   PhysicsOptions physics;
+  PlannerBenchOptions planner;
+  LearnerBenchOptions learner;
+  RenderBenchOptions render;
+  EpisodesBenchOptions episodes;
+  // The subcommand given.
+  bool physics_parsed = false, planner_parsed = false, learner_parsed = false, render_parsed = false,
+       episodes_parsed = false;
+  // Given on the command line (they override the config file).
+  bool physics_items_given = false, physics_scale_given = false, physics_step_given = false,
+       physics_drop_height_given = false, planner_items_given = false, planner_min_candidates_given = false;
+};
+
+/// The options of `physics` into `app`: its subcommand.
+CLI::App* addPhysicsCommand(CLI::App& app, PhysicsOptions& physics) {
   CLI::App* physics_cmd = app.add_subcommand("physics", "pile resets and removals on a catalog");
   physics_cmd->add_option("--catalog", physics.catalog_dir, "folder of meshes (default: built-in catalog)");
   physics_cmd->add_option("--episodes", physics.episodes, "episodes to run")->check(CLI::Range(1, 100000));
@@ -730,9 +745,11 @@ int main(int argc, char** argv) {
   physics_cmd->add_option("--drop-height", physics.drop_height_m, "drop height above the floor [m]");
   physics_cmd->add_option("--config", physics.config_path, "run config file (TOML; default: every default); the "
                           "options above override it when given");
-  bool verbose = false;
-  app.add_flag("-v,--verbose", verbose, "log at debug level (drops, items lost, ...)");
-  PlannerBenchOptions planner;
+  return physics_cmd;
+}
+
+/// The options of `planner` into `app`: its subcommand.
+CLI::App* addPlannerCommand(CLI::App& app, PlannerBenchOptions& planner) {
   CLI::App* planner_cmd = app.add_subcommand("planner", "grasp database build and candidate search on reset piles");
   planner_cmd->add_option("--catalog", planner.catalog_dir, "folder of meshes (default: built-in catalog)");
   planner_cmd->add_option("--piles", planner.piles, "piles (PileSim::reset) to plan for")->check(CLI::Range(1, 100000));
@@ -749,7 +766,11 @@ int main(int argc, char** argv) {
       ->check(CLI::NonNegativeNumber);
   planner_cmd->add_option("--config", planner.config_path, "run config file (TOML; default: every default); "
                           "--items and --min-candidates override it when given");
-  LearnerBenchOptions learner;
+  return planner_cmd;
+}
+
+/// The options of `learner` into `app`: its subcommand.
+CLI::App* addLearnerCommand(CLI::App& app, LearnerBenchOptions& learner) {
   CLI::App* learner_cmd = app.add_subcommand("learner", "DQN update rate, action choice time, replay size (one core)");
   learner_cmd->add_option("--updates", learner.updates, "timed updates per block")->check(CLI::Range(1, 10000000));
   learner_cmd->add_option("--repeats", learner.repeats, "timed blocks per configuration (median and range reported)")
@@ -761,7 +782,11 @@ int main(int argc, char** argv) {
   learner_cmd->add_option("--features", learner.features, "simple, complete, stack, pile, both (simple and complete) or all")
       ->check(CLI::IsMember({"simple", "complete", "stack", "pile", "both", "all"}));
   learner_cmd->add_flag("!--no-adam", learner.adam, "skip the Adam timings");
-  RenderBenchOptions render;
+  return learner_cmd;
+}
+
+/// The options of `render` into `app`: its subcommand.
+CLI::App* addRenderCommand(CLI::App& app, RenderBenchOptions& render) {
   CLI::App* render_cmd = app.add_subcommand("render", "snapshot render + PNG time, frames dropped at full simulation speed");
   render_cmd->add_option("--catalog", render.catalog_dir, "folder of meshes (default: built-in catalog)");
   render_cmd->add_option("--repeats", render.repeats, "timed snapshots")->check(CLI::Range(1, 100000));
@@ -770,7 +795,11 @@ int main(int argc, char** argv) {
   render_cmd->add_option("--seed", render.seed, "seed of the piles");
   render_cmd->add_option("--queue", render.queue, "the recorder's queue capacity (removals)")->check(CLI::Range(1, 100000));
   render_cmd->add_option("--view", render.view, "camera")->check(CLI::IsMember({"oblique", "top"}));
-  EpisodesBenchOptions episodes;
+  return render_cmd;
+}
+
+/// The options of `episodes` into `app`: its subcommand.
+CLI::App* addEpisodesCommand(CLI::App& app, EpisodesBenchOptions& episodes) {
   CLI::App* episodes_cmd = app.add_subcommand("episodes", "baseline/oracle policies' returns from in-process episodes (no LCM)");
   episodes_cmd->add_option("--catalog", episodes.catalog_dir, "folder of meshes (default: built-in catalog)");
   episodes_cmd->add_option("--policies", episodes.policies, "policies to run (default: all five of seed §3.5)");
@@ -783,46 +812,90 @@ int main(int argc, char** argv) {
                            "DQN checkpoint: adds the dqn policy (greedy over its q, as eval --policy dqn)");
   episodes_cmd->add_option("--episodes-out", episodes.episodes_out,
                            "folder for each policy's episodes as <policy>.csv (episodes.csv's columns)");
+  return episodes_cmd;
+}
+
+/// The command line into `cmd`; an exit code when the process must stop (--help, bad input).
+std::optional<int> parseCommandLine(int argc, char** argv, BenchCommandLine& cmd) {
+  CLI::App app{"deepbin benchmarks: each prints one JSON object"};
+  app.require_subcommand(1);
+  CLI::App* physics_cmd = addPhysicsCommand(app, cmd.physics);
+  app.add_flag("-v,--verbose", cmd.verbose, "log at debug level (drops, items lost, ...)");
+  CLI::App* planner_cmd = addPlannerCommand(app, cmd.planner);
+  CLI::App* learner_cmd = addLearnerCommand(app, cmd.learner);
+  CLI::App* render_cmd = addRenderCommand(app, cmd.render);
+  CLI::App* episodes_cmd = addEpisodesCommand(app, cmd.episodes);
   CLI11_PARSE(app, argc, argv);
-  spdlog::set_level(verbose ? spdlog::level::debug : spdlog::level::warn);
+  cmd.physics_parsed = physics_cmd->parsed();
+  cmd.planner_parsed = planner_cmd->parsed();
+  cmd.learner_parsed = learner_cmd->parsed();
+  cmd.render_parsed = render_cmd->parsed();
+  cmd.episodes_parsed = episodes_cmd->parsed();
+  cmd.physics_items_given = physics_cmd->count("--items") > 0;
+  cmd.physics_scale_given = physics_cmd->count("--scale") > 0;
+  cmd.physics_step_given = physics_cmd->count("--step-s") > 0;
+  cmd.physics_drop_height_given = physics_cmd->count("--drop-height") > 0;
+  cmd.planner_items_given = planner_cmd->count("--items") > 0;
+  cmd.planner_min_candidates_given = planner_cmd->count("--min-candidates") > 0;
+  return std::nullopt;
+}
+
+/// The config file, then the options given on the command line, into the given subcommand's
+/// options; throws (file:line:column) when bad.
+void applyConfig(BenchCommandLine& cmd) {
+  PhysicsOptions& physics = cmd.physics;
+  PlannerBenchOptions& planner = cmd.planner;
+  EpisodesBenchOptions& episodes = cmd.episodes;
+  if (cmd.physics_parsed) {
+    physics.run = deepbin::loadRunConfigOrDefaults(physics.config_path);
+    if (cmd.physics_items_given) physics.run.sim.items_per_episode = physics.items;
+    if (cmd.physics_scale_given) physics.run.catalog.scale = physics.scale;
+    if (cmd.physics_step_given && physics.step_s > 0) physics.run.sim.step_s = physics.step_s;
+    if (cmd.physics_drop_height_given && physics.drop_height_m > 0) {
+      physics.run.sim.drop_height_m = physics.drop_height_m;
+    }
+    physics.run.sim.validate();
+  }
+  if (cmd.episodes_parsed) {
+    episodes.run = deepbin::loadRunConfigOrDefaults(episodes.config_path);
+    const bool has_dqn =
+        std::find(episodes.policies.begin(), episodes.policies.end(), "dqn") != episodes.policies.end();
+    if (!episodes.checkpoint.empty() && !has_dqn) episodes.policies.push_back("dqn");
+    for (const auto& name : episodes.policies) {
+      deepbin::parseRolloutPolicy(name, name == "dqn" ? episodes.checkpoint : "");
+    }
+  }
+  if (cmd.planner_parsed) {
+    planner.run = deepbin::loadRunConfigOrDefaults(planner.config_path);
+    if (cmd.planner_items_given) planner.run.sim.items_per_episode = planner.items;
+    if (cmd.planner_min_candidates_given) planner.run.planner.min_candidates = planner.min_candidates;
+    planner.run.sim.validate();
+    planner.run.planner.validate();
+  }
+}
+
+/// Runs the given benchmark and prints its JSON object.
+void runBenchmark(const BenchCommandLine& cmd) {
+  if (cmd.physics_parsed) std::cout << benchPhysics(cmd.physics).dump(2) << std::endl;
+  if (cmd.planner_parsed) std::cout << benchPlanner(cmd.planner).dump(2) << std::endl;
+  if (cmd.learner_parsed) std::cout << benchLearner(cmd.learner).dump(2) << std::endl;
+  if (cmd.render_parsed) std::cout << benchRender(cmd.render).dump(2) << std::endl;
+  if (cmd.episodes_parsed) std::cout << benchEpisodes(cmd.episodes).dump(2) << std::endl;
+}
+
+int main(int argc, char** argv) {
+  BenchCommandLine cmd;
+  if (const std::optional<int> exit_code = parseCommandLine(argc, argv, cmd)) return *exit_code;
+  spdlog::set_level(cmd.verbose ? spdlog::level::debug : spdlog::level::warn);
   // Config file, then the options given on the command line; a bad file: its error and exit code 2.
   try {
-    if (physics_cmd->parsed()) {
-      physics.run = deepbin::loadRunConfigOrDefaults(physics.config_path);
-      if (physics_cmd->count("--items")) physics.run.sim.items_per_episode = physics.items;
-      if (physics_cmd->count("--scale")) physics.run.catalog.scale = physics.scale;
-      if (physics_cmd->count("--step-s") && physics.step_s > 0) physics.run.sim.step_s = physics.step_s;
-      if (physics_cmd->count("--drop-height") && physics.drop_height_m > 0) {
-        physics.run.sim.drop_height_m = physics.drop_height_m;
-      }
-      physics.run.sim.validate();
-    }
-    if (episodes_cmd->parsed()) {
-      episodes.run = deepbin::loadRunConfigOrDefaults(episodes.config_path);
-      const bool has_dqn =
-          std::find(episodes.policies.begin(), episodes.policies.end(), "dqn") != episodes.policies.end();
-      if (!episodes.checkpoint.empty() && !has_dqn) episodes.policies.push_back("dqn");
-      for (const auto& name : episodes.policies) {
-        deepbin::parseRolloutPolicy(name, name == "dqn" ? episodes.checkpoint : "");
-      }
-    }
-    if (planner_cmd->parsed()) {
-      planner.run = deepbin::loadRunConfigOrDefaults(planner.config_path);
-      if (planner_cmd->count("--items")) planner.run.sim.items_per_episode = planner.items;
-      if (planner_cmd->count("--min-candidates")) planner.run.planner.min_candidates = planner.min_candidates;
-      planner.run.sim.validate();
-      planner.run.planner.validate();
-    }
+    applyConfig(cmd);
   } catch (const std::exception& e) {
     std::cerr << "deepbin_bench: " << e.what() << std::endl;
     return 2;
   }
   try {
-    if (physics_cmd->parsed()) std::cout << benchPhysics(physics).dump(2) << std::endl;
-    if (planner_cmd->parsed()) std::cout << benchPlanner(planner).dump(2) << std::endl;
-    if (learner_cmd->parsed()) std::cout << benchLearner(learner).dump(2) << std::endl;
-    if (render_cmd->parsed()) std::cout << benchRender(render).dump(2) << std::endl;
-    if (episodes_cmd->parsed()) std::cout << benchEpisodes(episodes).dump(2) << std::endl;
+    runBenchmark(cmd);
   } catch (const std::exception& e) {
     std::cerr << "deepbin_bench: " << e.what() << std::endl;
     return 1;

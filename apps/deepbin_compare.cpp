@@ -381,173 +381,215 @@ std::vector<OrderCheck> checkPaperOrdering(const std::vector<Evaluation>& evals)
   return checks;
 }
 
+
+struct CompareOptions {
+  std::vector<std::string> dirs;
+  std::string out_dir;
+};
+
+/// The command line into `options`; an exit code when the process must stop (--help, bad input).
+std::optional<int> parseCommandLine(int argc, char** argv, CompareOptions& options) {
+  CLI::App app{"deepbin_compare: Table-2-style comparison of evaluation folders with Welch t-tests"};
+  app.add_option("dirs", options.dirs, "evaluation folders (each with summary.json and episodes.csv)")->required()->expected(1, -1);
+  app.add_option("--out", options.out_dir, "where compare.md, compare.json, compare.dat, compare.gp go (default: the first folder's parent)");
+  CLI11_PARSE(app, argc, argv);
+  return std::nullopt;
+}
+
+/// The evaluations of `dirs`, repeated labels made unique with the folder name, best mean first.
+std::vector<Evaluation> loadEvaluations(const std::vector<std::string>& dirs) {
+  std::vector<Evaluation> evals;
+  for (const std::string& d : dirs) evals.push_back(loadEvaluation(d));
+  std::map<std::string, int> label_count;
+  for (const Evaluation& e : evals) ++label_count[e.label];
+  for (Evaluation& e : evals) {
+    if (label_count[e.label] > 1) e.label += " (" + fs::absolute(e.dir).lexically_normal().filename().string() + ")";
+  }
+  std::stable_sort(evals.begin(), evals.end(), [](const Evaluation& a, const Evaluation& b) { return a.mean > b.mean; });
+  return evals;
+}
+
+/// The table of evaluations (return, clearing metrics, paper value) into `md` and `j`.
+void appendEvaluationTable(const std::vector<Evaluation>& evals, std::string& md, nlohmann::ordered_json& j) {
+  md += "| policy | mean return (γ = 0.9) | ci95 | sd | n | episodes/s | clearance (± ci95) | grasp success | "
+        "action efficiency | fell out/ep | pushes/ep | picks/h | paper (Table 2) |\n";
+  md += "|---|---|---|---|---|---|---|---|---|---|---|---|---|\n";
+  for (const Evaluation& e : evals) {
+    const auto paper = kPaperTable2.find(e.policy);
+    const std::string paper_text = paper != kPaperTable2.end() ? fmt::format("{}", paper->second)
+                                   : e.policy == "dqn" ? "−2.0 (NN + φ_simple), −4.5 (linear)" : "";
+    const double eps = e.wall_s > 0 ? e.returns.size() / e.wall_s : std::nan("");
+    // "n/a" for a NaN (e.g. no grasp attempts), "–" for files without the clearing columns.
+    const auto num = [](double v, int decimals) {
+      return std::isfinite(v) ? fmt::format("{:.{}f}", v, decimals) : std::string("n/a");
+    };
+    std::string clearing_cells = "– | – | – | – | – | –";
+    if (e.clearing) {
+      const ClearingMetrics& c = *e.clearing;
+      clearing_cells = fmt::format("{} ± {} | {} | {} | {} | {} | {}", num(c.mean_clearance, 3), num(c.ci95_clearance, 3),
+                                   num(c.grasp_success_rate, 3), num(c.action_efficiency, 3),
+                                   num(c.fell_out_per_episode, 2), num(c.pushes_per_episode, 2),
+                                   num(c.picks_per_hour, 0));
+    }
+    md += fmt::format("| {} | {:.3f} | ±{:.3f} | {:.3f} | {} | {:.2f} | {} | {} |\n", e.label, e.mean, e.ci95, e.sd,
+                      e.returns.size(), eps, clearing_cells, paper_text);
+    nlohmann::ordered_json row;
+    row["label"] = e.label;
+    row["policy"] = e.policy;
+    row["dir"] = e.dir.string();
+    row["n"] = e.returns.size();
+    row["mean_return"] = e.mean;
+    row["ci95"] = e.ci95;
+    row["sd_return"] = e.sd;
+    row["episodes_per_s"] = eps;
+    if (e.clearing) {  // (NaN is written as null)
+      row["mean_clearance"] = e.clearing->mean_clearance;
+      row["ci95_clearance"] = e.clearing->ci95_clearance;
+      row["grasp_success_rate"] = e.clearing->grasp_success_rate;
+      row["action_efficiency"] = e.clearing->action_efficiency;
+      row["fell_out_per_episode"] = e.clearing->fell_out_per_episode;
+      row["pushes_per_episode"] = e.clearing->pushes_per_episode;
+      row["picks_per_hour"] = e.clearing->picks_per_hour;
+    }
+    if (paper != kPaperTable2.end()) row["paper"] = paper->second;
+    j["evaluations"].push_back(row);
+  }
+}
+
+/// The notes on the metrics and the table of Welch (and paired) t-tests of every pair into `md` and `j`.
+void appendPairTable(const std::vector<Evaluation>& evals, std::string& md, nlohmann::ordered_json& j) {
+  md += "\nClearance: items removed / items in the crate at reset, the mean over episodes with its Student-t\n"
+        "95% interval. Grasp success: removals / grasp attempts; action efficiency: removals / actions\n"
+        "(grasps and pushes); fell out: items that left the crate unintentionally; picks/h: 3600 × removals /\n"
+        "simulated robot time (the [metrics] time model of the run config). Ratios are over all episodes.\n";
+  md += "\nWelch's t-test (unequal variances) for every pair, A listed above B (mean A ≥ mean B);\n"
+        "one-tailed p for H1: mean A > mean B, two-tailed for H1: mean A ≠ mean B. Where both ran\n"
+        "the same piles (same seed, catalog and config), also the paired t-test over the episodes\n"
+        "they share (matched by worker and episode): it removes what the pile itself contributes.\n\n"
+        "| A | B | difference | t | dof | p one-tailed | p two-tailed | paired n | paired t | paired p one-tailed |\n"
+        "|---|---|---|---|---|---|---|---|---|---|\n";
+  j["pairs"] = nlohmann::json::array();
+  for (std::size_t a = 0; a < evals.size(); ++a) {
+    for (std::size_t b = a + 1; b < evals.size(); ++b) {
+      const PairTest p = testPair(evals, a, b);
+      md += fmt::format("| {} | {} | {:.3f} | {} | {} | {} | {} | {} | {} | {} |\n", evals[a].label, evals[b].label,
+                        evals[a].mean - evals[b].mean, p.defined ? fmt::format("{:.3f}", p.test.t) : "n/a",
+                        p.defined ? fmt::format("{:.1f}", p.test.dof) : "n/a", fmtP(p.test.p_greater),
+                        fmtP(p.test.p_two_sided), p.paired ? fmt::format("{}", p.paired->n) : "–",
+                        p.paired ? fmt::format("{:.3f}", p.paired->t) : "–",
+                        p.paired ? fmtP(p.paired->p_greater) : "–");
+      nlohmann::ordered_json row;
+      row["a"] = evals[a].label;
+      row["b"] = evals[b].label;
+      row["t"] = p.defined ? p.test.t : std::nan("");
+      row["dof"] = p.defined ? p.test.dof : std::nan("");
+      row["p_one_tailed"] = p.test.p_greater;
+      row["p_two_tailed"] = p.test.p_two_sided;
+      if (p.paired) {
+        row["paired"] = {{"n", p.paired->n}, {"mean_difference", p.paired->mean_difference},
+                         {"t", p.paired->t}, {"p_one_tailed", p.paired->p_greater},
+                         {"p_two_tailed", p.paired->p_two_sided}};
+      } else {
+        row["paired"] = nullptr;
+      }
+      j["pairs"].push_back(row);
+    }
+  }
+}
+
+/// The check of the paper's baseline ordering (when any of its pairs is present) into `md` and `j`.
+void appendOrderingCheck(const std::vector<Evaluation>& evals, std::string& md, nlohmann::ordered_json& j) {
+  const std::vector<OrderCheck> checks = checkPaperOrdering(evals);
+  j["paper_ordering"] = nlohmann::json::array();
+  if (!checks.empty()) {
+    bool all = true;
+    md += "\nThe paper's ordering lowest < random ≤ greedy < greedy_highest < highest, pair by pair\n"
+          "(`<`: one-tailed Welch p < 0.05; `≤`: the reverse is not significant; the paired p is\n"
+          "shown beside, it is not the criterion):\n\n"
+          "| pair | p (higher > lower) | p (lower > higher) | paired p (higher > lower) | holds |\n"
+          "|---|---|---|---|---|\n";
+    for (const OrderCheck& c : checks) {
+      all = all && c.holds;
+      md += fmt::format("| {} {} {} | {} | {} | {} | {} |\n", c.lower, c.relation == "<" ? "<" : "≤", c.higher,
+                        fmtP(c.p_one_tailed), fmtP(c.p_reverse), c.p_paired ? fmtP(*c.p_paired) : "–",
+                        c.holds ? "yes" : "**no**");
+      nlohmann::ordered_json row;
+      row["lower"] = c.lower;
+      row["higher"] = c.higher;
+      row["relation"] = c.relation;
+      row["p_one_tailed"] = c.p_one_tailed;
+      row["p_reverse"] = c.p_reverse;
+      row["p_paired"] = c.p_paired ? nlohmann::json(*c.p_paired) : nlohmann::json(nullptr);
+      row["holds"] = c.holds;
+      j["paper_ordering"].push_back(row);
+    }
+    const bool complete = checks.size() == 4;
+    md += fmt::format("\nOrdering {}{}.\n", all ? "holds" : "does not hold",
+                      complete ? "" : " (for the pairs present; not all five baselines were given)");
+    j["paper_ordering_holds"] = all && complete;
+  }
+}
+
+/// The gnuplot bar chart: compare.dat and compare.gp in `out` (the script names absolute paths).
+void writeChart(const std::vector<Evaluation>& evals, const fs::path& out, const fs::path& out_abs) {
+  // Bar chart like seed Figure 6: our mean with its 95% interval beside the paper's value.
+  std::string dat = "# label mean ci95 paper (? = none)\n";
+  for (const Evaluation& e : evals) {
+    const auto paper = kPaperTable2.find(e.policy);
+    std::string label = e.label;
+    std::replace(label.begin(), label.end(), '_', '-');  // gnuplot would read _ as subscript
+    dat += fmt::format("\"{}\" {} {} {}\n", label, e.mean, e.ci95,
+                       paper != kPaperTable2.end() ? fmt::format("{}", paper->second) : "?");
+  }
+  deepbin::writeFileAtomically(out / "compare.dat", dat);
+  const std::string gp =
+      "# Bar chart of mean discounted return per policy (ours with 95% CI; paper Table 2).\n"
+      "set terminal pngcairo size 900,520 font ',11'\n"
+      "set output '" + (out_abs / "compare.png").string() + "'\n"
+      "set datafile missing '?'\n"
+      "set style data histogram\n"
+      "set style histogram errorbars gap 2 lw 1.5\n"
+      "set style fill solid 0.8 border -1\n"
+      "set boxwidth 0.9\n"
+      "set ylabel 'mean discounted return per episode (γ = 0.9)'\n"
+      "set title 'Policies on the built-in catalog (error bars: 95% CI)'\n"
+      "set grid ytics\n"
+      "set xzeroaxis lt -1\n"
+      "set key top left\n"
+      "plot '" + (out_abs / "compare.dat").string() + "' using 2:3:xtic(1) title 'deepbin' lc rgb '#4477aa', \\\n"
+      "     '' using 4:(0) title 'paper (Table 2)' lc rgb '#cccccc'\n";
+  deepbin::writeFileAtomically(out / "compare.gp", gp);
+}
+
+/// Loads the evaluations, writes compare.md, compare.json and the chart, prints the report.
+void runComparison(const CompareOptions& options) {
+  const std::vector<Evaluation> evals = loadEvaluations(options.dirs);
+  const fs::path out = options.out_dir.empty() ? fs::absolute(options.dirs.front()).lexically_normal().parent_path()
+                                               : fs::path(options.out_dir);
+  fs::create_directories(out);
+  const fs::path out_abs = fs::absolute(out);  // the gnuplot script works from any folder
+
+  std::string md;
+  nlohmann::ordered_json j;
+  j["significance"] = kSignificance;
+  appendEvaluationTable(evals, md, j);
+  appendPairTable(evals, md, j);
+  appendOrderingCheck(evals, md, j);
+  deepbin::writeFileAtomically(out / "compare.md", md);
+  deepbin::writeFileAtomically(out / "compare.json", j.dump(2) + "\n");
+  writeChart(evals, out, out_abs);
+  std::fputs(md.c_str(), stdout);
+  std::printf("\nwrote %s, %s, %s\n", (out / "compare.md").c_str(), (out / "compare.json").c_str(),
+              (out / "compare.gp").c_str());
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
-  std::vector<std::string> dirs;
-  std::string out_dir;
-  CLI::App app{"deepbin_compare: Table-2-style comparison of evaluation folders with Welch t-tests"};
-  app.add_option("dirs", dirs, "evaluation folders (each with summary.json and episodes.csv)")->required()->expected(1, -1);
-  app.add_option("--out", out_dir, "where compare.md, compare.json, compare.dat, compare.gp go (default: the first folder's parent)");
-  CLI11_PARSE(app, argc, argv);
+  CompareOptions options;
+  if (const std::optional<int> exit_code = parseCommandLine(argc, argv, options)) return *exit_code;
   try {
-    std::vector<Evaluation> evals;
-    for (const std::string& d : dirs) evals.push_back(loadEvaluation(d));
-    std::map<std::string, int> label_count;
-    for (const Evaluation& e : evals) ++label_count[e.label];
-    for (Evaluation& e : evals) {
-      if (label_count[e.label] > 1) e.label += " (" + fs::absolute(e.dir).lexically_normal().filename().string() + ")";
-    }
-    std::stable_sort(evals.begin(), evals.end(), [](const Evaluation& a, const Evaluation& b) { return a.mean > b.mean; });
-    const fs::path out = out_dir.empty() ? fs::absolute(dirs.front()).lexically_normal().parent_path() : fs::path(out_dir);
-    fs::create_directories(out);
-    const fs::path out_abs = fs::absolute(out);  // the gnuplot script works from any folder
-
-    std::string md;
-    md += "| policy | mean return (γ = 0.9) | ci95 | sd | n | episodes/s | clearance (± ci95) | grasp success | "
-          "action efficiency | fell out/ep | pushes/ep | picks/h | paper (Table 2) |\n";
-    md += "|---|---|---|---|---|---|---|---|---|---|---|---|---|\n";
-    nlohmann::ordered_json j;
-    j["significance"] = kSignificance;
-    for (const Evaluation& e : evals) {
-      const auto paper = kPaperTable2.find(e.policy);
-      const std::string paper_text = paper != kPaperTable2.end() ? fmt::format("{}", paper->second)
-                                     : e.policy == "dqn" ? "−2.0 (NN + φ_simple), −4.5 (linear)" : "";
-      const double eps = e.wall_s > 0 ? e.returns.size() / e.wall_s : std::nan("");
-      // "n/a" for a NaN (e.g. no grasp attempts), "–" for files without the clearing columns.
-      const auto num = [](double v, int decimals) {
-        return std::isfinite(v) ? fmt::format("{:.{}f}", v, decimals) : std::string("n/a");
-      };
-      std::string clearing_cells = "– | – | – | – | – | –";
-      if (e.clearing) {
-        const ClearingMetrics& c = *e.clearing;
-        clearing_cells = fmt::format("{} ± {} | {} | {} | {} | {} | {}", num(c.mean_clearance, 3), num(c.ci95_clearance, 3),
-                                     num(c.grasp_success_rate, 3), num(c.action_efficiency, 3),
-                                     num(c.fell_out_per_episode, 2), num(c.pushes_per_episode, 2),
-                                     num(c.picks_per_hour, 0));
-      }
-      md += fmt::format("| {} | {:.3f} | ±{:.3f} | {:.3f} | {} | {:.2f} | {} | {} |\n", e.label, e.mean, e.ci95, e.sd,
-                        e.returns.size(), eps, clearing_cells, paper_text);
-      nlohmann::ordered_json row;
-      row["label"] = e.label;
-      row["policy"] = e.policy;
-      row["dir"] = e.dir.string();
-      row["n"] = e.returns.size();
-      row["mean_return"] = e.mean;
-      row["ci95"] = e.ci95;
-      row["sd_return"] = e.sd;
-      row["episodes_per_s"] = eps;
-      if (e.clearing) {  // (NaN is written as null)
-        row["mean_clearance"] = e.clearing->mean_clearance;
-        row["ci95_clearance"] = e.clearing->ci95_clearance;
-        row["grasp_success_rate"] = e.clearing->grasp_success_rate;
-        row["action_efficiency"] = e.clearing->action_efficiency;
-        row["fell_out_per_episode"] = e.clearing->fell_out_per_episode;
-        row["pushes_per_episode"] = e.clearing->pushes_per_episode;
-        row["picks_per_hour"] = e.clearing->picks_per_hour;
-      }
-      if (paper != kPaperTable2.end()) row["paper"] = paper->second;
-      j["evaluations"].push_back(row);
-    }
-    md += "\nClearance: items removed / items in the crate at reset, the mean over episodes with its Student-t\n"
-          "95% interval. Grasp success: removals / grasp attempts; action efficiency: removals / actions\n"
-          "(grasps and pushes); fell out: items that left the crate unintentionally; picks/h: 3600 × removals /\n"
-          "simulated robot time (the [metrics] time model of the run config). Ratios are over all episodes.\n";
-    md += "\nWelch's t-test (unequal variances) for every pair, A listed above B (mean A ≥ mean B);\n"
-          "one-tailed p for H1: mean A > mean B, two-tailed for H1: mean A ≠ mean B. Where both ran\n"
-          "the same piles (same seed, catalog and config), also the paired t-test over the episodes\n"
-          "they share (matched by worker and episode): it removes what the pile itself contributes.\n\n"
-          "| A | B | difference | t | dof | p one-tailed | p two-tailed | paired n | paired t | paired p one-tailed |\n"
-          "|---|---|---|---|---|---|---|---|---|---|\n";
-    j["pairs"] = nlohmann::json::array();
-    for (std::size_t a = 0; a < evals.size(); ++a) {
-      for (std::size_t b = a + 1; b < evals.size(); ++b) {
-        const PairTest p = testPair(evals, a, b);
-        md += fmt::format("| {} | {} | {:.3f} | {} | {} | {} | {} | {} | {} | {} |\n", evals[a].label, evals[b].label,
-                          evals[a].mean - evals[b].mean, p.defined ? fmt::format("{:.3f}", p.test.t) : "n/a",
-                          p.defined ? fmt::format("{:.1f}", p.test.dof) : "n/a", fmtP(p.test.p_greater),
-                          fmtP(p.test.p_two_sided), p.paired ? fmt::format("{}", p.paired->n) : "–",
-                          p.paired ? fmt::format("{:.3f}", p.paired->t) : "–",
-                          p.paired ? fmtP(p.paired->p_greater) : "–");
-        nlohmann::ordered_json row;
-        row["a"] = evals[a].label;
-        row["b"] = evals[b].label;
-        row["t"] = p.defined ? p.test.t : std::nan("");
-        row["dof"] = p.defined ? p.test.dof : std::nan("");
-        row["p_one_tailed"] = p.test.p_greater;
-        row["p_two_tailed"] = p.test.p_two_sided;
-        if (p.paired) {
-          row["paired"] = {{"n", p.paired->n}, {"mean_difference", p.paired->mean_difference},
-                           {"t", p.paired->t}, {"p_one_tailed", p.paired->p_greater},
-                           {"p_two_tailed", p.paired->p_two_sided}};
-        } else {
-          row["paired"] = nullptr;
-        }
-        j["pairs"].push_back(row);
-      }
-    }
-    const std::vector<OrderCheck> checks = checkPaperOrdering(evals);
-    j["paper_ordering"] = nlohmann::json::array();
-    if (!checks.empty()) {
-      bool all = true;
-      md += "\nThe paper's ordering lowest < random ≤ greedy < greedy_highest < highest, pair by pair\n"
-            "(`<`: one-tailed Welch p < 0.05; `≤`: the reverse is not significant; the paired p is\n"
-            "shown beside, it is not the criterion):\n\n"
-            "| pair | p (higher > lower) | p (lower > higher) | paired p (higher > lower) | holds |\n"
-            "|---|---|---|---|---|\n";
-      for (const OrderCheck& c : checks) {
-        all = all && c.holds;
-        md += fmt::format("| {} {} {} | {} | {} | {} | {} |\n", c.lower, c.relation == "<" ? "<" : "≤", c.higher,
-                          fmtP(c.p_one_tailed), fmtP(c.p_reverse), c.p_paired ? fmtP(*c.p_paired) : "–",
-                          c.holds ? "yes" : "**no**");
-        nlohmann::ordered_json row;
-        row["lower"] = c.lower;
-        row["higher"] = c.higher;
-        row["relation"] = c.relation;
-        row["p_one_tailed"] = c.p_one_tailed;
-        row["p_reverse"] = c.p_reverse;
-        row["p_paired"] = c.p_paired ? nlohmann::json(*c.p_paired) : nlohmann::json(nullptr);
-        row["holds"] = c.holds;
-        j["paper_ordering"].push_back(row);
-      }
-      const bool complete = checks.size() == 4;
-      md += fmt::format("\nOrdering {}{}.\n", all ? "holds" : "does not hold",
-                        complete ? "" : " (for the pairs present; not all five baselines were given)");
-      j["paper_ordering_holds"] = all && complete;
-    }
-    deepbin::writeFileAtomically(out / "compare.md", md);
-    deepbin::writeFileAtomically(out / "compare.json", j.dump(2) + "\n");
-
-    // Bar chart like seed Figure 6: our mean with its 95% interval beside the paper's value.
-    std::string dat = "# label mean ci95 paper (? = none)\n";
-    for (const Evaluation& e : evals) {
-      const auto paper = kPaperTable2.find(e.policy);
-      std::string label = e.label;
-      std::replace(label.begin(), label.end(), '_', '-');  // gnuplot would read _ as subscript
-      dat += fmt::format("\"{}\" {} {} {}\n", label, e.mean, e.ci95,
-                         paper != kPaperTable2.end() ? fmt::format("{}", paper->second) : "?");
-    }
-    deepbin::writeFileAtomically(out / "compare.dat", dat);
-    const std::string gp =
-        "# Bar chart of mean discounted return per policy (ours with 95% CI; paper Table 2).\n"
-        "set terminal pngcairo size 900,520 font ',11'\n"
-        "set output '" + (out_abs / "compare.png").string() + "'\n"
-        "set datafile missing '?'\n"
-        "set style data histogram\n"
-        "set style histogram errorbars gap 2 lw 1.5\n"
-        "set style fill solid 0.8 border -1\n"
-        "set boxwidth 0.9\n"
-        "set ylabel 'mean discounted return per episode (γ = 0.9)'\n"
-        "set title 'Policies on the built-in catalog (error bars: 95% CI)'\n"
-        "set grid ytics\n"
-        "set xzeroaxis lt -1\n"
-        "set key top left\n"
-        "plot '" + (out_abs / "compare.dat").string() + "' using 2:3:xtic(1) title 'deepbin' lc rgb '#4477aa', \\\n"
-        "     '' using 4:(0) title 'paper (Table 2)' lc rgb '#cccccc'\n";
-    deepbin::writeFileAtomically(out / "compare.gp", gp);
-    std::fputs(md.c_str(), stdout);
-    std::printf("\nwrote %s, %s, %s\n", (out / "compare.md").c_str(), (out / "compare.json").c_str(),
-                (out / "compare.gp").c_str());
+    runComparison(options);
     return 0;
   } catch (const std::exception& e) {
     std::fprintf(stderr, "deepbin_compare: %s\n", e.what());
