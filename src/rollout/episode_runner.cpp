@@ -28,15 +28,7 @@ RolloutPolicy parseRolloutPolicy(const std::string& name, const std::string& che
   if (!checkpoint.empty()) {
     throw std::invalid_argument("a checkpoint ('" + checkpoint + "') is for the dqn policy, not '" + name + "'");
   }
-  if (isBaselinePolicyName(name)) {
-    policy.baseline = parseBaselinePolicy(name);
-    return policy;
-  }
-  if (name == "lowest" || name == "highest") {
-    policy.is_oracle = true;
-    policy.oracle = parseOraclePolicy(name);
-    return policy;
-  }
+  if (isNonLearningPolicyName(name)) return policy;  // (the Policy itself is made by makeNonLearningPolicy)
   throw std::invalid_argument("unknown policy '" + name +
                               "' (in-process rollouts take random, greedy, greedy_highest, lowest, highest, dqn)");
 }

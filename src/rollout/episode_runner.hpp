@@ -27,11 +27,9 @@ namespace deepbin {
 /// highest; or dqn: a checkpoint's online network, greedy over its q (as `eval --policy dqn`).
 struct RolloutPolicy {
   std::string name;
-  bool is_oracle = false;
-  OraclePolicy oracle = OraclePolicy::Lowest;
-  BaselinePolicy baseline = BaselinePolicy::Random;
   std::string checkpoint;  // dqn only
   bool isDqn() const { return !checkpoint.empty(); }
+  bool isOracle() const { return name == "lowest" || name == "highest"; }
 };
 /// Throws std::invalid_argument naming the value and the accepted names, and for dqn
 /// without a checkpoint (or a checkpoint given to another policy). The checkpoint is

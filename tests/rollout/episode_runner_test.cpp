@@ -149,8 +149,8 @@ TEST(RolloutPolicy, UnknownNamesAndMissingSetupAreRefused) {
   }
   EXPECT_THROW(parseRolloutPolicy("greedy", "some.ckpt"), std::invalid_argument);
   EXPECT_THROW(parseRolloutPolicy("dqn_typo"), std::invalid_argument);
-  EXPECT_TRUE(parseRolloutPolicy("lowest").is_oracle);
-  EXPECT_FALSE(parseRolloutPolicy("greedy").is_oracle);
+  EXPECT_TRUE(parseRolloutPolicy("lowest").isOracle());
+  EXPECT_FALSE(parseRolloutPolicy("greedy").isOracle());
   RolloutSetup empty;
   EXPECT_THROW(EpisodeRunner{empty}, std::invalid_argument);
   EXPECT_THROW(runEpisodes(fixture().setup, parseRolloutPolicy("random"), 1, 0, -1, 1), std::invalid_argument);
