@@ -6,6 +6,7 @@
 // for every feature kind, counts their multiply-adds (flops_per_update,
 // gflops_per_s), one action choice, and replay bytes per transition.
 // `deepbin_bench render` times one snapshot (render + PNG) and counts frames dropped at full speed.
+#include "common/hashing.hpp"
 #include "catalog/catalog.hpp"
 #include "config/run_catalog.hpp"
 #include "graspdb/grasp_database.hpp"
@@ -19,6 +20,7 @@
 
 #include <CLI/CLI.hpp>
 #include <nlohmann/json.hpp>
+#include <fmt/format.h>
 #include <spdlog/spdlog.h>
 
 #include <algorithm>
@@ -173,6 +175,20 @@ struct PlannerBenchOptions {
   deepbin::RunConfig run;      // the effective config (file + command line), set by main
 };
 
+/// Feeds every field of the candidates that reaches a policy or the simulator into `hash`.
+void hashCandidates(deepbin::Fnv1a64& hash, const std::vector<deepbin::Candidate>& candidates) {
+  hash.integer(candidates.size());
+  for (const deepbin::Candidate& c : candidates) {
+    const deepbin::GraspAction& a = c.action;
+    for (const int v : {static_cast<int>(a.kind), a.item_id, c.grasp_index, c.slot, c.search_pass}) {
+      hash.integer(static_cast<std::uint64_t>(static_cast<std::int64_t>(v)));
+    }
+    for (const double v : {a.x_m, a.y_m, a.theta_rad, a.depth_m, a.p_grasp, a.opening_m, a.push_length_m}) hash.real(v);
+    hash.matrix(a.gripper_orientation.coeffs());
+    hash.matrix(a.push_direction);
+  }
+}
+
 nlohmann::json benchPlanner(const PlannerBenchOptions& opt) {
   const deepbin::SimConfig& config = opt.run.sim;
   const deepbin::ParallelJawGripper& gripper = opt.run.gripper;
@@ -201,6 +217,7 @@ nlohmann::json benchPlanner(const PlannerBenchOptions& opt) {
   std::map<std::string, long> push_block_counts;  // over all proposed pushes of all items of all piles
   long top_item_graspable = 0;  // piles whose highest item has a free grasp
   long pairs = 0, pairs_exhaustive_found = 0, pairs_missed = 0, piles_without_candidate = 0, usable_grasps = 0;
+  deepbin::Fnv1a64 candidates_hash;  // every candidate of every plan: equal exactly when two builds plan alike
   for (int e = 0; e < opt.piles; ++e) {
     const deepbin::PileState state = sim.reset(opt.seed, e);
     pairs += static_cast<long>(state.items.size());
@@ -220,6 +237,8 @@ nlohmann::json benchPlanner(const PlannerBenchOptions& opt) {
     exhaustive_check_s += exhaustive_s;
     exhaustive_checks += stats.grasps_checked;
     exhaustive_narrowphase += stats.narrowphase_queries;
+    hashCandidates(candidates_hash, heuristic);
+    hashCandidates(candidates_hash, exhaustive);
     heuristic_candidates += static_cast<double>(heuristic.size());
     exhaustive_candidates += static_cast<double>(exhaustive.size());
     if (heuristic.empty()) ++piles_without_candidate;
@@ -291,6 +310,7 @@ nlohmann::json benchPlanner(const PlannerBenchOptions& opt) {
       {"max_approach_tilt_deg", planner_config.max_approach_tilt_deg},
       {"pushes", planner_config.pushes},
       {"exhaustive_found_fraction", pairs ? static_cast<double>(pairs_exhaustive_found) / pairs : 0.0},
+      {"candidates_fnv1a", fmt::format("{:016x}", candidates_hash.value())},
   };
 }
 

@@ -60,6 +60,10 @@ ItemFitLimits ParallelJawGripper::fitLimits(double crate_inner_size_m) const {
 
 std::array<GripperBox, 3> ParallelJawGripper::collisionBoxes(double opening_m) const {
   validate();
+  return collisionBoxesOfValid(opening_m);
+}
+
+std::array<GripperBox, 3> ParallelJawGripper::collisionBoxesOfValid(double opening_m) const {
   if (!(opening_m >= 0.0) || opening_m > max_opening_m) {
     std::ostringstream message;
     message << "ParallelJawGripper::collisionBoxes: opening_m " << opening_m << " outside [0, " << max_opening_m

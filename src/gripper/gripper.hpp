@@ -53,6 +53,9 @@ struct ParallelJawGripper {
   /// Collision boxes at a given opening (0..max_opening_m): finger at -x, finger at +x,
   /// palm. Fingertips at z = 0, the palm's underside at z = finger_length_m.
   std::array<GripperBox, 3> collisionBoxes(double opening_m) const;
+  /// The same for a gripper its caller has validated (and not changed since): no validate()
+  /// per call, the opening still checked. For the planner's checker, which asks per pose.
+  std::array<GripperBox, 3> collisionBoxesOfValid(double opening_m) const;
   /// The wrist stub's centre in the gripper frame (on the z axis, above the palm); its axis
   /// is z, its radius wrist_diameter_m / 2 and its length wrist_length_m.
   Eigen::Vector3d wristCenter() const;

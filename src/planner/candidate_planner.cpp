@@ -21,29 +21,6 @@ std::uint64_t bitsOf(double value) {
   return bits;
 }
 
-/// Per-item search bookkeeping within one plan() call. A "grasp" of the search is one
-/// database grasp with all its gripper poses (top-down, then tilted): trying it checks its
-/// poses in order until one is free.
-struct ItemSearch {
-  std::size_t slot = 0;
-  std::vector<std::pair<int, PlacedGrasp>> poses;  // usableGrasps: decreasing p_g, grouped by grasp
-  std::vector<std::size_t> group_begin;            // per grasp: its first entry in `poses` (+ end)
-  std::vector<bool> tried;                         // per grasp
-  std::size_t grasps() const { return tried.size(); }
-};
-
-ItemSearch makeItemSearch(std::size_t slot, std::vector<std::pair<int, PlacedGrasp>> poses) {
-  ItemSearch search;
-  search.slot = slot;
-  search.poses = std::move(poses);
-  for (std::size_t k = 0; k < search.poses.size(); ++k) {
-    if (k == 0 || search.poses[k].first != search.poses[k - 1].first) search.group_begin.push_back(k);
-  }
-  search.tried.assign(search.group_begin.size(), false);
-  search.group_begin.push_back(search.poses.size());
-  return search;
-}
-
 Candidate makeCandidate(const ItemPose& pose, std::size_t slot, int grasp_index, const PlacedGrasp& g, int pass) {
   Candidate c;
   c.action = toGraspAction(g, pose.item_id);
@@ -54,6 +31,17 @@ Candidate makeCandidate(const ItemPose& pose, std::size_t slot, int grasp_index,
 }
 
 }  // namespace
+
+/// Per-item search bookkeeping within one plan() call. A "grasp" of the search is one
+/// database grasp with all its gripper poses (top-down, then tilted): trying it places and
+/// checks its poses in order until one is free. Poses are placed only when tried: the
+/// heuristic search tries a few dozen of the ~1 000 usable grasps of a pile.
+struct CandidatePlanner::ItemSearch {
+  std::size_t slot = 0;
+  std::vector<int> grasp_indices;  // database indices of the item's usable grasps (decreasing p_g)
+  std::vector<bool> tried;         // per usable grasp
+  std::size_t grasps() const { return grasp_indices.size(); }
+};
 
 void PlannerConfig::validate() const {
   auto fail = [](const char* field, const auto& value, const char* requirement) {
@@ -145,23 +133,31 @@ const ItemGrasps& CandidatePlanner::graspsOf(int item_id) const {
   return database_.items[static_cast<std::size_t>(item_id)];
 }
 
+bool CandidatePlanner::hasPose(const Grasp& grasp, const ItemPose& pose) const {
+  if (seed_checker_) return true;  // the seed has no top-down filter
+  return hasTopDownGrasp(grasp, pose, config_.max_axis_tilt_rad) ||
+         hasTiltedGrasp(grasp, pose, config_.max_approach_tilt_deg * M_PI / 180.0, config_.approach_tilt_levels,
+                        config_.max_axis_tilt_rad);
+}
+
+void CandidatePlanner::appendPoses(const Grasp& grasp, const ItemPose& pose, std::vector<PlacedGrasp>& out) const {
+  if (seed_checker_) {
+    out.push_back(seedCodePlacedGrasp(grasp, pose, config_.max_axis_tilt_rad));
+    return;
+  }
+  if (auto top_down = toTopDownGrasp(grasp, pose, config_.max_axis_tilt_rad)) out.push_back(*top_down);
+  appendTiltedGrasps(grasp, pose, config_.max_approach_tilt_deg * M_PI / 180.0, config_.approach_tilt_levels,
+                     config_.max_axis_tilt_rad, out);
+}
+
 std::vector<std::pair<int, PlacedGrasp>> CandidatePlanner::usableGrasps(const ItemPose& pose) const {
   const ItemGrasps& item = graspsOf(pose.item_id);
   std::vector<std::pair<int, PlacedGrasp>> usable;
-  if (seed_checker_) {  // the seed has no top-down filter
-    for (std::size_t g = 0; g < item.grasps.size(); ++g) {
-      usable.emplace_back(static_cast<int>(g), seedCodePlacedGrasp(item.grasps[g], pose, config_.max_axis_tilt_rad));
-    }
-    return usable;
-  }
+  std::vector<PlacedGrasp> poses;
   for (std::size_t g = 0; g < item.grasps.size(); ++g) {
-    if (auto top_down = toTopDownGrasp(item.grasps[g], pose, config_.max_axis_tilt_rad)) {
-      usable.emplace_back(static_cast<int>(g), *top_down);
-    }
-    for (const PlacedGrasp& tilted : tiltedGrasps(item.grasps[g], pose, config_.max_approach_tilt_deg * M_PI / 180.0,
-                                                  config_.approach_tilt_levels, config_.max_axis_tilt_rad)) {
-      usable.emplace_back(static_cast<int>(g), tilted);
-    }
+    poses.clear();
+    appendPoses(item.grasps[g], pose, poses);
+    for (const PlacedGrasp& placed : poses) usable.emplace_back(static_cast<int>(g), placed);
   }
   return usable;
 }
@@ -188,6 +184,93 @@ std::uint64_t CandidatePlanner::stateSeed(const PileState& state, std::uint64_t 
   return h;
 }
 
+std::vector<CandidatePlanner::ItemSearch> CandidatePlanner::itemSearches(const PileState& state) const {
+  std::vector<ItemSearch> items;
+  const std::vector<std::size_t> order = slotsByHeight(state);
+  items.reserve(order.size());
+  for (std::size_t slot : order) {
+    ItemSearch& item = items.emplace_back();
+    item.slot = slot;
+    const std::vector<Grasp>& grasps = graspsOf(state.items[slot].item_id).grasps;
+    for (std::size_t g = 0; g < grasps.size(); ++g) {
+      if (hasPose(grasps[g], state.items[slot])) item.grasp_indices.push_back(static_cast<int>(g));
+    }
+    item.tried.assign(item.grasps(), false);
+  }
+  return items;
+}
+
+bool CandidatePlanner::tryGrasp(const PileState& state, ItemSearch& item, std::size_t k, int pass,
+                                std::vector<Candidate>& candidates) {
+  item.tried[k] = true;
+  const ItemPose& pose = state.items[item.slot];
+  const int grasp_index = item.grasp_indices[k];
+  const Grasp& grasp = graspsOf(pose.item_id).grasps[static_cast<std::size_t>(grasp_index)];
+  pose_scratch_.clear();
+  appendPoses(grasp, pose, pose_scratch_);
+  for (const PlacedGrasp& placed : pose_scratch_) {
+    const bool free = seed_checker_ ? seed_checker_->isFree(item.slot, grasp) : checker_.isFree(item.slot, placed);
+    if (!free) continue;
+    candidates.push_back(makeCandidate(pose, item.slot, grasp_index, placed, pass));
+    return true;
+  }
+  return false;
+}
+
+std::vector<CandidatePlanner::ItemSearch*> CandidatePlanner::firstPass(const PileState& state, std::vector<ItemSearch>& items,
+                                                                        std::vector<Candidate>& candidates) {
+  // The top items over all their grasps, the others at the sampled ranks; returns the
+  // items left without a candidate (the "unlikely" list).
+  std::vector<ItemSearch*> unlikely;
+  for (std::size_t rank_in_height = 0; rank_in_height < items.size(); ++rank_in_height) {
+    ItemSearch& item = items[rank_in_height];
+    bool found = false;
+    if (rank_in_height < static_cast<std::size_t>(config_.fully_searched_items)) {
+      for (std::size_t k = 0; k < item.grasps() && !found; ++k) found = tryGrasp(state, item, k, 1, candidates);
+      continue;
+    }
+    for (int rank : config_.sampled_ranks) {
+      std::size_t k = static_cast<std::size_t>(rank);
+      if (seed_checker_) {
+        if (item.grasps() == 0) break;  // the seed's modulo would divide by zero here
+        k %= item.grasps();             // wraps; a repeated grasp is checked again
+      } else {
+        if (k >= item.grasps()) continue;  // no such grasp
+        if (item.tried[k]) continue;       // repeated rank
+      }
+      if ((found = tryGrasp(state, item, k, 1, candidates))) break;
+    }
+    if (!found) unlikely.push_back(&item);
+  }
+  return unlikely;
+}
+
+void CandidatePlanner::unlikelyRounds(const PileState& state, std::vector<ItemSearch*> unlikely,
+                                      std::vector<Candidate>& candidates, PlanStats& stats) {
+  // Random rounds over the unlikely list while too few candidates: one untried grasp of each.
+  std::mt19937_64 rng(stateSeed(state, config_.seed_salt));
+  auto enough = [&] { return candidates.size() >= static_cast<std::size_t>(config_.min_candidates); };
+  for (int round = 0; round < config_.unlikely_rounds && !enough() && !unlikely.empty(); ++round) {
+    ++stats.unlikely_rounds_run;
+    std::vector<ItemSearch*> still_unlikely;
+    for (std::size_t u = 0; u < unlikely.size(); ++u) {
+      ItemSearch* item = unlikely[u];
+      if (enough()) {  // stop searching; nothing more is needed
+        still_unlikely.insert(still_unlikely.end(), unlikely.begin() + static_cast<std::ptrdiff_t>(u), unlikely.end());
+        break;
+      }
+      std::vector<std::size_t> untried;
+      for (std::size_t k = 0; k < item->grasps(); ++k) {
+        if (!item->tried[k]) untried.push_back(k);
+      }
+      if (untried.empty()) continue;  // nothing left to draw: the item leaves the list
+      std::uniform_int_distribution<std::size_t> pick(0, untried.size() - 1);
+      if (!tryGrasp(state, *item, untried[pick(rng)], 2, candidates)) still_unlikely.push_back(item);
+    }
+    unlikely.swap(still_unlikely);
+  }
+}
+
 std::vector<Candidate> CandidatePlanner::plan(const PileState& state, SearchMode mode, PlanStats* stats) {
   checker_.setState(state);
   if (seed_checker_) seed_checker_->setState(state);
@@ -200,78 +283,17 @@ std::vector<Candidate> CandidatePlanner::plan(const PileState& state, SearchMode
   PlanStats local;
 
   std::vector<Candidate> candidates;
-  const std::vector<std::size_t> order = slotsByHeight(state);
-  std::vector<ItemSearch> items;
-  items.reserve(order.size());
-  for (std::size_t slot : order) items.push_back(makeItemSearch(slot, usableGrasps(state.items[slot])));
-  // Checks grasp `k` of the item (its poses in order); on success appends the candidate.
-  auto try_grasp = [&](ItemSearch& item, std::size_t k, int pass) {
-    item.tried[k] = true;
-    for (std::size_t p = item.group_begin[k]; p < item.group_begin[k + 1]; ++p) {
-      const auto& [grasp_index, grasp] = item.poses[p];
-      const bool free = seed_checker_ ? seed_checker_->isFree(item.slot, graspsOf(state.items[item.slot].item_id)
-                                                                             .grasps[static_cast<std::size_t>(grasp_index)])
-                                      : checker_.isFree(item.slot, grasp);
-      if (!free) continue;
-      candidates.push_back(makeCandidate(state.items[item.slot], item.slot, grasp_index, grasp, pass));
-      return true;
-    }
-    return false;
-  };
-
+  std::vector<ItemSearch> items = itemSearches(state);
   if (mode == SearchMode::Exhaustive) {
     for (ItemSearch& item : items) {
       for (std::size_t k = 0; k < item.grasps(); ++k) {
-        if (try_grasp(item, k, 0)) break;
+        if (tryGrasp(state, item, k, 0, candidates)) break;
       }
     }
   } else {
-    // First pass: the top items over all their grasps, the others at the sampled ranks.
-    std::vector<ItemSearch*> unlikely;
-    for (std::size_t rank_in_height = 0; rank_in_height < items.size(); ++rank_in_height) {
-      ItemSearch& item = items[rank_in_height];
-      bool found = false;
-      if (rank_in_height < static_cast<std::size_t>(config_.fully_searched_items)) {
-        for (std::size_t k = 0; k < item.grasps() && !found; ++k) found = try_grasp(item, k, 1);
-      } else {
-        for (int rank : config_.sampled_ranks) {
-          std::size_t k = static_cast<std::size_t>(rank);
-          if (seed_checker_) {
-            if (item.grasps() == 0) break;  // the seed's modulo would divide by zero here
-            k %= item.grasps();             // wraps; a repeated grasp is checked again
-          } else {
-            if (k >= item.grasps()) continue;  // no such grasp
-            if (item.tried[k]) continue;       // repeated rank
-          }
-          if ((found = try_grasp(item, k, 1))) break;
-        }
-        if (!found) unlikely.push_back(&item);
-      }
-    }
+    std::vector<ItemSearch*> unlikely = firstPass(state, items, candidates);
     local.unlikely_after_first_pass = static_cast<int>(unlikely.size());
-    // Random rounds over the unlikely list while too few candidates.
-    std::mt19937_64 rng(stateSeed(state, config_.seed_salt));
-    auto enough = [&] { return candidates.size() >= static_cast<std::size_t>(config_.min_candidates); };
-    for (int round = 0; round < config_.unlikely_rounds && !enough() && !unlikely.empty(); ++round) {
-      ++local.unlikely_rounds_run;
-      std::vector<ItemSearch*> still_unlikely;
-      for (std::size_t u = 0; u < unlikely.size(); ++u) {
-        ItemSearch* item = unlikely[u];
-        if (enough()) {  // stop searching; nothing more is needed
-          still_unlikely.insert(still_unlikely.end(), unlikely.begin() + static_cast<std::ptrdiff_t>(u),
-                                unlikely.end());
-          break;
-        }
-        std::vector<std::size_t> untried;
-        for (std::size_t k = 0; k < item->grasps(); ++k) {
-          if (!item->tried[k]) untried.push_back(k);
-        }
-        if (untried.empty()) continue;  // nothing left to draw: the item leaves the list
-        std::uniform_int_distribution<std::size_t> pick(0, untried.size() - 1);
-        if (!try_grasp(*item, untried[pick(rng)], 2)) still_unlikely.push_back(item);
-      }
-      unlikely.swap(still_unlikely);
-    }
+    unlikelyRounds(state, std::move(unlikely), candidates, local);
   }
   if (config_.pushes) {
     std::vector<Candidate> pushes = planPushes(state, local);

@@ -143,7 +143,24 @@ class CandidatePlanner {
   const PlannerConfig& config() const { return config_; }
 
  private:
+  struct ItemSearch;  // one item's usable grasps and which were tried (candidate_planner.cpp)
+
   const ItemGrasps& graspsOf(int item_id) const;
+  /// Per slot, highest first: the item's usable grasps, none tried.
+  std::vector<ItemSearch> itemSearches(const PileState& state) const;
+  /// Places and checks the poses of the item's usable grasp `k` in order; on the first free
+  /// one appends its candidate (search_pass `pass`) and returns true.
+  bool tryGrasp(const PileState& state, ItemSearch& item, std::size_t k, int pass, std::vector<Candidate>& candidates);
+  /// The heuristic's first pass; returns the items it found nothing for.
+  std::vector<ItemSearch*> firstPass(const PileState& state, std::vector<ItemSearch>& items,
+                                     std::vector<Candidate>& candidates);
+  /// The heuristic's random rounds over `unlikely` until min_candidates are found.
+  void unlikelyRounds(const PileState& state, std::vector<ItemSearch*> unlikely, std::vector<Candidate>& candidates,
+                      PlanStats& stats);
+  /// True when usableGrasps lists poses of `grasp` for the item at `pose` (without placing them).
+  bool hasPose(const Grasp& grasp, const ItemPose& pose) const;
+  /// Appends the poses usableGrasps lists for `grasp` at `pose`, in its order.
+  void appendPoses(const Grasp& grasp, const ItemPose& pose, std::vector<PlacedGrasp>& out) const;
 
   std::vector<Candidate> planPushes(const PileState& state, PlanStats& stats);
   /// Checks `push` at its start height and, when the gripper cannot get down there, by the
@@ -158,6 +175,7 @@ class CandidatePlanner {
   PlannerConfig config_;
   GripperCollisionChecker checker_;
   std::unique_ptr<SeedCodeChecker> seed_checker_;  // check.mode seed_code only
+  std::vector<PlacedGrasp> pose_scratch_;          // plan(): the poses of the grasp being tried
 };
 
 }  // namespace deepbin

@@ -21,20 +21,59 @@ double wrapJawAngle(double theta_rad) {
   return t;
 }
 
-std::optional<PlacedGrasp> toTopDownGrasp(const Grasp& grasp, const ItemPose& pose, double max_tilt_rad) {
+namespace {
+
+/// The grasp axis in the crate frame (unit), checked as toTopDownGrasp documents.
+Eigen::Vector3d worldAxis(const Grasp& grasp, const ItemPose& pose, const char* caller) {
   const double axis_norm = grasp.axis.norm();
   if (!std::isfinite(axis_norm) || axis_norm < 1e-9 || !grasp.center_m.allFinite()) {
     std::ostringstream message;
-    message << "toTopDownGrasp: grasp on item " << pose.item_id << " has an unusable axis ("
-            << grasp.axis.transpose() << ") or centre (" << grasp.center_m.transpose() << ")";
+    message << caller << ": grasp on item " << pose.item_id << " has an unusable axis (" << grasp.axis.transpose()
+            << ") or centre (" << grasp.center_m.transpose() << ")";
     throw std::invalid_argument(message.str());
   }
-  const Eigen::Quaterniond q = pose.orientation.normalized();
-  const Eigen::Vector3d axis_world = q * (grasp.axis / axis_norm);
+  return pose.orientation.normalized() * (grasp.axis / axis_norm);
+}
+
+/// The world axis' angle above the horizontal plane [rad] (toTopDownGrasp's filter).
+double topDownAxisTilt(const Eigen::Vector3d& axis_world) {
+  return std::atan2(std::abs(axis_world.z()), std::hypot(axis_world.x(), axis_world.y()));
+}
+
+/// What the tilted approaches of one grasp are built from: the axis pointing level or down
+/// (a), its elevation (e) and the direction closest to straight up perpendicular to it (u).
+struct TiltFrame {
+  Eigen::Vector3d a, u;
+  double elevation = 0.0;
+};
+
+/// The frame, or nullopt when the grasp has no tilted approach within the cone.
+std::optional<TiltFrame> tiltFrame(const Grasp& grasp, const ItemPose& pose, double max_approach_tilt_rad, int tilt_levels) {
+  if (!(max_approach_tilt_rad > 0.0) || tilt_levels < 1) return std::nullopt;
+  TiltFrame f;
+  f.a = worldAxis(grasp, pose, "tiltedGrasps");
+  if (f.a.z() > 0.0) f.a = -f.a;  // the jaws are symmetric: let the axis point level or down
+  f.elevation = std::asin(std::min(1.0, std::abs(f.a.z())));
+  if (f.elevation > max_approach_tilt_rad) return std::nullopt;
+  f.u = Eigen::Vector3d::UnitZ() - f.a.z() * f.a;
+  if (f.u.norm() < 1e-9) return std::nullopt;  // vertical axis: no approach within the cone
+  f.u.normalize();
+  return f;
+}
+
+}  // namespace
+
+bool hasTopDownGrasp(const Grasp& grasp, const ItemPose& pose, double max_tilt_rad) {
+  return topDownAxisTilt(worldAxis(grasp, pose, "toTopDownGrasp")) <= max_tilt_rad;
+}
+
+
+std::optional<PlacedGrasp> toTopDownGrasp(const Grasp& grasp, const ItemPose& pose, double max_tilt_rad) {
+  const Eigen::Vector3d axis_world = worldAxis(grasp, pose, "toTopDownGrasp");
   const double horizontal = std::hypot(axis_world.x(), axis_world.y());
-  const double tilt = std::atan2(std::abs(axis_world.z()), horizontal);
+  const double tilt = topDownAxisTilt(axis_world);
   if (tilt > max_tilt_rad) return std::nullopt;
-  const Eigen::Vector3d centre_world = pose.position_m + q * grasp.center_m;
+  const Eigen::Vector3d centre_world = pose.position_m + pose.orientation.normalized() * grasp.center_m;
   PlacedGrasp out;
   out.x_m = centre_world.x();
   out.y_m = centre_world.y();
@@ -47,36 +86,36 @@ std::optional<PlacedGrasp> toTopDownGrasp(const Grasp& grasp, const ItemPose& po
   return out;
 }
 
-std::vector<PlacedGrasp> tiltedGrasps(const Grasp& grasp, const ItemPose& pose, double max_approach_tilt_rad,
-                                      int tilt_levels, double top_down_max_axis_tilt_rad) {
-  std::vector<PlacedGrasp> out;
-  if (!(max_approach_tilt_rad > 0.0) || tilt_levels < 1) return out;
-  const double axis_norm = grasp.axis.norm();
-  if (!std::isfinite(axis_norm) || axis_norm < 1e-9 || !grasp.center_m.allFinite()) {
-    std::ostringstream message;
-    message << "tiltedGrasps: grasp on item " << pose.item_id << " has an unusable axis (" << grasp.axis.transpose()
-            << ") or centre (" << grasp.center_m.transpose() << ")";
-    throw std::invalid_argument(message.str());
+bool hasTiltedGrasp(const Grasp& grasp, const ItemPose& pose, double max_approach_tilt_rad, int tilt_levels,
+                    double top_down_max_axis_tilt_rad) {
+  const std::optional<TiltFrame> f = tiltFrame(grasp, pose, max_approach_tilt_rad, tilt_levels);
+  if (!f) return false;
+  if (f->elevation > top_down_max_axis_tilt_rad) return true;
+  for (int k = 1; k <= tilt_levels; ++k) {
+    if (max_approach_tilt_rad * k / tilt_levels > f->elevation) return true;
   }
-  const Eigen::Quaterniond q = pose.orientation.normalized();
-  Eigen::Vector3d a = q * (grasp.axis / axis_norm);
-  if (a.z() > 0.0) a = -a;  // the jaws are symmetric: let the axis point level or down
-  const double elevation = std::asin(std::min(1.0, std::abs(a.z())));
-  if (elevation > max_approach_tilt_rad) return out;
-  // u: straight up made perpendicular to the axis; v completes the frame about the axis.
-  Eigen::Vector3d u = Eigen::Vector3d::UnitZ() - a.z() * a;
-  if (u.norm() < 1e-9) return out;  // vertical axis: no approach within the cone
-  u.normalize();
+  return false;
+}
+
+std::size_t appendTiltedGrasps(const Grasp& grasp, const ItemPose& pose, double max_approach_tilt_rad, int tilt_levels,
+                               double top_down_max_axis_tilt_rad, std::vector<PlacedGrasp>& out) {
+  const std::size_t before = out.size();
+  const std::optional<TiltFrame> f = tiltFrame(grasp, pose, max_approach_tilt_rad, tilt_levels);
+  if (!f) return 0;
+  const Eigen::Vector3d& a = f->a;
+  const Eigen::Vector3d& u = f->u;
+  const double elevation = f->elevation;
   const Eigen::Vector3d v = a.cross(u);
-  const Eigen::Vector3d centre = pose.position_m + q * grasp.center_m;
+  const Eigen::Vector3d centre = pose.position_m + pose.orientation.normalized() * grasp.center_m;
+  const double theta = wrapJawAngle(std::atan2(a.y(), a.x()));
 
   auto place = [&](double phi) {
     const Eigen::Vector3d z = std::cos(phi) * u + std::sin(phi) * v;
-    PlacedGrasp g;
+    PlacedGrasp& g = out.emplace_back();
     g.x_m = centre.x();
     g.y_m = centre.y();
     g.depth_m = centre.z();
-    g.theta_rad = wrapJawAngle(std::atan2(a.y(), a.x()));
+    g.theta_rad = theta;
     g.tilt_rad = elevation;
     g.closing_width_m = grasp.width_m;
     g.p_grasp = grasp.p_grasp;
@@ -84,7 +123,6 @@ std::vector<PlacedGrasp> tiltedGrasps(const Grasp& grasp, const ItemPose& pose, 
     g.rotation.col(2) = z;
     g.rotation.col(1) = z.cross(a);
     g.approach_tilt_rad = std::acos(std::clamp(z.z(), -1.0, 1.0));
-    out.push_back(g);
   };
   if (elevation > top_down_max_axis_tilt_rad) place(0.0);
   const double cos_e = std::cos(elevation);
@@ -95,6 +133,13 @@ std::vector<PlacedGrasp> tiltedGrasps(const Grasp& grasp, const ItemPose& pose, 
     place(phi);
     place(-phi);
   }
+  return out.size() - before;
+}
+
+std::vector<PlacedGrasp> tiltedGrasps(const Grasp& grasp, const ItemPose& pose, double max_approach_tilt_rad,
+                                      int tilt_levels, double top_down_max_axis_tilt_rad) {
+  std::vector<PlacedGrasp> out;
+  appendTiltedGrasps(grasp, pose, max_approach_tilt_rad, tilt_levels, top_down_max_axis_tilt_rad, out);
   return out;
 }
 

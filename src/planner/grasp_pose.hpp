@@ -7,6 +7,7 @@
 #include "mdp/pile_types.hpp"
 
 #include <Eigen/Geometry>
+#include <cstddef>
 #include <optional>
 #include <vector>
 
@@ -36,6 +37,8 @@ double wrapJawAngle(double theta_rad);
 /// then close horizontally over the axis' horizontal projection. Throws
 /// std::invalid_argument for a grasp with a non-finite or zero axis.
 std::optional<PlacedGrasp> toTopDownGrasp(const Grasp& grasp, const ItemPose& pose, double max_tilt_rad);
+/// toTopDownGrasp(...).has_value(), without placing the grasp (the same test, the same throws).
+bool hasTopDownGrasp(const Grasp& grasp, const ItemPose& pose, double max_tilt_rad);
 
 /// Tilted approaches of the grasp: the jaws close exactly along the world grasp axis a and
 /// the approach axis z is perpendicular to it, z = cos(phi) u + sin(phi) (a x u), u the
@@ -47,6 +50,12 @@ std::optional<PlacedGrasp> toTopDownGrasp(const Grasp& grasp, const ItemPose& po
 /// phi > 0 one first. Empty when max_approach_tilt_rad is 0. Throws as toTopDownGrasp.
 std::vector<PlacedGrasp> tiltedGrasps(const Grasp& grasp, const ItemPose& pose, double max_approach_tilt_rad,
                                       int tilt_levels, double top_down_max_axis_tilt_rad);
+/// The same poses appended to `out` (no allocation once `out` has grown); returns how many.
+std::size_t appendTiltedGrasps(const Grasp& grasp, const ItemPose& pose, double max_approach_tilt_rad, int tilt_levels,
+                               double top_down_max_axis_tilt_rad, std::vector<PlacedGrasp>& out);
+/// !tiltedGrasps(...).empty(), without placing the poses (the same tests, the same throws).
+bool hasTiltedGrasp(const Grasp& grasp, const ItemPose& pose, double max_approach_tilt_rad, int tilt_levels,
+                    double top_down_max_axis_tilt_rad);
 
 /// The grasp as the simulator's action (kind Grasp): 4-DOF summary, orientation and opening.
 GraspAction toGraspAction(const PlacedGrasp& grasp, int item_id);

@@ -158,8 +158,10 @@ class GripperCollisionChecker {
                                   const Eigen::Vector3d& size);
   fcl::CollisionObjectd* placeWrist(const Eigen::Isometry3d& gripper_to_crate, const Eigen::Vector3d& center,
                                     double radius, double length);
-  /// First pile object (other than `ignored_tag`) the object collides with: Free, or the
-  /// `other` / `wall` block.
+  /// True when the object collides with a crate slab (never without check_crate).
+  bool hitsCrate(fcl::CollisionObjectd* object);
+  /// The crate, then the first pile item (other than `ignored_tag`) the object collides
+  /// with: Free, or the `wall` / `other` block.
   GraspBlock againstPile(fcl::CollisionObjectd* object, std::intptr_t ignored_tag, GraspBlock other, GraspBlock wall);
 
   std::unique_ptr<Impl> impl_;

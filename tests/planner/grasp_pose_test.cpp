@@ -1,5 +1,6 @@
-// Tests of the top-down 4-DOF conversion: angle wrapping, the jaw-axis tilt filter, and the
-// world position/angle/depth of a grasp on a rotated, translated item.
+// Tests of the top-down 4-DOF conversion: angle wrapping, the jaw-axis tilt filter, the
+// world position/angle/depth of a grasp on a rotated, translated item, and the planner's
+// cheap "has a pose" filters against the poses themselves.
 #include "planner/grasp_pose.hpp"
 
 #include "planner/planner_scenes.hpp"
@@ -7,6 +8,8 @@
 #include <gtest/gtest.h>
 
 #include <limits>
+#include <random>
+#include <vector>
 
 namespace deepbin {
 namespace {
@@ -82,6 +85,51 @@ TEST(PlacedGrasp, FourDofPoseFollowsTheItemPose) {
   EXPECT_NEAR(td2->depth_m, c.z(), 1e-12);
   EXPECT_NEAR(std::remainder(td2->theta_rad - std::atan2(a.y(), a.x()), M_PI), 0.0, 1e-12);
   EXPECT_NEAR(td2->tilt_rad, std::asin(std::abs(a.z())), 1e-12);
+}
+
+// The planner lists a grasp as usable by hasTopDownGrasp / hasTiltedGrasp and places its
+// poses only when it tries it: the filters must agree with the poses exactly, also for axes
+// right at the filters' angles.
+TEST(PlacedGrasp, PoseFiltersAgreeWithThePlacedPoses) {
+  std::mt19937_64 rng(20261217);
+  std::normal_distribution<double> normal;
+  std::uniform_real_distribution<double> unit(0.0, 1.0);
+  int top_down = 0, tilted = 0, neither = 0;
+  std::vector<PlacedGrasp> appended(2);  // appending keeps what is already there
+  for (int n = 0; n < 4000; ++n) {
+    Eigen::Vector3d axis(normal(rng), normal(rng), normal(rng));
+    if (n % 4 == 0) {  // an elevation exactly at 15 or 30 deg (or at 7.5, 22.5, 45)
+      const double elevation = degrees(7.5 * (1 + n / 4 % 6));
+      const double azimuth = 2 * M_PI * unit(rng);
+      axis = Eigen::Vector3d(std::cos(elevation) * std::cos(azimuth), std::cos(elevation) * std::sin(azimuth),
+                             std::sin(elevation));
+    }
+    const Grasp grasp = centredGrasp(axis, 0.03, 0.7, Eigen::Vector3d(0.001 * (n % 7), 0.002, -0.003));
+    const Eigen::Quaterniond q =
+        n % 4 == 0 ? Eigen::Quaterniond::Identity()
+                   : Eigen::Quaterniond(normal(rng), normal(rng), normal(rng), normal(rng)).normalized();
+    const ItemPose pose = poseAt(0, {0.01, -0.02, 0.04}, q);
+    const double max_tilt = degrees(15), cone = degrees(n % 3 == 0 ? 0 : 30);
+    const int levels = 1 + n % 2;
+    const bool has_top_down = toTopDownGrasp(grasp, pose, max_tilt).has_value();
+    const std::vector<PlacedGrasp> poses = tiltedGrasps(grasp, pose, cone, levels, max_tilt);
+    EXPECT_EQ(hasTopDownGrasp(grasp, pose, max_tilt), has_top_down) << n;
+    EXPECT_EQ(hasTiltedGrasp(grasp, pose, cone, levels, max_tilt), !poses.empty()) << n;
+    appended.resize(2);
+    ASSERT_EQ(appendTiltedGrasps(grasp, pose, cone, levels, max_tilt, appended), poses.size()) << n;
+    for (std::size_t k = 0; k < poses.size(); ++k) {
+      EXPECT_EQ(appended[2 + k].rotation, poses[k].rotation) << n;
+      EXPECT_EQ(appended[2 + k].approach_tilt_rad, poses[k].approach_tilt_rad) << n;
+      EXPECT_EQ(appended[2 + k].theta_rad, poses[k].theta_rad) << n;
+    }
+    top_down += has_top_down;
+    tilted += !has_top_down && !poses.empty();
+    neither += !has_top_down && poses.empty();
+  }
+  // All three cases occur, so the comparisons above covered each.
+  EXPECT_GT(top_down, 200);
+  EXPECT_GT(tilted, 200);
+  EXPECT_GT(neither, 200);
 }
 
 TEST(PlacedGrasp, RejectsADegenerateAxis) {

@@ -1,6 +1,7 @@
 // Tests of the FCL gripper check on constructed scenes: a free item, an item lying across
 // the target, a wall or the floor too close, an item in the way of the closing jaws, the
-// fingers coming down through the target, and the sweep's geometry.
+// fingers coming down through the target, the sweep's geometry, neighbours a hair's breadth
+// away (the early outs in front of FCL), and answers independent of the order of checks.
 #include "planner/gripper_collision.hpp"
 
 #include "planner/planner_scenes.hpp"
@@ -8,6 +9,9 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <random>
+#include <set>
+#include <vector>
 
 namespace deepbin {
 namespace {
@@ -298,6 +302,64 @@ TEST(GripperCollisionChecker, RejectsBadStates) {
   EXPECT_THROW(checker.setState(pileOf({poseAt(0, {0, 0, std::nan("")})})), std::invalid_argument);
   checker.setState(pileOf({poseAt(0, {0, 0, 0.015})}));
   EXPECT_THROW(checker.check(1, PlacedGrasp{}), std::invalid_argument);
+}
+
+TEST_F(GripperCheck, NeighboursAHairsBreadthAwayAreDecidedByTheNarrowphase) {
+  // Pre-grasp opening of a 3 cm cube: 5 cm (3 cm + 2 x 10 mm); the fingers' outer faces at
+  // x = +-(25 + 6) mm. A neighbour cube beside the +x finger, `gap` from it.
+  auto with_gap = [&](double gap_m) {
+    return pileOf({poseAt(kCube, {0, 0, 0.015}), poseAt(kCube, {0.031 + 0.015 + gap_m, 0, 0.015})});
+  };
+  EXPECT_EQ(check(with_gap(1e-4), Eigen::Vector3d::UnitX(), 0.03), GraspBlock::Free);
+  EXPECT_EQ(check(with_gap(-1e-4), Eigen::Vector3d::UnitX(), 0.03), GraspBlock::ApproachHitsOther);
+  // Within the early outs' margin (1e-5 m) the pair goes to FCL, which decides alike.
+  EXPECT_EQ(check(with_gap(3e-6), Eigen::Vector3d::UnitX(), 0.03), GraspBlock::Free);
+  EXPECT_EQ(check(with_gap(-3e-6), Eigen::Vector3d::UnitX(), 0.03), GraspBlock::ApproachHitsOther);
+  // The same against the +x wall (its inner face at x = 75 mm) and the 70 mm palm, which
+  // reaches 4 mm beyond the fingers.
+  const double inner_half = CrateConfig{}.inner_size_m / 2;
+  auto from_wall = [&](double gap_m) { return pileOf({poseAt(kCube, {inner_half - 0.035 - gap_m, 0, 0.015})}); };
+  EXPECT_EQ(check(from_wall(1e-4), Eigen::Vector3d::UnitX(), 0.03), GraspBlock::Free);
+  EXPECT_EQ(check(from_wall(-1e-4), Eigen::Vector3d::UnitX(), 0.03), GraspBlock::ApproachHitsWall);
+  EXPECT_EQ(check(from_wall(3e-6), Eigen::Vector3d::UnitX(), 0.03), GraspBlock::Free);
+  EXPECT_EQ(check(from_wall(-3e-6), Eigen::Vector3d::UnitX(), 0.03), GraspBlock::ApproachHitsWall);
+}
+
+// The checker tests the item that blocked its previous sweep first: the answers must not
+// depend on what was checked before.
+TEST(GripperCollisionChecker, AnswersDoNotDependOnTheOrderOfChecks) {
+  const Catalog catalog = sceneCatalog();
+  const PileState pile = pileOf({poseAt(kCube, {0.02, 0.0, 0.015}), poseAt(kPlank, {0.0, 0.03, 0.005}),
+                                 poseAt(kWide, {-0.03, -0.035, 0.015}), poseAt(kNarrow, {0.06, 0.05, 0.015}),
+                                 poseAt(kFlat, {-0.05, 0.05, 0.034})});
+  std::mt19937_64 rng(7);
+  std::uniform_real_distribution<double> angle(-M_PI, M_PI), offset(-0.01, 0.01);
+  std::vector<std::pair<std::size_t, PlacedGrasp>> grasps;
+  for (int n = 0; n < 300; ++n) {
+    const std::size_t slot = static_cast<std::size_t>(n) % pile.items.size();
+    const double a = angle(rng);
+    Grasp g = centredGrasp(Eigen::Vector3d(std::cos(a), std::sin(a), 0.0), 0.02 + 0.0001 * (n % 50), 0.5,
+                           Eigen::Vector3d(offset(rng), offset(rng), 0.0));
+    if (auto placed = toTopDownGrasp(g, pile.items[slot], degrees(15))) grasps.emplace_back(slot, *placed);
+  }
+  GripperCollisionChecker forward(catalog, ParallelJawGripper{}, CrateConfig{});
+  forward.setState(pile);
+  std::vector<GraspBlock> answers;
+  for (const auto& [slot, g] : grasps) answers.push_back(forward.check(slot, g));
+  GripperCollisionChecker backward(catalog, ParallelJawGripper{}, CrateConfig{});
+  backward.setState(pile);
+  for (std::size_t k = grasps.size(); k-- > 0;) {
+    EXPECT_EQ(backward.check(grasps[k].first, grasps[k].second), answers[k]) << k;
+  }
+  for (std::size_t k = 0; k < grasps.size(); k += 7) {  // each alone, right after placing the pile
+    GripperCollisionChecker fresh(catalog, ParallelJawGripper{}, CrateConfig{});
+    fresh.setState(pile);
+    EXPECT_EQ(fresh.check(grasps[k].first, grasps[k].second), answers[k]) << k;
+  }
+  std::set<GraspBlock> kinds(answers.begin(), answers.end());
+  EXPECT_TRUE(kinds.count(GraspBlock::ApproachHitsOther));  // the scene exercises several answers
+  EXPECT_TRUE(kinds.count(GraspBlock::Free));
+  EXPECT_GE(kinds.size(), 3u);
 }
 
 }  // namespace
