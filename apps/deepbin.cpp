@@ -138,6 +138,7 @@ CLI::App* addFuzz(CLI::App& app, dl::FuzzOptions& fuzz) {
   }() + ")");
   fuzz_cmd->add_option("--fuzz-build", fuzz.fuzz_build, "the clang build with -DDEEPBIN_FUZZ=ON (build-fuzz)");
   fuzz_cmd->add_option("--corpus", fuzz.corpus, "seeds and regressions/ of each target (fuzz/corpus)");
+  fuzz_cmd->add_flag("--check-only", fuzz.check_only, "check the options and stop (before the fuzz build)");
   return fuzz_cmd;
 }
 

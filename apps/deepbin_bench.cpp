@@ -189,6 +189,99 @@ void hashCandidates(deepbin::Fnv1a64& hash, const std::vector<deepbin::Candidate
   }
 }
 
+/// What benchPlanner gathers over its piles.
+struct PlannerTally {
+  std::vector<double> heuristic_ms, exhaustive_ms;
+  double heuristic_candidates = 0, exhaustive_candidates = 0, exhaustive_check_s = 0;
+  std::uint64_t exhaustive_checks = 0, exhaustive_narrowphase = 0, heuristic_checks = 0;
+  std::map<std::string, long> block_counts;  // over all usable grasps of all piles
+  std::map<std::string, std::map<std::string, long>> tilt_block_counts;  // the same per approach tilt [deg]
+  std::map<std::string, long> push_block_counts;  // over all proposed pushes of all items of all piles
+  long top_item_graspable = 0;  // piles whose highest item has a free grasp
+  long pairs = 0, pairs_exhaustive_found = 0, pairs_missed = 0, piles_without_candidate = 0, usable_grasps = 0;
+  deepbin::Fnv1a64 candidates_hash;  // every candidate of every plan: equal exactly when two builds plan alike
+
+  /// Times `repeats` heuristic plans (after a warm-up) and one exhaustive plan of `state`.
+  void timePlans(deepbin::CandidatePlanner& planner, const deepbin::PileState& state, int repeats) {
+    pairs += static_cast<long>(state.items.size());
+    for (const auto& pose : state.items) usable_grasps += static_cast<long>(planner.usableGrasps(pose).size());
+    deepbin::PlanStats stats;
+    std::vector<deepbin::Candidate> heuristic = planner.plan(state, deepbin::SearchMode::Heuristic, &stats);  // warm-up
+    for (int r = 0; r < repeats; ++r) {
+      const auto t0 = Clock::now();
+      heuristic = planner.plan(state, deepbin::SearchMode::Heuristic, &stats);
+      heuristic_ms.push_back(1e3 * seconds(t0, Clock::now()));
+      heuristic_checks += stats.grasps_checked;
+    }
+    const auto t1 = Clock::now();
+    const std::vector<deepbin::Candidate> exhaustive = planner.plan(state, deepbin::SearchMode::Exhaustive, &stats);
+    const double exhaustive_s = seconds(t1, Clock::now());
+    exhaustive_ms.push_back(1e3 * exhaustive_s);
+    exhaustive_check_s += exhaustive_s;
+    exhaustive_checks += stats.grasps_checked;
+    exhaustive_narrowphase += stats.narrowphase_queries;
+    hashCandidates(candidates_hash, heuristic);
+    hashCandidates(candidates_hash, exhaustive);
+    heuristic_candidates += static_cast<double>(heuristic.size());
+    exhaustive_candidates += static_cast<double>(exhaustive.size());
+    if (heuristic.empty()) ++piles_without_candidate;
+    std::set<int> heuristic_items;
+    for (const auto& c : heuristic) heuristic_items.insert(c.action.item_id);
+    const std::size_t top_slot = deepbin::CandidatePlanner::slotsByHeight(state).front();
+    for (const auto& c : exhaustive) top_item_graspable += c.slot == static_cast<int>(top_slot) ? 1 : 0;
+    for (const auto& c : exhaustive) {
+      ++pairs_exhaustive_found;
+      if (!heuristic_items.count(c.action.item_id)) ++pairs_missed;
+    }
+  }
+
+  /// Why grasps fail: every usable grasp and proposed push of every item of `state` checked.
+  void countOutcomes(deepbin::CandidatePlanner& planner, const deepbin::PileState& state, bool pushes) {
+    planner.checker().setState(state);
+    for (std::size_t slot = 0; slot < state.items.size(); ++slot) {
+      for (const auto& [index, grasp] : planner.usableGrasps(state.items[slot])) {
+        const char* outcome = deepbin::toString(planner.checker().check(slot, grasp));
+        ++block_counts[outcome];
+        // Per tilt bin: the approach tilt rounded to 5 deg.
+        const int bin = static_cast<int>(std::lround(grasp.approach_tilt_rad * 180.0 / M_PI / 5.0)) * 5;
+        ++tilt_block_counts[std::to_string(bin)][outcome];
+      }
+      if (!pushes) continue;
+      for (const deepbin::PushPose& push : planner.proposedPushes(state, slot)) {
+        ++push_block_counts[deepbin::toString(planner.checker().checkPush(push))];
+      }
+    }
+  }
+
+  void write(nlohmann::json& out, double piles) const {
+    out["candidates_ms_median"] = percentile(heuristic_ms, 0.5);
+    out["candidates_ms_p95"] = percentile(heuristic_ms, 0.95);
+    out["exhaustive_ms_median"] = percentile(exhaustive_ms, 0.5);
+    out["exhaustive_ms_p95"] = percentile(exhaustive_ms, 0.95);
+    // One query = one full grasp check (approach sweep, target, closing), in the exhaustive search.
+    out["collision_queries_per_s"] = exhaustive_check_s > 0 ? static_cast<double>(exhaustive_checks) / exhaustive_check_s : 0.0;
+    out["narrowphase_queries_per_grasp_check"] =
+        exhaustive_checks ? static_cast<double>(exhaustive_narrowphase) / static_cast<double>(exhaustive_checks) : 0.0;
+    out["heuristic_grasp_checks_mean"] =
+        heuristic_ms.empty() ? 0.0 : static_cast<double>(heuristic_checks) / heuristic_ms.size();
+    out["exhaustive_grasp_checks_mean"] = static_cast<double>(exhaustive_checks) / piles;
+    out["heuristic_candidates_mean"] = heuristic_candidates / piles;
+    out["exhaustive_candidates_mean"] = exhaustive_candidates / piles;
+    out["usable_top_down_grasps_per_item"] = pairs ? static_cast<double>(usable_grasps) / pairs : 0.0;
+    out["piles_without_candidate"] = piles_without_candidate;
+    out["top_item_graspable_fraction"] = static_cast<double>(top_item_graspable) / piles;
+    // (state, item) pairs where the exhaustive search finds a free grasp but the heuristic
+    // returns none for that item, over the pairs the exhaustive search finds.
+    out["heuristic_loss"] = pairs_exhaustive_found ? static_cast<double>(pairs_missed) / pairs_exhaustive_found : 0.0;
+    out["heuristic_loss_over_all_pairs"] = pairs ? static_cast<double>(pairs_missed) / pairs : 0.0;
+    out["usable_grasp_check_outcomes"] = block_counts;
+    out["usable_grasp_check_outcomes_by_tilt_deg"] = tilt_block_counts;
+    out["proposed_push_check_outcomes"] = push_block_counts;
+    out["exhaustive_found_fraction"] = pairs ? static_cast<double>(pairs_exhaustive_found) / pairs : 0.0;
+    out["candidates_fnv1a"] = fmt::format("{:016x}", candidates_hash.value());
+  }
+};
+
 nlohmann::json benchPlanner(const PlannerBenchOptions& opt) {
   const deepbin::SimConfig& config = opt.run.sim;
   const deepbin::ParallelJawGripper& gripper = opt.run.gripper;
@@ -209,65 +302,13 @@ nlohmann::json benchPlanner(const PlannerBenchOptions& opt) {
   deepbin::CandidatePlanner planner(catalog, database, gripper, config.crate, planner_config);
   deepbin::PileSim sim(catalog, config, opt.run.gripper);
 
-  std::vector<double> heuristic_ms, exhaustive_ms;
-  double heuristic_candidates = 0, exhaustive_candidates = 0, exhaustive_check_s = 0;
-  std::uint64_t exhaustive_checks = 0, exhaustive_narrowphase = 0, heuristic_checks = 0;
-  std::map<std::string, long> block_counts;  // over all usable grasps of all piles
-  std::map<std::string, std::map<std::string, long>> tilt_block_counts;  // the same per approach tilt [deg]
-  std::map<std::string, long> push_block_counts;  // over all proposed pushes of all items of all piles
-  long top_item_graspable = 0;  // piles whose highest item has a free grasp
-  long pairs = 0, pairs_exhaustive_found = 0, pairs_missed = 0, piles_without_candidate = 0, usable_grasps = 0;
-  deepbin::Fnv1a64 candidates_hash;  // every candidate of every plan: equal exactly when two builds plan alike
+  PlannerTally tally;
   for (int e = 0; e < opt.piles; ++e) {
     const deepbin::PileState state = sim.reset(opt.seed, e);
-    pairs += static_cast<long>(state.items.size());
-    for (const auto& pose : state.items) usable_grasps += static_cast<long>(planner.usableGrasps(pose).size());
-    deepbin::PlanStats stats;
-    std::vector<deepbin::Candidate> heuristic = planner.plan(state, deepbin::SearchMode::Heuristic, &stats);  // warm-up
-    for (int r = 0; r < opt.repeats; ++r) {
-      const auto t0 = Clock::now();
-      heuristic = planner.plan(state, deepbin::SearchMode::Heuristic, &stats);
-      heuristic_ms.push_back(1e3 * seconds(t0, Clock::now()));
-      heuristic_checks += stats.grasps_checked;
-    }
-    const auto t1 = Clock::now();
-    const std::vector<deepbin::Candidate> exhaustive = planner.plan(state, deepbin::SearchMode::Exhaustive, &stats);
-    const double exhaustive_s = seconds(t1, Clock::now());
-    exhaustive_ms.push_back(1e3 * exhaustive_s);
-    exhaustive_check_s += exhaustive_s;
-    exhaustive_checks += stats.grasps_checked;
-    exhaustive_narrowphase += stats.narrowphase_queries;
-    hashCandidates(candidates_hash, heuristic);
-    hashCandidates(candidates_hash, exhaustive);
-    heuristic_candidates += static_cast<double>(heuristic.size());
-    exhaustive_candidates += static_cast<double>(exhaustive.size());
-    if (heuristic.empty()) ++piles_without_candidate;
-    // Why grasps fail: every usable grasp of every item checked (the planner's state is `state`).
-    for (std::size_t slot = 0; slot < state.items.size(); ++slot) {
-      for (const auto& [index, grasp] : planner.usableGrasps(state.items[slot])) {
-        const char* outcome = deepbin::toString(planner.checker().check(slot, grasp));
-        ++block_counts[outcome];
-        // Per tilt bin: the approach tilt rounded to 5 deg.
-        const int bin = static_cast<int>(std::lround(grasp.approach_tilt_rad * 180.0 / M_PI / 5.0)) * 5;
-        ++tilt_block_counts[std::to_string(bin)][outcome];
-      }
-      if (planner_config.pushes) {
-        for (const deepbin::PushPose& push : planner.proposedPushes(state, slot)) {
-          ++push_block_counts[deepbin::toString(planner.checker().checkPush(push))];
-        }
-      }
-    }
-    std::set<int> heuristic_items;
-    for (const auto& c : heuristic) heuristic_items.insert(c.action.item_id);
-    const std::size_t top_slot = deepbin::CandidatePlanner::slotsByHeight(state).front();
-    for (const auto& c : exhaustive) top_item_graspable += c.slot == static_cast<int>(top_slot) ? 1 : 0;
-    for (const auto& c : exhaustive) {
-      ++pairs_exhaustive_found;
-      if (!heuristic_items.count(c.action.item_id)) ++pairs_missed;
-    }
+    tally.timePlans(planner, state, opt.repeats);
+    tally.countOutcomes(planner, state, planner_config.pushes);
   }
-  const double piles = opt.piles;
-  return {
+  nlohmann::json out = {
       {"benchmark", "planner"},
       {"catalog", opt.catalog_dir.empty() ? "builtin" : opt.catalog_dir},
       {"catalog_items", catalog.items.size()},
@@ -278,21 +319,6 @@ nlohmann::json benchPlanner(const PlannerBenchOptions& opt) {
       {"approach_distance_m", std::isfinite(planner_config.check.approach_distance_m)
                                   ? nlohmann::json(planner_config.check.approach_distance_m)
                                   : nlohmann::json("full_sweep")},
-      {"candidates_ms_median", percentile(heuristic_ms, 0.5)},
-      {"candidates_ms_p95", percentile(heuristic_ms, 0.95)},
-      {"exhaustive_ms_median", percentile(exhaustive_ms, 0.5)},
-      {"exhaustive_ms_p95", percentile(exhaustive_ms, 0.95)},
-      // One query = one full grasp check (approach sweep, target, closing), in the exhaustive search.
-      {"collision_queries_per_s", exhaustive_check_s > 0 ? static_cast<double>(exhaustive_checks) / exhaustive_check_s : 0.0},
-      {"narrowphase_queries_per_grasp_check",
-       exhaustive_checks ? static_cast<double>(exhaustive_narrowphase) / static_cast<double>(exhaustive_checks) : 0.0},
-      {"heuristic_grasp_checks_mean", heuristic_ms.empty() ? 0.0 : static_cast<double>(heuristic_checks) / heuristic_ms.size()},
-      {"exhaustive_grasp_checks_mean", static_cast<double>(exhaustive_checks) / piles},
-      {"heuristic_candidates_mean", heuristic_candidates / piles},
-      {"exhaustive_candidates_mean", exhaustive_candidates / piles},
-      {"usable_top_down_grasps_per_item", pairs ? static_cast<double>(usable_grasps) / pairs : 0.0},
-      {"piles_without_candidate", piles_without_candidate},
-      {"top_item_graspable_fraction", static_cast<double>(top_item_graspable) / piles},
       {"graspdb_build_s", graspdb_s},
       {"graspdb_rebuilt", origin.rebuilt},
       {"grasps_per_item", summary.grasps_per_item_mean},
@@ -300,18 +326,11 @@ nlohmann::json benchPlanner(const PlannerBenchOptions& opt) {
       {"fraction_fc_above_0_001", summary.fraction_fc_above_0_001},
       {"fraction_fc_above_0_002", summary.fraction_fc_above_0_002},
       {"fc90", summary.fc90},
-      // (state, item) pairs where the exhaustive search finds a free grasp but the heuristic
-      // returns none for that item, over the pairs the exhaustive search finds.
-      {"heuristic_loss", pairs_exhaustive_found ? static_cast<double>(pairs_missed) / pairs_exhaustive_found : 0.0},
-      {"heuristic_loss_over_all_pairs", pairs ? static_cast<double>(pairs_missed) / pairs : 0.0},
-      {"usable_grasp_check_outcomes", block_counts},
-      {"usable_grasp_check_outcomes_by_tilt_deg", tilt_block_counts},
-      {"proposed_push_check_outcomes", push_block_counts},
       {"max_approach_tilt_deg", planner_config.max_approach_tilt_deg},
       {"pushes", planner_config.pushes},
-      {"exhaustive_found_fraction", pairs ? static_cast<double>(pairs_exhaustive_found) / pairs : 0.0},
-      {"candidates_fnv1a", fmt::format("{:016x}", candidates_hash.value())},
   };
+  tally.write(out, opt.piles);
+  return out;
 }
 
 struct LearnerBenchOptions {

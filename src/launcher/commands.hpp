@@ -96,6 +96,7 @@ struct FuzzOptions {
   std::string target;          // empty: every target
   std::string fuzz_build;      // the clang build with -DDEEPBIN_FUZZ=ON (empty: <root>/build-fuzz)
   std::string corpus;          // seeds and regressions/ per target (empty: <root>/fuzz/corpus)
+  bool check_only = false;     // validate the options and stop (the script, before building build-fuzz/)
 };
 
 /// The main job (run): baselines, a DQN trained beside them, compare, report.

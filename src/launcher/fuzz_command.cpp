@@ -109,6 +109,7 @@ int runFuzz(const LaunchContext& context, const FuzzOptions& o) {
     }
     targets = {o.target};
   }
+  if (o.check_only) return 0;
   const fs::path build = fs::absolute(o.fuzz_build.empty() ? context.root / "build-fuzz" : fs::path(o.fuzz_build));
   const fs::path corpus = fs::absolute(o.corpus.empty() ? context.root / "fuzz" / "corpus" : fs::path(o.corpus));
   for (const std::string& t : targets) {

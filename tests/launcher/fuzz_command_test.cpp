@@ -140,6 +140,23 @@ TEST(FuzzCommand, UnknownTargetRefusedWithTheList) {
             std::string::npos) << th::readFile(log);
 }
 
+// ./deepbin fuzz asks this before it installs clang and builds build-fuzz/ (minutes).
+TEST(FuzzCommand, CheckOnlyValidatesWithoutAFuzzBuild) {
+  const fs::path dir = scratch("check_only");
+  const fs::path none = dir / "none";
+  const pid_t good = th::spawn({kLauncher, "fuzz", "--check-only", "urdf", "--seconds", "5", "--fuzz-build", none.string()},
+                               (dir / "good.log").string());
+  EXPECT_EQ(th::waitExitCodeFor(good, 60), 0) << th::readFile(dir / "good.log");
+  const pid_t typo = th::spawn({kLauncher, "fuzz", "--check-only", "urfd", "--fuzz-build", none.string()},
+                               (dir / "typo.log").string());
+  EXPECT_EQ(th::waitExitCodeFor(typo, 60), 1);
+  EXPECT_NE(th::readFile(dir / "typo.log").find("fuzz: unknown target 'urfd'"), std::string::npos);
+  const pid_t zero = th::spawn({kLauncher, "fuzz", "--check-only", "--seconds", "0", "--fuzz-build", none.string()},
+                               (dir / "zero.log").string());
+  EXPECT_EQ(th::waitExitCodeFor(zero, 60), 1);
+  EXPECT_FALSE(fs::exists(none));  // nothing built or written
+}
+
 TEST(FuzzCommand, SigtermStopsTheRunningFuzzer) {
   const fs::path dir = scratch("sigterm");
   const fs::path build = fakeFuzzBuild(dir / "build-fuzz", "", "grasp_action"), corpus = dir / "corpus";
