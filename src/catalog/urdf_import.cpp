@@ -440,87 +440,134 @@ std::optional<double> plausibleUrdfMass(const UrdfRobot& robot, double volume_m3
 
 namespace {
 
-ItemModel buildItem(const UrdfRobot& robot, const std::string& name, const ImportOptions& options) {
-  if (!(options.density_kg_m3 > 0.0) || !std::isfinite(options.density_kg_m3)) {
-    failIn(robot.file, "", "ImportOptions.density_kg_m3 must be positive, got " + number(options.density_kg_m3));
-  }
-  const std::vector<Eigen::Isometry3d> link_poses = fixedLinkPoses(robot);
-  std::map<std::pair<std::string, std::vector<double>>, std::vector<detail::MeshObject>> loaded;
-  const auto load = [&](const UrdfLink& link, const UrdfGeometry& g,
-                        const std::string& role) -> const std::vector<detail::MeshObject>& {
+/// The mesh files of a robot's geometry, each (file, scale) loaded once.
+class RobotMeshes {
+ public:
+  RobotMeshes(const UrdfRobot& robot, const ImportOptions& options) : robot_(robot), options_(options) {}
+
+  /// The objects of geometry `g` of `link` (`role` names it in errors, e.g. "<collision>").
+  const std::vector<detail::MeshObject>& of(const UrdfLink& link, const UrdfGeometry& g, const std::string& role) {
     const std::string where = "link '" + link.name + "' " + role;
     if (g.mesh_file.empty()) {
       std::string tried;
       for (const auto& c : g.mesh_candidates) tried += (tried.empty() ? "" : ", ") + c.string();
-      failIn(robot.file, where, "mesh '" + g.mesh_filename + "' not found (looked for " + tried + ")");
+      failIn(robot_.file, where, "mesh '" + g.mesh_filename + "' not found (looked for " + tried + ")");
     }
     const auto key = std::make_pair(g.mesh_file.string(),
                                     std::vector<double>{g.mesh_scale.x(), g.mesh_scale.y(), g.mesh_scale.z()});
-    auto found = loaded.find(key);
-    if (found != loaded.end()) return found->second;
+    auto found = loaded_.find(key);
+    if (found != loaded_.end()) return found->second;
     try {
-      return loaded.emplace(key, detail::loadMeshObjects(g.mesh_file, g.mesh_scale, options)).first->second;
+      return loaded_.emplace(key, detail::loadMeshObjects(g.mesh_file, g.mesh_scale, options_)).first->second;
     } catch (const CatalogError& error) {
-      failIn(robot.file, where, error.what());
-    }
-  };
-
-  ItemModel item;
-  item.name = name;
-  item.category = "imported";
-  item.source = robot.file.string();
-  std::vector<std::size_t> part_link;  // the link of each part
-  std::optional<Eigen::Vector3f> color;
-  for (std::size_t l = 0; l < robot.links.size(); ++l) {
-    const UrdfLink& link = robot.links[l];
-    // Where only one of <visual> and <collision> is given, it serves both.
-    const bool has_collision = !link.collisions.empty();
-    const auto& collisions = has_collision ? link.collisions : link.visuals;
-    const auto& visuals = link.visuals.empty() ? link.collisions : link.visuals;
-    const std::string collision_role = has_collision ? "<collision>" : "<visual> (as collision)";
-    for (const auto& g : collisions) {
-      const Eigen::Isometry3d pose = link_poses[l] * g.origin;
-      std::vector<ItemPart> parts;
-      switch (g.kind) {
-        case UrdfGeometry::Kind::Mesh: {
-          const auto& objects = load(link, g, collision_role);
-          try {
-            detail::requireManifoldIfSingle(g.mesh_file, objects, options);
-            parts = detail::convexPartsOf(g.mesh_file, objects, pose);
-          } catch (const CatalogError& error) {
-            failIn(robot.file, "link '" + link.name + "' " + collision_role, error.what());
-          }
-          break;
-        }
-        case UrdfGeometry::Kind::Box: parts.push_back(makeBoxPart(g.box_size_m, pose)); break;
-        case UrdfGeometry::Kind::Cylinder: parts.push_back(makeCylinderPart(g.radius_m, g.length_m, pose)); break;
-        case UrdfGeometry::Kind::Sphere: parts.push_back(makeSpherePart(g.radius_m, pose)); break;
-      }
-      for (auto& part : parts) {
-        item.parts.push_back(std::move(part));
-        part_link.push_back(l);
-      }
-    }
-    for (const auto& g : visuals) {
-      const Eigen::Isometry3d pose = link_poses[l] * g.origin;
-      if (!color && g.color_rgb) color = g.color_rgb;
-      switch (g.kind) {
-        case UrdfGeometry::Kind::Mesh:
-          for (const auto& object : load(link, g, link.visuals.empty() ? "<collision> (as visual)" : "<visual>")) {
-            item.visual_mesh.append(object.mesh, pose);
-          }
-          break;
-        case UrdfGeometry::Kind::Box: item.visual_mesh.append(makeBoxPart(g.box_size_m, pose).hull.surface()); break;
-        case UrdfGeometry::Kind::Cylinder:
-          item.visual_mesh.append(makeCylinderPart(g.radius_m, g.length_m, pose).hull.surface());
-          break;
-        case UrdfGeometry::Kind::Sphere: item.visual_mesh.append(makeSpherePart(g.radius_m, pose).hull.surface()); break;
-      }
+      failIn(robot_.file, where, error.what());
     }
   }
-  if (item.parts.empty()) failIn(robot.file, "", "no link has <collision> or <visual> geometry");
 
-  // Mass properties of the geometry at the default density, per part.
+ private:
+  const UrdfRobot& robot_;
+  const ImportOptions& options_;
+  std::map<std::pair<std::string, std::vector<double>>, std::vector<detail::MeshObject>> loaded_;
+};
+
+/// Appends link `l`'s collision geometry to item.parts (recording the link of each part in
+/// `part_link`) and its visual geometry to item.visual_mesh; where only one of <visual> and
+/// <collision> is given, it serves both. Keeps the first visual colour in `color`.
+void addLinkGeometry(const UrdfRobot& robot, std::size_t l, const Eigen::Isometry3d& link_pose, RobotMeshes& meshes,
+                     const ImportOptions& options, ItemModel& item, std::vector<std::size_t>& part_link,
+                     std::optional<Eigen::Vector3f>& color) {
+  const UrdfLink& link = robot.links[l];
+  const bool has_collision = !link.collisions.empty();
+  const auto& collisions = has_collision ? link.collisions : link.visuals;
+  const auto& visuals = link.visuals.empty() ? link.collisions : link.visuals;
+  const std::string collision_role = has_collision ? "<collision>" : "<visual> (as collision)";
+  for (const auto& g : collisions) {
+    const Eigen::Isometry3d pose = link_pose * g.origin;
+    std::vector<ItemPart> parts;
+    switch (g.kind) {
+      case UrdfGeometry::Kind::Mesh: {
+        const auto& objects = meshes.of(link, g, collision_role);
+        try {
+          detail::requireManifoldIfSingle(g.mesh_file, objects, options);
+          parts = detail::convexPartsOf(g.mesh_file, objects, pose);
+        } catch (const CatalogError& error) {
+          failIn(robot.file, "link '" + link.name + "' " + collision_role, error.what());
+        }
+        break;
+      }
+      case UrdfGeometry::Kind::Box: parts.push_back(makeBoxPart(g.box_size_m, pose)); break;
+      case UrdfGeometry::Kind::Cylinder: parts.push_back(makeCylinderPart(g.radius_m, g.length_m, pose)); break;
+      case UrdfGeometry::Kind::Sphere: parts.push_back(makeSpherePart(g.radius_m, pose)); break;
+    }
+    for (auto& part : parts) {
+      item.parts.push_back(std::move(part));
+      part_link.push_back(l);
+    }
+  }
+  for (const auto& g : visuals) {
+    const Eigen::Isometry3d pose = link_pose * g.origin;
+    if (!color && g.color_rgb) color = g.color_rgb;
+    switch (g.kind) {
+      case UrdfGeometry::Kind::Mesh:
+        for (const auto& object : meshes.of(link, g, link.visuals.empty() ? "<collision> (as visual)" : "<visual>")) {
+          item.visual_mesh.append(object.mesh, pose);
+        }
+        break;
+      case UrdfGeometry::Kind::Box: item.visual_mesh.append(makeBoxPart(g.box_size_m, pose).hull.surface()); break;
+      case UrdfGeometry::Kind::Cylinder:
+        item.visual_mesh.append(makeCylinderPart(g.radius_m, g.length_m, pose).hull.surface());
+        break;
+      case UrdfGeometry::Kind::Sphere: item.visual_mesh.append(makeSpherePart(g.radius_m, pose).hull.surface()); break;
+    }
+  }
+}
+
+/// Link `l`'s mass properties in the item frame from its <inertial> (`frame`: the inertial
+/// frame in the item frame): its own inertia when plausible, else that of its geometry
+/// (`part_props` of its parts) with its mass, or a point mass when it has no geometry.
+MassProperties linkMass(const UrdfLink& link, std::size_t l, const Eigen::Isometry3d& frame, const ItemModel& item,
+                        const std::vector<MassProperties>& part_props, const std::vector<std::size_t>& part_link,
+                        const std::string& item_where, std::vector<std::string>& warnings) {
+  const double m = link.inertial->mass_kg;
+  std::vector<MassProperties> own_parts;
+  std::vector<Eigen::Vector3d> own_points;
+  for (std::size_t p = 0; p < item.parts.size(); ++p) {
+    if (part_link[p] != l) continue;
+    own_parts.push_back(part_props[p]);
+    own_points.insert(own_points.end(), item.parts[p].hull.vertices.begin(), item.parts[p].hull.vertices.end());
+  }
+  std::string problem = "not given";
+  Eigen::Matrix3d inertia_in_item = Eigen::Matrix3d::Zero();
+  if (link.inertial->inertia) {
+    inertia_in_item = frame.linear() * *link.inertial->inertia * frame.linear().transpose();
+    problem = inertiaProblem(m, inertia_in_item, frame.translation(), own_points);
+  }
+  if (problem.empty()) {
+    MassProperties props;
+    props.mass_kg = m;
+    for (const auto& p : own_parts) props.volume_m3 += p.volume_m3;
+    props.center_of_mass = frame.translation();
+    props.inertia_about_com = inertia_in_item;
+    return props;
+  }
+  if (link.inertial->inertia) {
+    warnings.push_back(item_where + ": link '" + link.name + "': <inertia> " + describe(*link.inertial->inertia) + " is " +
+                       problem + (own_parts.empty() ? ": a point mass" : ": inertia from the link's geometry"));
+  }
+  if (own_parts.empty()) {
+    MassProperties point;
+    point.mass_kg = m;
+    point.center_of_mass = frame.translation();
+    return point;
+  }
+  return withMass(combined(own_parts), m);  // centre of mass of the geometry too
+}
+
+/// The item's mass properties: from the URDF's <inertial> elements when asked for and
+/// plausible (item.mass_source "urdf"), else from the geometry at the default density
+/// ("density", or "density (fallback)" with a warning saying why).
+MassProperties itemMass(const UrdfRobot& robot, const std::vector<Eigen::Isometry3d>& link_poses, ItemModel& item,
+                        const std::vector<std::size_t>& part_link, const ImportOptions& options) {
   std::vector<MassProperties> part_props;
   double volume_m3 = 0.0;
   for (const auto& part : item.parts) {
@@ -528,93 +575,81 @@ ItemModel buildItem(const UrdfRobot& robot, const std::string& name, const Impor
     volume_m3 += part_props.back().volume_m3;
   }
   const MassProperties geometry = combined(part_props);
-  const std::string item_where = "item '" + name + "'";
-  MassProperties mass = geometry;
+  const std::string item_where = "item '" + item.name + "'";
   item.mass_source = "density";
   bool any_inertial = false;
   for (const auto& link : robot.links) any_inertial = any_inertial || link.inertial.has_value();
-  if (options.mass_from == MassFrom::Urdf && any_inertial) {
-    for (std::size_t l = 0; l < robot.links.size(); ++l) {
-      if (!robot.links[l].inertial && std::find(part_link.begin(), part_link.end(), l) != part_link.end()) {
-        item.warnings.push_back(item_where + ": link '" + robot.links[l].name +
-                                "' has geometry but no <inertial>: counted as massless");
-      }
-    }
-    const bool plausible = plausibleUrdfMass(robot, volume_m3, options, name, item.warnings).has_value();
-    if (!plausible) {
-      item.mass_source = "density (fallback)";
-    } else {
-      std::vector<MassProperties> link_props;
-      for (std::size_t l = 0; l < robot.links.size(); ++l) {
-        const UrdfLink& link = robot.links[l];
-        if (!link.inertial) continue;
-        const double m = link.inertial->mass_kg;
-        const Eigen::Isometry3d frame = link_poses[l] * link.inertial->origin;
-        std::vector<MassProperties> own_parts;
-        std::vector<Eigen::Vector3d> own_points;
-        for (std::size_t p = 0; p < item.parts.size(); ++p) {
-          if (part_link[p] != l) continue;
-          own_parts.push_back(part_props[p]);
-          own_points.insert(own_points.end(), item.parts[p].hull.vertices.begin(), item.parts[p].hull.vertices.end());
-        }
-        std::string problem = "not given";
-        Eigen::Matrix3d inertia_in_item = Eigen::Matrix3d::Zero();
-        if (link.inertial->inertia) {
-          inertia_in_item = frame.linear() * *link.inertial->inertia * frame.linear().transpose();
-          problem = inertiaProblem(m, inertia_in_item, frame.translation(), own_points);
-        }
-        if (problem.empty()) {
-          MassProperties props;
-          props.mass_kg = m;
-          for (const auto& p : own_parts) props.volume_m3 += p.volume_m3;
-          props.center_of_mass = frame.translation();
-          props.inertia_about_com = inertia_in_item;
-          link_props.push_back(props);
-          continue;
-        }
-        if (link.inertial->inertia) {
-          item.warnings.push_back(item_where + ": link '" + link.name + "': <inertia> " +
-                                  describe(*link.inertial->inertia) + " is " + problem +
-                                  (own_parts.empty() ? ": a point mass" : ": inertia from the link's geometry"));
-        }
-        if (own_parts.empty()) {
-          MassProperties point;
-          point.mass_kg = m;
-          point.center_of_mass = frame.translation();
-          link_props.push_back(point);
-        } else {
-          link_props.push_back(withMass(combined(own_parts), m));  // centre of mass of the geometry too
-        }
-      }
-      mass = link_props.size() == 1 ? link_props.front() : combined(link_props);
-      mass.volume_m3 = volume_m3;
-      const Eigen::Vector3d moments =
-          Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d>(mass.inertia_about_com).eigenvalues();
-      if (!(moments.minCoeff() > 0.0)) {
-        item.warnings.push_back(item_where + ": the composed inertia " + describe(mass.inertia_about_com) +
-                                " is not positive definite: mass " + number(mass.mass_kg) +
-                                " kg spread over the geometry instead");
-        mass = withMass(geometry, mass.mass_kg);
-      }
-      item.mass_source = "urdf";
+  if (options.mass_from != MassFrom::Urdf || !any_inertial) return geometry;
+  for (std::size_t l = 0; l < robot.links.size(); ++l) {
+    if (!robot.links[l].inertial && std::find(part_link.begin(), part_link.end(), l) != part_link.end()) {
+      item.warnings.push_back(item_where + ": link '" + robot.links[l].name +
+                              "' has geometry but no <inertial>: counted as massless");
     }
   }
-  if (!std::isfinite(mass.mass_kg) || !mass.center_of_mass.allFinite() || !mass.inertia_about_com.allFinite()) {
-    failIn(robot.file, "", "mass properties are not finite (mass " + number(mass.mass_kg) + " kg, volume " +
-                               number(volume_m3) + " m^3): geometry too large or too far from the origin");
+  if (!plausibleUrdfMass(robot, volume_m3, options, item.name, item.warnings)) {
+    item.mass_source = "density (fallback)";
+    return geometry;
   }
-  recenterOnCenterOfMass(item, mass);
+  std::vector<MassProperties> link_props;
+  for (std::size_t l = 0; l < robot.links.size(); ++l) {
+    const UrdfLink& link = robot.links[l];
+    if (!link.inertial) continue;
+    link_props.push_back(linkMass(link, l, link_poses[l] * link.inertial->origin, item, part_props, part_link,
+                                  item_where, item.warnings));
+  }
+  MassProperties mass = link_props.size() == 1 ? link_props.front() : combined(link_props);
+  mass.volume_m3 = volume_m3;
+  const Eigen::Vector3d moments = Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d>(mass.inertia_about_com).eigenvalues();
+  if (!(moments.minCoeff() > 0.0)) {
+    item.warnings.push_back(item_where + ": the composed inertia " + describe(mass.inertia_about_com) +
+                            " is not positive definite: mass " + number(mass.mass_kg) +
+                            " kg spread over the geometry instead");
+    mass = withMass(geometry, mass.mass_kg);
+  }
+  item.mass_source = "urdf";
+  return mass;
+}
 
+/// The first link's <lateral_friction> (a warning for each link that gives another).
+void applyFriction(const UrdfRobot& robot, ItemModel& item) {
   for (const auto& link : robot.links) {
     if (!link.lateral_friction) continue;
     if (item.friction < 0.0) {
       item.friction = *link.lateral_friction;
     } else if (*link.lateral_friction != item.friction) {
-      item.warnings.push_back(item_where + ": link '" + link.name + "': <lateral_friction> " +
+      item.warnings.push_back("item '" + item.name + "': link '" + link.name + "': <lateral_friction> " +
                               number(*link.lateral_friction) + " differs from the first link's " +
                               number(item.friction) + ": the first is used");
     }
   }
+}
+
+ItemModel buildItem(const UrdfRobot& robot, const std::string& name, const ImportOptions& options) {
+  if (!(options.density_kg_m3 > 0.0) || !std::isfinite(options.density_kg_m3)) {
+    failIn(robot.file, "", "ImportOptions.density_kg_m3 must be positive, got " + number(options.density_kg_m3));
+  }
+  const std::vector<Eigen::Isometry3d> link_poses = fixedLinkPoses(robot);
+  RobotMeshes meshes(robot, options);
+  ItemModel item;
+  item.name = name;
+  item.category = "imported";
+  item.source = robot.file.string();
+  std::vector<std::size_t> part_link;  // the link of each part
+  std::optional<Eigen::Vector3f> color;
+  for (std::size_t l = 0; l < robot.links.size(); ++l) {
+    addLinkGeometry(robot, l, link_poses[l], meshes, options, item, part_link, color);
+  }
+  if (item.parts.empty()) failIn(robot.file, "", "no link has <collision> or <visual> geometry");
+
+  const MassProperties mass = itemMass(robot, link_poses, item, part_link, options);
+  if (!std::isfinite(mass.mass_kg) || !mass.center_of_mass.allFinite() || !mass.inertia_about_com.allFinite()) {
+    double volume_m3 = 0.0;
+    for (const auto& part : item.parts) volume_m3 += massPropertiesOfPart(part, options.density_kg_m3).volume_m3;
+    failIn(robot.file, "", "mass properties are not finite (mass " + number(mass.mass_kg) + " kg, volume " +
+                               number(volume_m3) + " m^3): geometry too large or too far from the origin");
+  }
+  recenterOnCenterOfMass(item, mass);
+  applyFriction(robot, item);
   item.color_rgb = color ? *color : detail::colorFromName(robot.file.stem().string());
   return item;
 }
