@@ -151,6 +151,167 @@ struct Entry {
   std::string read_error;  // a URDF that could not be read
 };
 
+/// The files of a catalog folder (recursively), each list sorted.
+struct FolderFiles {
+  std::vector<fs::path> meshes, urdfs, model_configs;
+};
+
+FolderFiles listCatalogFolder(const fs::path& dir) {
+  if (!fs::exists(dir)) throw CatalogError("catalog folder " + dir.string() + " does not exist");
+  if (!fs::is_directory(dir)) throw CatalogError("catalog folder " + dir.string() + " is not a folder");
+  FolderFiles files;
+  for (const auto& entry : fs::recursive_directory_iterator(dir, fs::directory_options::follow_directory_symlink)) {
+    if (!entry.is_regular_file()) continue;
+    const std::string ext = lowercaseExtension(entry.path());
+    if (detail::meshExtensions().count(ext)) files.meshes.push_back(entry.path());
+    if (ext == ".urdf") files.urdfs.push_back(entry.path());
+    if (entry.path().filename() == "model.config") files.model_configs.push_back(entry.path());
+  }
+  if (files.meshes.empty() && files.urdfs.empty()) {
+    throw CatalogError("catalog folder " + dir.string() + " holds no mesh file (.obj, .stl, .ply, ...) and no URDF");
+  }
+  std::sort(files.meshes.begin(), files.meshes.end());
+  std::sort(files.urdfs.begin(), files.urdfs.end());
+  std::sort(files.model_configs.begin(), files.model_configs.end());
+  return files;
+}
+
+/// What a catalog folder's files make items of, in name order: Gazebo model folders (their
+/// model.config's URDF or SDF), URDFs outside them, then the meshes no URDF claims (a
+/// geometry-less URDF beside a mesh of its stem gives that mesh's mass, friction, colour).
+class CatalogEntries {
+ public:
+  explicit CatalogEntries(const FolderFiles& files) : files_(files) {}
+
+  std::vector<Entry> collect() {
+    addModelsAndUrdfs();
+    readUrdfs();
+    attachGeometrylessUrdfs();
+    addUnclaimedMeshes();
+    std::stable_sort(entries_.begin(), entries_.end(), [](const Entry& a, const Entry& b) { return a.sort_key < b.sort_key; });
+    return std::move(entries_);
+  }
+
+ private:
+  bool inModel(const fs::path& file) const {
+    return std::any_of(model_folders_.begin(), model_folders_.end(), [&](const fs::path& f) { return isInside(file, f); });
+  }
+
+  void addModelsAndUrdfs() {
+    for (const auto& config : files_.model_configs) {
+      bool is_sdf = false;
+      const fs::path target = modelConfigTarget(config, is_sdf);
+      if (target.empty()) continue;  // names nothing: the folder's files import as usual
+      model_folders_.push_back(config.parent_path());
+      Entry entry;
+      entry.sort_key = config.parent_path();
+      entry.file = target;
+      entry.kind = is_sdf ? Entry::Kind::Sdf : Entry::Kind::Urdf;
+      entries_.push_back(std::move(entry));
+    }
+    for (const auto& urdf : files_.urdfs) {
+      if (inModel(urdf)) continue;
+      Entry entry;
+      entry.sort_key = urdf;
+      entry.file = urdf;
+      entry.kind = Entry::Kind::Urdf;
+      entries_.push_back(std::move(entry));
+    }
+  }
+
+  // Reads every URDF; the meshes they reference (or, when unreadable, name in their text) are
+  // not items of their own.
+  void readUrdfs() {
+    for (auto& entry : entries_) {
+      if (entry.kind != Entry::Kind::Urdf) continue;
+      try {
+        entry.robot = readUrdf(entry.file);
+        for (const auto& mesh : referencedMeshFiles(*entry.robot)) claimed_.insert(mesh);
+      } catch (const CatalogError& error) {
+        entry.read_error = error.what();
+        std::ifstream in(entry.file);
+        const std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+        for (const auto& mesh : files_.meshes) {
+          if (mesh.parent_path() == entry.file.parent_path() && text.find(mesh.filename().string()) != std::string::npos) {
+            claimed_.insert(canonicalOrSelf(mesh));
+          }
+        }
+      }
+    }
+  }
+
+  // A URDF with no geometry at all beside a mesh of the same stem (the old "URDF beside the
+  // mesh" that only gives mass, friction and colour) belongs to that mesh's item.
+  void attachGeometrylessUrdfs() {
+    for (auto it = entries_.begin(); it != entries_.end();) {
+      bool attached = false;
+      if (it->kind == Entry::Kind::Urdf && it->robot && it->sort_key == it->file && !hasGeometry(*it->robot)) {
+        for (const auto& mesh : files_.meshes) {
+          if (mesh.parent_path() == it->file.parent_path() && mesh.stem() == it->file.stem() && !inModel(mesh) &&
+              !claimed_.count(canonicalOrSelf(mesh)) && !beside_.count(mesh)) {
+            beside_.emplace(mesh, *it->robot);
+            attached = true;
+            break;
+          }
+        }
+      }
+      it = attached ? entries_.erase(it) : std::next(it);
+    }
+  }
+
+  void addUnclaimedMeshes() {
+    for (const auto& mesh : files_.meshes) {
+      if (inModel(mesh) || claimed_.count(canonicalOrSelf(mesh))) continue;
+      Entry entry;
+      entry.sort_key = mesh;
+      entry.file = mesh;
+      entry.kind = Entry::Kind::Mesh;
+      if (beside_.count(mesh)) entry.robot = beside_.at(mesh);
+      entries_.push_back(std::move(entry));
+    }
+  }
+
+  const FolderFiles& files_;
+  std::vector<Entry> entries_;
+  std::vector<fs::path> model_folders_;  // everything below one is that model's
+  std::set<fs::path> claimed_;           // meshes a URDF references
+  std::map<fs::path, UrdfRobot> beside_;  // mesh file -> its geometry-less URDF
+};
+
+/// The item name of `entry`: the folder's name + the path inside it without extension,
+/// "NNN/NNN" collapsed to "NNN"; a repeated name gets the file's extension.
+std::string itemName(const Entry& entry, const fs::path& dir, const std::string& prefix, std::set<std::string>& used_names) {
+  fs::path relative = entry.sort_key.lexically_relative(dir);
+  if (entry.kind == Entry::Kind::Mesh || entry.sort_key == entry.file) relative.replace_extension();
+  if (relative.has_parent_path() && relative.parent_path().filename() == relative.filename()) {
+    relative = relative.parent_path();
+  }
+  std::string name = prefix.empty() ? relative.generic_string() : prefix + "/" + relative.generic_string();
+  if (used_names.count(name)) name += lowercaseExtension(entry.file);
+  used_names.insert(name);
+  return name;
+}
+
+/// The item of `entry` into catalog.items, or its error into catalog.rejected.
+void importEntry(Entry& entry, const std::string& name, const ImportOptions& options, Catalog& catalog) {
+  try {
+    if (entry.kind == Entry::Kind::Sdf) {
+      catalog.items.push_back(buildUrdfItem(readSdf(entry.file), name, options));
+    } else if (entry.kind == Entry::Kind::Urdf) {
+      if (!entry.read_error.empty()) throw CatalogError(entry.read_error);
+      if (!entry.robot) entry.robot = readUrdf(entry.file);
+      catalog.items.push_back(buildUrdfItem(*entry.robot, name, options));
+    } else {
+      validateOptions(entry.file, options);
+      catalog.items.push_back(importMeshOnly(entry.file, name, options, entry.robot));
+    }
+  } catch (const CatalogError& error) {
+    catalog.rejected.push_back({name, error.what()});
+  } catch (const GeometryError& error) {
+    catalog.rejected.push_back({name, entry.file.string() + ": " + error.what()});
+  }
+}
+
 }  // namespace
 
 const char* toString(MassFrom from) { return from == MassFrom::Urdf ? "urdf" : "density"; }
@@ -172,125 +333,13 @@ ItemModel importItem(const fs::path& mesh_file, const ImportOptions& options) {
 }
 
 Catalog importCatalogDir(const fs::path& dir, const ImportOptions& options) {
-  if (!fs::exists(dir)) throw CatalogError("catalog folder " + dir.string() + " does not exist");
-  if (!fs::is_directory(dir)) throw CatalogError("catalog folder " + dir.string() + " is not a folder");
-  std::vector<fs::path> mesh_files, urdf_files, model_configs;
-  for (const auto& entry : fs::recursive_directory_iterator(dir, fs::directory_options::follow_directory_symlink)) {
-    if (!entry.is_regular_file()) continue;
-    const std::string ext = lowercaseExtension(entry.path());
-    if (detail::meshExtensions().count(ext)) mesh_files.push_back(entry.path());
-    if (ext == ".urdf") urdf_files.push_back(entry.path());
-    if (entry.path().filename() == "model.config") model_configs.push_back(entry.path());
-  }
-  if (mesh_files.empty() && urdf_files.empty()) {
-    throw CatalogError("catalog folder " + dir.string() + " holds no mesh file (.obj, .stl, .ply, ...) and no URDF");
-  }
-  std::sort(mesh_files.begin(), mesh_files.end());
-  std::sort(urdf_files.begin(), urdf_files.end());
-  std::sort(model_configs.begin(), model_configs.end());
-
-  std::vector<Entry> entries;
-  std::vector<fs::path> model_folders;  // everything below one is that model's
-  for (const auto& config : model_configs) {
-    bool is_sdf = false;
-    const fs::path target = modelConfigTarget(config, is_sdf);
-    if (target.empty()) continue;  // names nothing: the folder's files import as usual
-    model_folders.push_back(config.parent_path());
-    Entry entry;
-    entry.sort_key = config.parent_path();
-    entry.file = target;
-    entry.kind = is_sdf ? Entry::Kind::Sdf : Entry::Kind::Urdf;
-    entries.push_back(std::move(entry));
-  }
-  const auto inModel = [&](const fs::path& file) {
-    return std::any_of(model_folders.begin(), model_folders.end(), [&](const fs::path& f) { return isInside(file, f); });
-  };
-  for (const auto& urdf : urdf_files) {
-    if (inModel(urdf)) continue;
-    Entry entry;
-    entry.sort_key = urdf;
-    entry.file = urdf;
-    entry.kind = Entry::Kind::Urdf;
-    entries.push_back(std::move(entry));
-  }
-  // Read every URDF; the meshes they reference (or, when unreadable, name in their text) are
-  // not items of their own.
-  std::set<fs::path> claimed;
-  for (auto& entry : entries) {
-    if (entry.kind != Entry::Kind::Urdf) continue;
-    try {
-      entry.robot = readUrdf(entry.file);
-      for (const auto& mesh : referencedMeshFiles(*entry.robot)) claimed.insert(mesh);
-    } catch (const CatalogError& error) {
-      entry.read_error = error.what();
-      std::ifstream in(entry.file);
-      const std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
-      for (const auto& mesh : mesh_files) {
-        if (mesh.parent_path() == entry.file.parent_path() && text.find(mesh.filename().string()) != std::string::npos) {
-          claimed.insert(canonicalOrSelf(mesh));
-        }
-      }
-    }
-  }
-  // A URDF with no geometry at all beside a mesh of the same stem (the old "URDF beside the
-  // mesh" that only gives mass, friction and colour) belongs to that mesh's item.
-  std::map<fs::path, UrdfRobot> beside;  // mesh file -> its geometry-less URDF
-  for (auto it = entries.begin(); it != entries.end();) {
-    bool attached = false;
-    if (it->kind == Entry::Kind::Urdf && it->robot && it->sort_key == it->file && !hasGeometry(*it->robot)) {
-      for (const auto& mesh : mesh_files) {
-        if (mesh.parent_path() == it->file.parent_path() && mesh.stem() == it->file.stem() && !inModel(mesh) &&
-            !claimed.count(canonicalOrSelf(mesh)) && !beside.count(mesh)) {
-          beside.emplace(mesh, *it->robot);
-          attached = true;
-          break;
-        }
-      }
-    }
-    it = attached ? entries.erase(it) : std::next(it);
-  }
-  for (const auto& mesh : mesh_files) {
-    if (inModel(mesh) || claimed.count(canonicalOrSelf(mesh))) continue;
-    Entry entry;
-    entry.sort_key = mesh;
-    entry.file = mesh;
-    entry.kind = Entry::Kind::Mesh;
-    if (beside.count(mesh)) entry.robot = beside.at(mesh);
-    entries.push_back(std::move(entry));
-  }
-  std::stable_sort(entries.begin(), entries.end(), [](const Entry& a, const Entry& b) { return a.sort_key < b.sort_key; });
-
+  const FolderFiles files = listCatalogFolder(dir);
+  std::vector<Entry> entries = CatalogEntries(files).collect();
   const fs::path normal_dir = dir.lexically_normal();
-  std::string prefix = (normal_dir.has_filename() ? normal_dir : normal_dir.parent_path()).filename().string();
+  const std::string prefix = (normal_dir.has_filename() ? normal_dir : normal_dir.parent_path()).filename().string();
   Catalog catalog;
   std::set<std::string> used_names;
-  for (auto& entry : entries) {
-    // Name: folder name + path inside it without extension, "NNN/NNN" collapsed to "NNN".
-    fs::path relative = entry.sort_key.lexically_relative(dir);
-    if (entry.kind == Entry::Kind::Mesh || entry.sort_key == entry.file) relative.replace_extension();
-    if (relative.has_parent_path() && relative.parent_path().filename() == relative.filename()) {
-      relative = relative.parent_path();
-    }
-    std::string name = prefix.empty() ? relative.generic_string() : prefix + "/" + relative.generic_string();
-    if (used_names.count(name)) name += lowercaseExtension(entry.file);
-    used_names.insert(name);
-    try {
-      if (entry.kind == Entry::Kind::Sdf) {
-        catalog.items.push_back(buildUrdfItem(readSdf(entry.file), name, options));
-      } else if (entry.kind == Entry::Kind::Urdf) {
-        if (!entry.read_error.empty()) throw CatalogError(entry.read_error);
-        if (!entry.robot) entry.robot = readUrdf(entry.file);
-        catalog.items.push_back(buildUrdfItem(*entry.robot, name, options));
-      } else {
-        validateOptions(entry.file, options);
-        catalog.items.push_back(importMeshOnly(entry.file, name, options, entry.robot));
-      }
-    } catch (const CatalogError& error) {
-      catalog.rejected.push_back({name, error.what()});
-    } catch (const GeometryError& error) {
-      catalog.rejected.push_back({name, entry.file.string() + ": " + error.what()});
-    }
-  }
+  for (auto& entry : entries) importEntry(entry, itemName(entry, dir, prefix, used_names), options, catalog);
   return catalog;
 }
 
