@@ -201,68 +201,111 @@ struct RssSample {
 
 }  // namespace
 
-int runBenchSoak(const LaunchContext& context, const BenchSoakOptions& o) {
-  for (const std::string& v : {o.minutes, o.replay_capacity, o.checkpoint_every, o.sample_s}) {
-    if (!std::regex_match(v, std::regex("[1-9][0-9]*"))) throw LaunchError("bench soak: '" + v + "' is not a positive integer");
-  }
-  const fs::path base = benchFolder(o.keep, "soak");
-  const std::string load_before = loadAverage();
+namespace {
+
+/// Runs the soak's planner, simulator and training agent for o.minutes, sampling their RSS
+/// every o.sample_s seconds into the returned list and base/rss.txt.
+std::vector<RssSample> runSoakProcesses(const LaunchContext& context, const BenchSoakOptions& o, const fs::path& base) {
   const std::string url = privateLcmUrl();
   const double sample_s = std::stod(o.sample_s);
   std::vector<RssSample> samples;
-  {
-    RunProcesses run(context, url);
-    const sv::Supervisor::Id planner = run.startPlanner("", "", (base / "planner.log").string(), -1);
-    run.startWorkers(1, false, "", "", base, {"--lcm-url", url, "--seed", "11"});
-    const sv::Supervisor::Id sim = run.sims().front();
-    const sv::Supervisor::Id agent =
-        run.startAgent({"--lcm-url", url, "--policy", "dqn", "--train", "--features", "simple", "--model", "mlp", "--steps",
-                        "1000000000", "--checkpoint-every", o.checkpoint_every, "--replay-capacity", o.replay_capacity,
-                        "--seed", "11", "--max-wall-s", std::to_string(std::stoll(o.minutes) * 60),
-                        "--first-candidates-timeout-s", "120", "--out", (base / "agent").string()},
-                       (base / "agent.log").string(), false);
-    log(fmt::format("bench soak: {} min (logs: {}), RSS every {} s", o.minutes, base.string(), o.sample_s));
-    std::ofstream rss(base / "rss.txt");
-    rss << "t_s planner_kb sim_kb agent_kb\n";
-    double next_sample = 0.0;
-    const pid_t pids[3] = {run.supervisor().pid(planner), run.supervisor().pid(sim), run.supervisor().pid(agent)};
-    const sv::ExitStatus status = run.waitAgent("", [&] {
-      const double now = nowEpochS();
-      if (now < next_sample) return;
-      next_sample = now + sample_s;
-      RssSample s{now, {0, 0, 0}};
-      bool complete = true;
-      for (int k = 0; k < 3; ++k) {
-        const std::optional<double> kb = rssKb(pids[k]);
-        complete = complete && kb.has_value();
-        s.kb[k] = kb.value_or(0.0);
-      }
-      if (!complete) return;
-      samples.push_back(s);
-      rss << fmt::format("{:.6f} {:.0f} {:.0f} {:.0f}\n", s.t_s, s.kb[0], s.kb[1], s.kb[2]) << std::flush;
-    });
-    if (!status.success()) {
-      std::cerr << run.logTail(agent);
-      throw LaunchError(fmt::format("bench soak: deepbin_agent exited with {} ({})", status.describe(), base.string()));
+  RunProcesses run(context, url);
+  const sv::Supervisor::Id planner = run.startPlanner("", "", (base / "planner.log").string(), -1);
+  run.startWorkers(1, false, "", "", base, {"--lcm-url", url, "--seed", "11"});
+  const sv::Supervisor::Id sim = run.sims().front();
+  const sv::Supervisor::Id agent =
+      run.startAgent({"--lcm-url", url, "--policy", "dqn", "--train", "--features", "simple", "--model", "mlp", "--steps",
+                      "1000000000", "--checkpoint-every", o.checkpoint_every, "--replay-capacity", o.replay_capacity,
+                      "--seed", "11", "--max-wall-s", std::to_string(std::stoll(o.minutes) * 60),
+                      "--first-candidates-timeout-s", "120", "--out", (base / "agent").string()},
+                     (base / "agent.log").string(), false);
+  log(fmt::format("bench soak: {} min (logs: {}), RSS every {} s", o.minutes, base.string(), o.sample_s));
+  std::ofstream rss(base / "rss.txt");
+  rss << "t_s planner_kb sim_kb agent_kb\n";
+  double next_sample = 0.0;
+  const pid_t pids[3] = {run.supervisor().pid(planner), run.supervisor().pid(sim), run.supervisor().pid(agent)};
+  const sv::ExitStatus status = run.waitAgent("", [&] {
+    const double now = nowEpochS();
+    if (now < next_sample) return;
+    next_sample = now + sample_s;
+    RssSample s{now, {0, 0, 0}};
+    bool complete = true;
+    for (int k = 0; k < 3; ++k) {
+      const std::optional<double> kb = rssKb(pids[k]);
+      complete = complete && kb.has_value();
+      s.kb[k] = kb.value_or(0.0);
     }
-    run.supervisor().stopAll();
+    if (!complete) return;
+    samples.push_back(s);
+    rss << fmt::format("{:.6f} {:.0f} {:.0f} {:.0f}\n", s.t_s, s.kb[0], s.kb[1], s.kb[2]) << std::flush;
+  });
+  if (!status.success()) {
+    std::cerr << run.logTail(agent);
+    throw LaunchError(fmt::format("bench soak: deepbin_agent exited with {} ({})", status.describe(), base.string()));
   }
-  const Json summary = readJsonFile(base / "agent" / "train_summary.json");
-  std::optional<double> full_at;
-  Json full_steps = nullptr;
-  {
-    static const std::regex full(R"(replay buffer full: [0-9]+ transitions at ([0-9]+) steps)");
-    std::ifstream in(base / "agent.log");
-    std::smatch m;
-    for (std::string line; std::getline(in, line);) {
-      if (std::regex_search(line, m, full)) {
-        full_at = logLineTime(line);
-        full_steps = std::stoll(m[1]);
-        break;
-      }
+  run.supervisor().stopAll();
+  return samples;
+}
+
+/// When (log time) and at how many steps the agent's replay buffer filled, from its log line.
+struct ReplayFull {
+  std::optional<double> at_s;
+  Json steps = nullptr;
+};
+
+ReplayFull replayFullFromLog(const fs::path& agent_log) {
+  static const std::regex full(R"(replay buffer full: [0-9]+ transitions at ([0-9]+) steps)");
+  std::ifstream in(agent_log);
+  std::smatch m;
+  for (std::string line; std::getline(in, line);) {
+    if (std::regex_search(line, m, full)) return {logLineTime(line), Json(std::stoll(m[1]))};
+  }
+  return {};
+}
+
+/// One process's RSS figures: over all samples (t, kB) and over those after the replay filled,
+/// with the least-squares growth after it.
+Json rssFigures(const std::vector<std::pair<double, double>>& all, const std::vector<std::pair<double, double>>& after) {
+  const auto max_of = [](const std::vector<std::pair<double, double>>& v) {
+    double m = v.front().second;
+    for (const auto& p : v) m = std::max(m, p.second);
+    return m;
+  };
+  const auto min_of = [](const std::vector<std::pair<double, double>>& v) {
+    double m = v.front().second;
+    for (const auto& p : v) m = std::min(m, p.second);
+    return m;
+  };
+  Json entry = Json::object();
+  entry["start_kb"] = all.empty() ? Json(nullptr) : Json(all.front().second);
+  entry["end_kb"] = all.empty() ? Json(nullptr) : Json(all.back().second);
+  entry["max_kb"] = all.empty() ? Json(nullptr) : Json(max_of(all));
+  entry["at_replay_full_kb"] = after.empty() ? Json(nullptr) : Json(after.front().second);
+  entry["after_full_min_kb"] = after.empty() ? Json(nullptr) : Json(min_of(after));
+  entry["after_full_max_kb"] = after.empty() ? Json(nullptr) : Json(max_of(after));
+  entry["growth_kb_per_hour"] = nullptr;
+  entry["growth_percent_per_hour"] = nullptr;
+  if (after.size() >= 3 && after.back().first - after.front().first > 0) {
+    double mt = 0, mr = 0;
+    for (const auto& [t, r] : after) {
+      mt += t;
+      mr += r;
     }
+    mt /= static_cast<double>(after.size());
+    mr /= static_cast<double>(after.size());
+    double num = 0, den = 0;
+    for (const auto& [t, r] : after) {
+      num += (t - mt) * (r - mr);
+      den += (t - mt) * (t - mt);
+    }
+    const double slope = num / den;  // kB/s
+    entry["growth_kb_per_hour"] = rounded(slope * 3600, 1);
+    entry["growth_percent_per_hour"] = rounded(100 * slope * 3600 / after.front().second, 3);
   }
-  const double t0 = samples.empty() ? 0.0 : samples.front().t_s;
+  return entry;
+}
+
+Json rssOfProcesses(const std::vector<RssSample>& samples, const std::optional<double>& full_at) {
   Json processes = Json::object();
   const char* names[3] = {"planner", "sim", "agent"};
   for (int k = 0; k < 3; ++k) {
@@ -271,44 +314,13 @@ int runBenchSoak(const LaunchContext& context, const BenchSoakOptions& o) {
       all.emplace_back(s.t_s, s.kb[k]);
       if (full_at && s.t_s >= *full_at) after.emplace_back(s.t_s, s.kb[k]);
     }
-    const auto max_of = [](const std::vector<std::pair<double, double>>& v) {
-      double m = v.front().second;
-      for (const auto& p : v) m = std::max(m, p.second);
-      return m;
-    };
-    const auto min_of = [](const std::vector<std::pair<double, double>>& v) {
-      double m = v.front().second;
-      for (const auto& p : v) m = std::min(m, p.second);
-      return m;
-    };
-    Json entry = Json::object();
-    entry["start_kb"] = all.empty() ? Json(nullptr) : Json(all.front().second);
-    entry["end_kb"] = all.empty() ? Json(nullptr) : Json(all.back().second);
-    entry["max_kb"] = all.empty() ? Json(nullptr) : Json(max_of(all));
-    entry["at_replay_full_kb"] = after.empty() ? Json(nullptr) : Json(after.front().second);
-    entry["after_full_min_kb"] = after.empty() ? Json(nullptr) : Json(min_of(after));
-    entry["after_full_max_kb"] = after.empty() ? Json(nullptr) : Json(max_of(after));
-    entry["growth_kb_per_hour"] = nullptr;
-    entry["growth_percent_per_hour"] = nullptr;
-    if (after.size() >= 3 && after.back().first - after.front().first > 0) {
-      double mt = 0, mr = 0;
-      for (const auto& [t, r] : after) {
-        mt += t;
-        mr += r;
-      }
-      mt /= static_cast<double>(after.size());
-      mr /= static_cast<double>(after.size());
-      double num = 0, den = 0;
-      for (const auto& [t, r] : after) {
-        num += (t - mt) * (r - mr);
-        den += (t - mt) * (t - mt);
-      }
-      const double slope = num / den;  // kB/s
-      entry["growth_kb_per_hour"] = rounded(slope * 3600, 1);
-      entry["growth_percent_per_hour"] = rounded(100 * slope * 3600 / after.front().second, 3);
-    }
-    processes[names[k]] = entry;
+    processes[names[k]] = rssFigures(all, after);
   }
+  return processes;
+}
+
+/// The training summary's checkpoint writes, restarts and re-sends into `out`.
+void addTrainingFigures(const Json& summary, Json& out) {
   std::vector<double> writes;
   if (summary.contains("checkpoint_write_s") && summary.at("checkpoint_write_s").is_array()) {
     for (const Json& w : summary.at("checkpoint_write_s")) writes.push_back(w.get<double>());
@@ -325,6 +337,25 @@ int runBenchSoak(const LaunchContext& context, const BenchSoakOptions& o) {
       resends += w.value("resends", std::int64_t{0});
     }
   }
+  out["restarts"] = restarts;
+  out["resends"] = resends;
+  out["checkpoint_writes"] = writes.size();
+  out["checkpoint_write_s_mean"] = writes.empty() ? Json(nullptr) : Json(rounded(write_sum / writes.size(), 4));
+  out["checkpoint_write_s_max"] = writes.empty() ? Json(nullptr) : Json(rounded(write_max, 4));
+}
+
+}  // namespace
+
+int runBenchSoak(const LaunchContext& context, const BenchSoakOptions& o) {
+  for (const std::string& v : {o.minutes, o.replay_capacity, o.checkpoint_every, o.sample_s}) {
+    if (!std::regex_match(v, std::regex("[1-9][0-9]*"))) throw LaunchError("bench soak: '" + v + "' is not a positive integer");
+  }
+  const fs::path base = benchFolder(o.keep, "soak");
+  const std::string load_before = loadAverage();
+  const std::vector<RssSample> samples = runSoakProcesses(context, o, base);
+  const Json summary = readJsonFile(base / "agent" / "train_summary.json");
+  const ReplayFull full = replayFullFromLog(base / "agent.log");
+  const double t0 = samples.empty() ? 0.0 : samples.front().t_s;
   const Json wall = field(summary, "wall_s"), steps = field(summary, "steps_total");
   Json out = Json::object();
   out["minutes"] = std::stoll(o.minutes);
@@ -333,19 +364,17 @@ int runBenchSoak(const LaunchContext& context, const BenchSoakOptions& o) {
                            ? Json(rounded(steps.get<double>() / wall.get<double>(), 2)) : Json(nullptr);
   out["replay_capacity"] = std::stoll(o.replay_capacity);
   out["note"] = "small replay buffer (--replay-capacity) so it fills early; growth is the RSS slope after it filled";
-  out["replay_full_after_s"] = (full_at && !samples.empty()) ? Json(rounded(*full_at - t0, 1)) : Json(nullptr);
-  out["replay_full_at_steps"] = full_steps;
-  out["growth_window_s"] = (full_at && !samples.empty()) ? Json(rounded(samples.back().t_s - *full_at, 1)) : Json(nullptr);
-  out["rss"] = processes;
+  out["replay_full_after_s"] = (full.at_s && !samples.empty()) ? Json(rounded(*full.at_s - t0, 1)) : Json(nullptr);
+  out["replay_full_at_steps"] = full.steps;
+  out["growth_window_s"] = (full.at_s && !samples.empty()) ? Json(rounded(samples.back().t_s - *full.at_s, 1)) : Json(nullptr);
+  out["rss"] = rssOfProcesses(samples, full.at_s);
   out["samples"] = samples.size();
   out["bad_messages"] = {{"agent", field(summary, "malformed_messages")},
                          {"sim", orNull(countOfLog((base / "sim.log").string(), "malformed action rejected"))},
                          {"planner", orNull(countOfLog((base / "planner.log").string(), "malformed pile state rejected"))}};
-  out["restarts"] = restarts;
-  out["resends"] = resends;
-  out["checkpoint_writes"] = writes.size();
-  out["checkpoint_write_s_mean"] = writes.empty() ? Json(nullptr) : Json(rounded(write_sum / writes.size(), 4));
-  out["checkpoint_write_s_max"] = writes.empty() ? Json(nullptr) : Json(rounded(write_max, 4));
+  Json training = Json::object();
+  addTrainingFigures(summary, training);
+  for (const auto& [key, value] : training.items()) out[key] = value;
   out["episodes"] = field(summary, "episodes");
   out["terminations"] = field(summary, "terminations");
   finishBench(out, load_before, o.keep, base);
