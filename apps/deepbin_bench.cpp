@@ -643,6 +643,79 @@ struct EpisodesBenchOptions {
 // candidates per step, and Welch's and the paired t-test between neighbours in the seed
 // paper's order and between dqn and every other policy. Episode i of every policy starts
 // from the same pile, so the paired test is exact here.
+/// One policy's figures over its episodes (the summary `s` of their records, `wall` seconds).
+nlohmann::json policyFigures(const std::vector<deepbin::RolloutEpisode>& eps, const deepbin::EvaluationSummary& s,
+                             double wall) {
+  std::map<std::string, int> ends;
+  double candidates = 0, plans = 0, items_left = 0, items_left_ungraspable = 0, items_left_blocked = 0;
+  std::vector<double> first_candidates;
+  for (const auto& e : eps) {
+    items_left += e.items_left;
+    items_left_ungraspable += e.items_left_without_grasp_pose;
+    items_left_blocked += e.items_left_blocked_by_crate;
+    ends[deepbin::toString(e.record.termination)]++;
+    for (int c : e.candidates_per_step) candidates += c, plans += 1;
+    if (!e.candidates_per_step.empty()) first_candidates.push_back(e.candidates_per_step.front());
+  }
+  double first_mean = 0;
+  for (double c : first_candidates) first_mean += c / std::max<std::size_t>(1, first_candidates.size());
+  const double n = static_cast<double>(std::max<std::size_t>(1, eps.size()));
+  return {{"mean_return", s.mean_return},
+          {"ci95", s.ci95},
+          {"sd_return", s.sd_return},
+          {"removed_per_episode", s.removed_per_episode},
+          {"extraneous_per_episode", s.extraneous_per_episode},
+          {"fell_out_per_episode", s.fell_out_per_episode},
+          {"attempts_per_episode", s.grasp_attempts_per_episode},
+          {"mean_clearance", s.mean_clearance},
+          {"ci95_clearance", s.ci95_clearance},
+          {"sd_clearance", s.sd_clearance},
+          {"cleared_fraction", s.cleared_fraction},
+          {"grasp_success_rate", s.grasp_success_rate},
+          {"action_efficiency", s.action_efficiency},
+          {"actions_per_episode", s.actions_per_episode},
+          {"pushes_per_episode", s.pushes_per_episode},
+          {"robot_time_s", s.robot_time_s},
+          {"picks_per_hour", s.picks_per_hour},
+          {"candidates_per_step", plans > 0 ? candidates / plans : 0.0},
+          {"candidates_first_step", first_mean},
+          {"terminations", ends},
+          // What the episodes left in the crate, and of it what no gripper pose in the approach
+          // cone can grasp at all (items lying on their graspable sides).
+          {"items_left_per_episode", items_left / n},
+          {"items_left_without_grasp_pose_per_episode", items_left_ungraspable / n},
+          {"items_left_blocked_by_crate_per_episode", items_left_blocked / n},
+          {"attempts_per_s", s.grasp_attempts / std::max(wall, 1e-9)},
+          {"wall_s", wall}};
+}
+
+/// The paper's ordering (and dqn against every other policy run) as one-sided p-values into
+/// out["p_better"] / ["p_better_paired"], H1: the first policy of "a>b" has the larger mean
+/// return; null where the test is undefined (both samples constant, or every paired
+/// difference the same).
+void addOrderingTests(const std::map<std::string, std::vector<double>>& returns, nlohmann::json& out) {
+  auto compare = [&](const std::string& better, const std::string& worse) {
+    const auto a = returns.find(better), b = returns.find(worse);
+    if (a == returns.end() || b == returns.end() || a->second.size() < 2) return;
+    const std::string key = better + ">" + worse;
+    try {
+      out["p_better"][key] = deepbin::welchTTest(a->second, b->second).p_greater;
+    } catch (const std::exception&) {
+      out["p_better"][key] = nullptr;
+    }
+    try {
+      out["p_better_paired"][key] = deepbin::pairedTTest(a->second, b->second).p_greater;
+    } catch (const std::exception&) {
+      out["p_better_paired"][key] = nullptr;
+    }
+  };
+  const std::vector<std::string> order = {"lowest", "random", "greedy", "greedy_highest", "highest"};
+  for (std::size_t i = 0; i + 1 < order.size(); ++i) compare(order[i + 1], order[i]);
+  if (returns.count("dqn")) {
+    for (const std::string& other : order) compare("dqn", other);
+  }
+}
+
 nlohmann::json benchEpisodes(const EpisodesBenchOptions& opt) {
   deepbin::Catalog catalog = deepbin::loadRunCatalog(opt.catalog_dir, opt.run);
   if (!opt.checkpoint.empty()) {
@@ -680,79 +753,19 @@ nlohmann::json benchEpisodes(const EpisodesBenchOptions& opt) {
         deepbin::runEpisodes(setup, policy, opt.seed, 1, opt.episodes, opt.threads);
     const double wall = seconds(t0, Clock::now());
     std::vector<deepbin::EpisodeRecord> records;
-    std::map<std::string, int> ends;
-    double candidates = 0, plans = 0, items_left = 0, items_left_ungraspable = 0, items_left_blocked = 0;
-    std::vector<double> first_candidates;
     for (const auto& e : eps) {
       records.push_back(e.record);
-      items_left += e.items_left;
-      items_left_ungraspable += e.items_left_without_grasp_pose;
-      items_left_blocked += e.items_left_blocked_by_crate;
       returns[name].push_back(e.record.discounted_return);
-      ends[deepbin::toString(e.record.termination)]++;
-      for (int c : e.candidates_per_step) candidates += c, plans += 1;
-      if (!e.candidates_per_step.empty()) first_candidates.push_back(e.candidates_per_step.front());
     }
     const deepbin::EvaluationSummary s = deepbin::summarize(records, wall);
     if (!opt.episodes_out.empty()) {
       std::filesystem::create_directories(opt.episodes_out);
       deepbin::writeEpisodesCsv(std::filesystem::path(opt.episodes_out) / (name + ".csv"), records);
     }
-    double first_mean = 0;
-    for (double c : first_candidates) first_mean += c / std::max<std::size_t>(1, first_candidates.size());
-    out["policies"][name] = {{"mean_return", s.mean_return},
-                             {"ci95", s.ci95},
-                             {"sd_return", s.sd_return},
-                             {"removed_per_episode", s.removed_per_episode},
-                             {"extraneous_per_episode", s.extraneous_per_episode},
-                             {"fell_out_per_episode", s.fell_out_per_episode},
-                             {"attempts_per_episode", s.grasp_attempts_per_episode},
-                             {"mean_clearance", s.mean_clearance},
-                             {"ci95_clearance", s.ci95_clearance},
-                             {"sd_clearance", s.sd_clearance},
-                             {"cleared_fraction", s.cleared_fraction},
-                             {"grasp_success_rate", s.grasp_success_rate},
-                             {"action_efficiency", s.action_efficiency},
-                             {"actions_per_episode", s.actions_per_episode},
-                             {"pushes_per_episode", s.pushes_per_episode},
-                             {"robot_time_s", s.robot_time_s},
-                             {"picks_per_hour", s.picks_per_hour},
-                             {"candidates_per_step", plans > 0 ? candidates / plans : 0.0},
-                             {"candidates_first_step", first_mean},
-                             {"terminations", ends},
-                             // What the episodes left in the crate, and of it what no gripper pose in
-                             // the approach cone can grasp at all (items lying on their graspable sides).
-                             {"items_left_per_episode", items_left / std::max<std::size_t>(1, eps.size())},
-                             {"items_left_without_grasp_pose_per_episode",
-                              items_left_ungraspable / std::max<std::size_t>(1, eps.size())},
-                             {"items_left_blocked_by_crate_per_episode",
-                              items_left_blocked / std::max<std::size_t>(1, eps.size())},
-                             {"attempts_per_s", s.grasp_attempts / std::max(wall, 1e-9)},
-                             {"wall_s", wall}};
+    out["policies"][name] = policyFigures(eps, s, wall);
   }
-  // One-sided p-values, H1: the first policy of "a>b" has the larger mean return; null where
-  // the test is undefined (both samples constant, or every paired difference the same).
-  auto compare = [&](const std::string& better, const std::string& worse) {
-    const auto a = returns.find(better), b = returns.find(worse);
-    if (a == returns.end() || b == returns.end() || a->second.size() < 2) return;
-    const std::string key = better + ">" + worse;
-    try {
-      out["p_better"][key] = deepbin::welchTTest(a->second, b->second).p_greater;
-    } catch (const std::exception&) {
-      out["p_better"][key] = nullptr;
-    }
-    try {
-      out["p_better_paired"][key] = deepbin::pairedTTest(a->second, b->second).p_greater;
-    } catch (const std::exception&) {
-      out["p_better_paired"][key] = nullptr;
-    }
-  };
-  const std::vector<std::string> order = {"lowest", "random", "greedy", "greedy_highest", "highest"};
-  for (std::size_t i = 0; i + 1 < order.size(); ++i) compare(order[i + 1], order[i]);
-  if (returns.count("dqn")) {
-    for (const std::string& other : order) compare("dqn", other);
-    out["checkpoint"] = opt.checkpoint;
-  }
+  addOrderingTests(returns, out);
+  if (returns.count("dqn")) out["checkpoint"] = opt.checkpoint;
   return out;
 }
 
