@@ -429,17 +429,8 @@ double threadCpuSeconds() {
   return static_cast<double>(ts.tv_sec) + 1e-9 * static_cast<double>(ts.tv_nsec);
 }
 
-nlohmann::ordered_json benchLearner(const LearnerBenchOptions& opt) {
-  nlohmann::ordered_json out;
-  out["benchmark"] = "learner";
-  out["batch_size"] = deepbin::DqnConfig{}.batch_size;
-  out["hidden"] = {deepbin::DqnConfig{}.hidden1, deepbin::DqnConfig{}.hidden2};
-  out["items_per_state"] = opt.items;
-  out["candidates_per_next_state"] = opt.items - 1;
-  out["transitions_added_per_update"] = deepbin::DqnConfig{}.learn_every;  // timed with each update
-  out["catalog_size"] = opt.catalog_size;
-  std::mt19937_64 rng(opt.seed);
-  // One pool of synthetic transitions, reused to fill every agent's replay.
+/// The pool of synthetic transitions every agent's replay is filled from.
+std::vector<deepbin::Transition> syntheticTransitions(std::mt19937_64& rng, const LearnerBenchOptions& opt) {
   std::vector<deepbin::Transition> pool;
   for (int i = 0; i < 2000; ++i) {
     deepbin::Transition t;
@@ -453,15 +444,74 @@ nlohmann::ordered_json benchLearner(const LearnerBenchOptions& opt) {
     t.done = t.next_state.items.empty();
     pool.push_back(std::move(t));
   }
+  return pool;
+}
+
+/// Updates per CPU second (and per wall second) of `agent` in `repeats` blocks of `updates`
+/// updates after a warm-up; one update as training does it: learn_every new transitions into
+/// replay (learning_starts is out of reach, so observe() only stores them), then the gradient
+/// update. Others on the core slow a block down, never speed it up.
+void timeUpdates(deepbin::DqnAgent& agent, int learn_every, const std::vector<deepbin::Transition>& pool,
+                 const LearnerBenchOptions& opt, std::vector<double>& rates, std::vector<double>& wall_rates) {
+  std::size_t next = static_cast<std::size_t>(opt.fill);
+  auto update = [&]() {
+    for (int k = 0; k < learn_every; ++k) agent.observe(pool[next++ % pool.size()]);
+    agent.learnOnce();
+  };
+  for (int i = 0; i < 50; ++i) update();  // warm-up
+  for (int r = 0; r < opt.repeats; ++r) {
+    const auto t0 = Clock::now();
+    const double cpu0 = threadCpuSeconds();
+    for (int i = 0; i < opt.updates; ++i) update();
+    rates.push_back(opt.updates / (threadCpuSeconds() - cpu0));
+    wall_rates.push_back(opt.updates / seconds(t0, Clock::now()));
+  }
+}
+
+/// What the SGD agent of a feature kind adds: sizes, the replay's memory and the time of one
+/// action choice among `candidates`.
+void addSgdFigures(deepbin::DqnAgent& agent, deepbin::FeatureKind features, const LearnerBenchOptions& opt,
+                   const deepbin::PileState& state, const std::vector<deepbin::ActionFeatures>& candidates,
+                   nlohmann::ordered_json& out) {
+  const std::string kind = deepbin::toString(features);
+  out["input_dim_" + kind] = agent.online().shape().inputDim();
+  out["parameters_" + kind] = agent.online().parameterCount();
+  out["replay_features_mb_allocated_" + kind] = static_cast<double>(agent.replayFeatures().bytesAllocated()) / 1e6;
+  int sink = 0;
+  const double cpu1 = threadCpuSeconds();
+  for (int i = 0; i < opt.selects; ++i) sink += agent.selectAction(state, candidates, false);
+  const double select_ms = 1e3 * (threadCpuSeconds() - cpu1) / opt.selects;  // CPU time
+  out[features == deepbin::FeatureKind::Simple ? std::string("select_ms") : "select_ms_" + kind] = select_ms;
+  if (sink < 0) out["sink"] = sink;
+  if (features == deepbin::FeatureKind::Simple) {
+    out["replay_bytes_per_transition"] = agent.replay().bytesPerTransition();
+    out["replay_capacity"] = agent.replay().capacity();
+    out["replay_mb_allocated"] = static_cast<double>(agent.replay().bytesAllocated()) / 1e6;
+  }
+}
+
+bool learnerFeaturesWanted(const std::string& wanted, deepbin::FeatureKind features) {
+  if (wanted == "both") return features == deepbin::FeatureKind::Stack || features == deepbin::FeatureKind::Pile;
+  return wanted == "all" || deepbin::parseFeatureKind(wanted) == features;
+}
+
+nlohmann::ordered_json benchLearner(const LearnerBenchOptions& opt) {
+  nlohmann::ordered_json out;
+  out["benchmark"] = "learner";
+  out["batch_size"] = deepbin::DqnConfig{}.batch_size;
+  out["hidden"] = {deepbin::DqnConfig{}.hidden1, deepbin::DqnConfig{}.hidden2};
+  out["items_per_state"] = opt.items;
+  out["candidates_per_next_state"] = opt.items - 1;
+  out["transitions_added_per_update"] = deepbin::DqnConfig{}.learn_every;  // timed with each update
+  out["catalog_size"] = opt.catalog_size;
+  std::mt19937_64 rng(opt.seed);
+  const std::vector<deepbin::Transition> pool = syntheticTransitions(rng, opt);
   const deepbin::PileState select_state = syntheticPile(rng, opt.catalog_size, opt.items);
   const auto select_candidates = syntheticCandidates(rng, select_state);
   const deepbin::DqnConfig table1;
   for (const auto features : {deepbin::FeatureKind::Simple, deepbin::FeatureKind::Complete, deepbin::FeatureKind::Stack,
                                deepbin::FeatureKind::Pile}) {
-    if (opt.features == "both" ? features == deepbin::FeatureKind::Stack || features == deepbin::FeatureKind::Pile
-                               : opt.features != "all" && deepbin::parseFeatureKind(opt.features) != features) {
-      continue;
-    }
+    if (!learnerFeaturesWanted(opt.features, features)) continue;
     for (const auto& [optimizer, prioritized] : {std::pair{deepbin::OptimizerKind::Sgd, false},
                                                   std::pair{deepbin::OptimizerKind::Adam, false},
                                                   std::pair{deepbin::OptimizerKind::Adam, true}}) {
@@ -473,24 +523,8 @@ nlohmann::ordered_json benchLearner(const LearnerBenchOptions& opt) {
       config.target_update_every = 1 << 30;
       deepbin::DqnAgent agent(config, features, deepbin::ModelKind::Mlp, opt.catalog_size, opt.seed);
       for (int i = 0; i < opt.fill; ++i) agent.observe(pool[static_cast<std::size_t>(i) % pool.size()]);
-      // One update as training does it: learn_every new transitions into replay (learning_starts
-      // is out of reach, so observe() only stores them), then the gradient update.
-      std::size_t next = static_cast<std::size_t>(opt.fill);
-      auto update = [&]() {
-        for (int k = 0; k < config.learn_every; ++k) agent.observe(pool[next++ % pool.size()]);
-        agent.learnOnce();
-      };
-      for (int i = 0; i < 50; ++i) update();  // warm-up
-      // `repeats` blocks of `updates` updates: the median block, and the slowest and fastest
-      // (others on the core slow a block down, never speed it up).
       std::vector<double> rates, wall_rates;
-      for (int r = 0; r < opt.repeats; ++r) {
-        const auto t0 = Clock::now();
-        const double cpu0 = threadCpuSeconds();
-        for (int i = 0; i < opt.updates; ++i) update();
-        rates.push_back(opt.updates / (threadCpuSeconds() - cpu0));
-        wall_rates.push_back(opt.updates / seconds(t0, Clock::now()));
-      }
+      timeUpdates(agent, config.learn_every, pool, opt, rates, wall_rates);
       const double rate = percentile(rates, 0.5);
       const std::string key = std::string(deepbin::toString(features)) + (optimizer == deepbin::OptimizerKind::Sgd ? "" : "_adam") +
                               (prioritized ? "_prioritized" : "");
@@ -507,24 +541,7 @@ nlohmann::ordered_json benchLearner(const LearnerBenchOptions& opt) {
       out["gflops_per_s_" + key] = 1e-9 * flops * rate;
       // Same options and build inputs => same figure iff the training is bit-identical.
       out["parameters_fnv1a_" + key] = fnv1aHex(agent.online().parameters());
-      if (optimizer == deepbin::OptimizerKind::Sgd) {
-        out["input_dim_" + std::string(deepbin::toString(features))] = agent.online().shape().inputDim();
-        out["parameters_" + std::string(deepbin::toString(features))] = agent.online().parameterCount();
-        out["replay_features_mb_allocated_" + std::string(deepbin::toString(features))] =
-            static_cast<double>(agent.replayFeatures().bytesAllocated()) / 1e6;
-        int sink = 0;
-        const double cpu1 = threadCpuSeconds();
-        for (int i = 0; i < opt.selects; ++i) sink += agent.selectAction(select_state, select_candidates, false);
-        const double select_ms = 1e3 * (threadCpuSeconds() - cpu1) / opt.selects;  // CPU time
-        out[features == deepbin::FeatureKind::Simple ? std::string("select_ms")
-                                                     : "select_ms_" + std::string(deepbin::toString(features))] = select_ms;
-        if (sink < 0) out["sink"] = sink;
-        if (features == deepbin::FeatureKind::Simple) {
-          out["replay_bytes_per_transition"] = agent.replay().bytesPerTransition();
-          out["replay_capacity"] = agent.replay().capacity();
-          out["replay_mb_allocated"] = static_cast<double>(agent.replay().bytesAllocated()) / 1e6;
-        }
-      }
+      if (optimizer == deepbin::OptimizerKind::Sgd) addSgdFigures(agent, features, opt, select_state, select_candidates, out);
     }
   }
   out["select_candidates"] = static_cast<int>(select_candidates.size());
