@@ -201,6 +201,67 @@ void AgentCoordinator::restartSession(WorkerSession& w, const char* why) {
   w.expected_next = {-1, -1};
 }
 
+bool AgentCoordinator::acceptCatalog(int worker_id, std::uint64_t catalog_hash, bool joinable) {
+  if (!catalog_known_) {
+    if (!joinable) return false;
+    catalog_known_ = true;
+    first_state_at_ = now_();
+    catalog_hash_ = catalog_hash;
+    if (expected_catalog_hash_ != 0 && catalog_hash_ != expected_catalog_hash_) {
+      // (Not thrown: an exception must not cross the transport's dispatch, LCM's C code.) tick() stops on it.
+      fatal_error_ = fmt::format("the simulator's catalog hash {:016x} is not that of --catalog ({:016x}): "
+                                 "the network's item ids would not match",
+                                 catalog_hash_, expected_catalog_hash_);
+      return false;
+    }
+  }
+  if (catalog_hash != catalog_hash_) {
+    warnRateLimited(fmt::format("worker {}: pile state with catalog hash {:016x}, expected {:016x}: ignored",
+                                worker_id, catalog_hash, catalog_hash_));
+    return false;
+  }
+  return true;
+}
+
+bool AgentCoordinator::startRecording(WorkerSession& w, int worker_id, StepKey key, bool joinable) {
+  if (w.recording) return true;
+  if (!joinable) return false;
+  w.recording = true;
+  if (key.second == 0) {
+    spdlog::info("worker {}: recording from episode {}", worker_id, key.first);
+  } else {
+    spdlog::warn("worker {}: joined in episode {} at step {} (no episode start within {} s); playing it out "
+                 "unrecorded, recording from the next one", worker_id, key.first, key.second,
+                 options_.worker_timeout_s);
+  }
+  return true;
+}
+
+bool AgentCoordinator::checkEpisodeStart(WorkerSession& w, StepKey key, Clock::time_point now) {
+  // Is this simulator starting over (killed and restarted, or back after being lost)?
+  const bool older = key < *w.last_acted;
+  const bool is_pending = w.pending && w.pending->key == key;
+  if (w.revived && (key <= *w.last_acted || w.pending)) {
+    // Back after being lost, at the start of an episode we cannot continue: start afresh.
+    restartSession(w, fmt::format("back after being lost, at episode {}", key.first).c_str());
+  } else if (older && !is_pending) {
+    // The start of an episode older than what we acted on: a delayed copy, or a restarted
+    // simulator counting from its first episode again. The latter keeps re-publishing it.
+    if (!w.stale_since) w.stale_since = now;
+    if (now - *w.stale_since < seconds(options_.worker_timeout_s)) return false;
+    restartSession(w, fmt::format("its episode ids went back to {}", key.first).c_str());
+  } else if (key > *w.last_acted && w.pending && now - w.pending_first_sent_at > seconds(options_.worker_timeout_s)) {
+    // A new episode while our action for an older step has gone unanswered for long:
+    // the simulator that should answer it is gone (restarted with a later --first-episode).
+    restartSession(w, fmt::format("new episode {} while step ({}, {}) stays unanswered", key.first,
+                                  w.pending->key.first, w.pending->key.second).c_str());
+  } else if (key > *w.last_acted && !w.pending && w.episode && !w.episode_done) {
+    // A new episode while ours is unfinished and nothing of ours is in flight.
+    restartSession(w, fmt::format("new episode {} before episode {} ended", key.first, w.last_acted->first).c_str());
+  }
+  return true;
+}
+
 void AgentCoordinator::onPileState(int worker_id, std::uint64_t catalog_hash, PileState state) {
   WorkerSession* ws = session(worker_id);
   if (!ws) return;
@@ -211,60 +272,11 @@ void AgentCoordinator::onPileState(int worker_id, std::uint64_t catalog_hash, Pi
   // state (its earlier agent was killed while it waited for an action) never starts one, so
   // after --worker-timeout-s that episode is played out, unrecorded (see decideReady).
   const bool joinable = key.second == 0 || now_() - w.first_seen > seconds(options_.worker_timeout_s);
-  if (!catalog_known_) {
-    if (!joinable) return;
-    catalog_known_ = true;
-    first_state_at_ = now_();
-    catalog_hash_ = catalog_hash;
-    if (expected_catalog_hash_ != 0 && catalog_hash_ != expected_catalog_hash_) {
-      // (Not thrown: an exception must not cross the transport's dispatch, LCM's C code.) tick() stops on it.
-      fatal_error_ = fmt::format("the simulator's catalog hash {:016x} is not that of --catalog ({:016x}): "
-                                 "the network's item ids would not match",
-                                 catalog_hash_, expected_catalog_hash_);
-      return;
-    }
-  }
-  if (catalog_hash != catalog_hash_) {
-    warnRateLimited(fmt::format("worker {}: pile state with catalog hash {:016x}, expected {:016x}: ignored",
-                                worker_id, catalog_hash, catalog_hash_));
-    return;
-  }
-  if (!w.recording) {
-    if (!joinable) return;
-    w.recording = true;
-    if (key.second == 0) {
-      spdlog::info("worker {}: recording from episode {}", worker_id, key.first);
-    } else {
-      spdlog::warn("worker {}: joined in episode {} at step {} (no episode start within {} s); playing it out "
-                   "unrecorded, recording from the next one", worker_id, key.first, key.second,
-                   options_.worker_timeout_s);
-    }
-  }
+  if (!acceptCatalog(worker_id, catalog_hash, joinable)) return;
+  if (!startRecording(w, worker_id, key, joinable)) return;
   ++w.states;
   const auto now = now_();
-  if (key.second == 0 && w.last_acted) {
-    // Is this simulator starting over (killed and restarted, or back after being lost)?
-    const bool older = key < *w.last_acted;
-    const bool is_pending = w.pending && w.pending->key == key;
-    if (w.revived && (key <= *w.last_acted || w.pending)) {
-      // Back after being lost, at the start of an episode we cannot continue: start afresh.
-      restartSession(w, fmt::format("back after being lost, at episode {}", key.first).c_str());
-    } else if (older && !is_pending) {
-      // The start of an episode older than what we acted on: a delayed copy, or a restarted
-      // simulator counting from its first episode again. The latter keeps re-publishing it.
-      if (!w.stale_since) w.stale_since = now;
-      if (now - *w.stale_since < seconds(options_.worker_timeout_s)) return;
-      restartSession(w, fmt::format("its episode ids went back to {}", key.first).c_str());
-    } else if (key > *w.last_acted && w.pending && now - w.pending_first_sent_at > seconds(options_.worker_timeout_s)) {
-      // A new episode while our action for an older step has gone unanswered for long:
-      // the simulator that should answer it is gone (restarted with a later --first-episode).
-      restartSession(w, fmt::format("new episode {} while step ({}, {}) stays unanswered", key.first,
-                                    w.pending->key.first, w.pending->key.second).c_str());
-    } else if (key > *w.last_acted && !w.pending && w.episode && !w.episode_done) {
-      // A new episode while ours is unfinished and nothing of ours is in flight.
-      restartSession(w, fmt::format("new episode {} before episode {} ended", key.first, w.last_acted->first).c_str());
-    }
-  }
+  if (key.second == 0 && w.last_acted && !checkEpisodeStart(w, key, now)) return;
   if (w.last_acted && key <= *w.last_acted) {
     // A re-published state: our action (or its result) was lost.
     // (Not right after sending: that copy may just have crossed our action.)

@@ -108,6 +108,14 @@ class AgentCoordinator {
   bool anyWaitingForCandidates() const;
   std::int64_t quota(int id) const;
   WorkerSession* session(int id);
+  /// onPileState's stages. The first state's catalog hash is the run's (checked against
+  /// --catalog); false when the state is to be ignored (another catalog, not joinable yet).
+  bool acceptCatalog(int worker_id, std::uint64_t catalog_hash, bool joinable);
+  /// Starts recording the worker at a joinable state; false while it is not.
+  bool startRecording(WorkerSession& w, int worker_id, StepKey key, bool joinable);
+  /// An episode start from a worker we acted for: restarts the session when the simulator
+  /// started over; false when the state is a stale copy to ignore (for now).
+  bool checkEpisodeStart(WorkerSession& w, StepKey key, Clock::time_point now);
   void markLost(WorkerSession& w, Clock::time_point now);
   void restartSession(WorkerSession& w, const char* why);
   void queueIfReady(WorkerSession& w);
