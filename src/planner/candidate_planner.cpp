@@ -135,9 +135,8 @@ const ItemGrasps& CandidatePlanner::graspsOf(int item_id) const {
 
 bool CandidatePlanner::hasPose(const Grasp& grasp, const ItemPose& pose) const {
   if (seed_checker_) return true;  // the seed has no top-down filter
-  return hasTopDownGrasp(grasp, pose, config_.max_axis_tilt_rad) ||
-         hasTiltedGrasp(grasp, pose, config_.max_approach_tilt_deg * M_PI / 180.0, config_.approach_tilt_levels,
-                        config_.max_axis_tilt_rad);
+  return hasGraspPose(grasp, pose, config_.max_axis_tilt_rad, config_.max_approach_tilt_deg * M_PI / 180.0,
+                      config_.approach_tilt_levels);
 }
 
 void CandidatePlanner::appendPoses(const Grasp& grasp, const ItemPose& pose, std::vector<PlacedGrasp>& out) const {

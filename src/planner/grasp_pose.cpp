@@ -47,11 +47,11 @@ struct TiltFrame {
   double elevation = 0.0;
 };
 
-/// The frame, or nullopt when the grasp has no tilted approach within the cone.
-std::optional<TiltFrame> tiltFrame(const Grasp& grasp, const ItemPose& pose, double max_approach_tilt_rad, int tilt_levels) {
-  if (!(max_approach_tilt_rad > 0.0) || tilt_levels < 1) return std::nullopt;
+/// The frame of the world axis, or nullopt when it has no tilted approach within the cone
+/// (the cone itself checked by the caller).
+std::optional<TiltFrame> tiltFrameOfAxis(const Eigen::Vector3d& axis_world, double max_approach_tilt_rad) {
   TiltFrame f;
-  f.a = worldAxis(grasp, pose, "tiltedGrasps");
+  f.a = axis_world;
   if (f.a.z() > 0.0) f.a = -f.a;  // the jaws are symmetric: let the axis point level or down
   f.elevation = std::asin(std::min(1.0, std::abs(f.a.z())));
   if (f.elevation > max_approach_tilt_rad) return std::nullopt;
@@ -59,6 +59,22 @@ std::optional<TiltFrame> tiltFrame(const Grasp& grasp, const ItemPose& pose, dou
   if (f.u.norm() < 1e-9) return std::nullopt;  // vertical axis: no approach within the cone
   f.u.normalize();
   return f;
+}
+
+/// The frame, or nullopt when the grasp has no tilted approach within the cone.
+std::optional<TiltFrame> tiltFrame(const Grasp& grasp, const ItemPose& pose, double max_approach_tilt_rad, int tilt_levels) {
+  if (!(max_approach_tilt_rad > 0.0) || tilt_levels < 1) return std::nullopt;
+  return tiltFrameOfAxis(worldAxis(grasp, pose, "tiltedGrasps"), max_approach_tilt_rad);
+}
+
+/// Whether appendTiltedGrasps places a pose in this frame: phi = 0 when no top-down form
+/// exists, or a level above the elevation.
+bool placesTiltedPose(const TiltFrame& f, double max_approach_tilt_rad, int tilt_levels, double top_down_max_axis_tilt_rad) {
+  if (f.elevation > top_down_max_axis_tilt_rad) return true;
+  for (int k = 1; k <= tilt_levels; ++k) {
+    if (max_approach_tilt_rad * k / tilt_levels > f.elevation) return true;
+  }
+  return false;
 }
 
 }  // namespace
@@ -89,12 +105,16 @@ std::optional<PlacedGrasp> toTopDownGrasp(const Grasp& grasp, const ItemPose& po
 bool hasTiltedGrasp(const Grasp& grasp, const ItemPose& pose, double max_approach_tilt_rad, int tilt_levels,
                     double top_down_max_axis_tilt_rad) {
   const std::optional<TiltFrame> f = tiltFrame(grasp, pose, max_approach_tilt_rad, tilt_levels);
-  if (!f) return false;
-  if (f->elevation > top_down_max_axis_tilt_rad) return true;
-  for (int k = 1; k <= tilt_levels; ++k) {
-    if (max_approach_tilt_rad * k / tilt_levels > f->elevation) return true;
-  }
-  return false;
+  return f && placesTiltedPose(*f, max_approach_tilt_rad, tilt_levels, top_down_max_axis_tilt_rad);
+}
+
+bool hasGraspPose(const Grasp& grasp, const ItemPose& pose, double top_down_max_axis_tilt_rad, double max_approach_tilt_rad,
+                  int tilt_levels) {
+  const Eigen::Vector3d axis_world = worldAxis(grasp, pose, "hasGraspPose");
+  if (topDownAxisTilt(axis_world) <= top_down_max_axis_tilt_rad) return true;
+  if (!(max_approach_tilt_rad > 0.0) || tilt_levels < 1) return false;
+  const std::optional<TiltFrame> f = tiltFrameOfAxis(axis_world, max_approach_tilt_rad);
+  return f && placesTiltedPose(*f, max_approach_tilt_rad, tilt_levels, top_down_max_axis_tilt_rad);
 }
 
 std::size_t appendTiltedGrasps(const Grasp& grasp, const ItemPose& pose, double max_approach_tilt_rad, int tilt_levels,

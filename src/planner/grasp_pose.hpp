@@ -56,6 +56,10 @@ std::size_t appendTiltedGrasps(const Grasp& grasp, const ItemPose& pose, double 
 /// !tiltedGrasps(...).empty(), without placing the poses (the same tests, the same throws).
 bool hasTiltedGrasp(const Grasp& grasp, const ItemPose& pose, double max_approach_tilt_rad, int tilt_levels,
                     double top_down_max_axis_tilt_rad);
+/// hasTopDownGrasp(grasp, pose, top_down_max_axis_tilt_rad) || hasTiltedGrasp(...), the
+/// grasp's world axis computed once (what the planner asks of every grasp of every item).
+bool hasGraspPose(const Grasp& grasp, const ItemPose& pose, double top_down_max_axis_tilt_rad, double max_approach_tilt_rad,
+                  int tilt_levels);
 
 /// The grasp as the simulator's action (kind Grasp): 4-DOF summary, orientation and opening.
 GraspAction toGraspAction(const PlacedGrasp& grasp, int item_id);

@@ -115,6 +115,7 @@ TEST(PlacedGrasp, PoseFiltersAgreeWithThePlacedPoses) {
     const std::vector<PlacedGrasp> poses = tiltedGrasps(grasp, pose, cone, levels, max_tilt);
     EXPECT_EQ(hasTopDownGrasp(grasp, pose, max_tilt), has_top_down) << n;
     EXPECT_EQ(hasTiltedGrasp(grasp, pose, cone, levels, max_tilt), !poses.empty()) << n;
+    EXPECT_EQ(hasGraspPose(grasp, pose, max_tilt, cone, levels), has_top_down || !poses.empty()) << n;
     appended.resize(2);
     ASSERT_EQ(appendTiltedGrasps(grasp, pose, cone, levels, max_tilt, appended), poses.size()) << n;
     for (std::size_t k = 0; k < poses.size(); ++k) {
