@@ -5,6 +5,7 @@
 
 #include <algorithm>
 #include <array>
+#include <cmath>
 #include <mutex>
 
 namespace deepbin::ode_contact {
@@ -40,7 +41,76 @@ int polyhedralCollider(dGeomID o1, dGeomID o2, int flags, dContactGeom* contact,
   return n;
 }
 
+// An axis must separate by this much [m] to certify separation: ODE's collider computes the
+// same projections with a differently normalised axis, and the largest rounding difference
+// (in r sqrt(1 - c^2) at c near 1, about r * 6e-8) stays below 1e-7 m for parts under 1 m.
+constexpr double kApartMargin_m = 1e-6;
+// Axes ODE tests only when their squared length exceeds 1e-6; ours must exceed it surely.
+constexpr double kTestedAxisLength2 = 2e-6;
+
+// A cylinder and a box as ODE's cylinder-box collider sees them (world frame).
+struct CylinderBoxPair {
+  const dReal* cylinder_position;
+  dVector3 cylinder_axis;  // the cylinder rotation's third column
+  dReal radius, length;
+  const dReal* box_position;
+  const dReal* box_rotation;  // 3x4, row-major
+  dVector3 box_half;
+};
+
+// ODE's separating-axis test (sCylinderBoxData::_cldTestAxis) on `axis`, with the margin.
+bool separatesBy(const CylinderBoxPair& p, const double axis[3], double length) {
+  const double n[3] = {axis[0] / length, axis[1] / length, axis[2] / length};
+  const double c =
+      std::clamp(p.cylinder_axis[0] * n[0] + p.cylinder_axis[1] * n[1] + p.cylinder_axis[2] * n[2], -1.0, 1.0);
+  const double cylinder_reach = std::abs(c) * (0.5 * p.length) + p.radius * std::sqrt(std::max(0.0, 1.0 - c * c));
+  double box_reach = 0.0;
+  for (int k = 0; k < 3; ++k) {
+    const double* r = p.box_rotation;
+    box_reach += std::abs(r[k] * n[0] + r[4 + k] * n[1] + r[8 + k] * n[2]) * p.box_half[k];
+  }
+  double distance = 0.0;
+  for (int k = 0; k < 3; ++k) distance += (p.cylinder_position[k] - p.box_position[k]) * n[k];
+  return std::abs(distance) > cylinder_reach + box_reach + kApartMargin_m;
+}
+
+bool cylinderBoxApart(dGeomID cylinder, dGeomID box) {
+  CylinderBoxPair p;
+  p.cylinder_position = dGeomGetPosition(cylinder);
+  const dReal* cylinder_rotation = dGeomGetRotation(cylinder);
+  for (int k = 0; k < 3; ++k) p.cylinder_axis[k] = cylinder_rotation[4 * k + 2];
+  dGeomCylinderGetParams(cylinder, &p.radius, &p.length);
+  p.box_position = dGeomGetPosition(box);
+  p.box_rotation = dGeomGetRotation(box);
+  dGeomBoxGetLengths(box, p.box_half);
+  for (int k = 0; k < 3; ++k) p.box_half[k] *= 0.5;
+  const double* r = p.box_rotation;
+  const double* a = p.cylinder_axis;
+  // In ODE's order: the box's face normals, the cylinder's axis, axis x each box edge.
+  for (int k = 0; k < 3; ++k) {
+    const double face[3] = {r[k], r[4 + k], r[8 + k]};
+    if (separatesBy(p, face, std::sqrt(face[0] * face[0] + face[1] * face[1] + face[2] * face[2]))) return true;
+  }
+  if (separatesBy(p, a, std::sqrt(a[0] * a[0] + a[1] * a[1] + a[2] * a[2]))) return true;
+  for (int k = 0; k < 3; ++k) {
+    const double e[3] = {r[k], r[4 + k], r[8 + k]};
+    const double cross[3] = {a[1] * e[2] - a[2] * e[1], a[2] * e[0] - a[0] * e[2], a[0] * e[1] - a[1] * e[0]};
+    const double length2 = cross[0] * cross[0] + cross[1] * cross[1] + cross[2] * cross[2];
+    if (length2 > kTestedAxisLength2 && separatesBy(p, cross, std::sqrt(length2))) return true;
+  }
+  return false;
+}
+
 }  // namespace
+
+bool certainlyApart(dGeomID o1, dGeomID o2) {
+  const int c1 = dGeomGetClass(o1), c2 = dGeomGetClass(o2);
+  // A static box (the crate's, axis-aligned) already passed the equivalent of the box-face
+  // tests in the space's bounding-box check: not worth testing.
+  if (c1 == dCylinderClass && c2 == dBoxClass) return dGeomGetBody(o2) != nullptr && cylinderBoxApart(o1, o2);
+  if (c1 == dBoxClass && c2 == dCylinderClass) return dGeomGetBody(o1) != nullptr && cylinderBoxApart(o2, o1);
+  return false;
+}
 
 void installPolyhedralColliders() {
   static std::once_flag once;

@@ -23,6 +23,13 @@ struct GeomInfo {
 /// convex-capsule, cylinder-cylinder and capsule-cylinder pairs (once per process).
 void installPolyhedralColliders();
 
+/// True only when dCollide(o1, o2) certainly returns no contact, decided more cheaply than
+/// the collider would: for a cylinder and a box (ODE's own collider, which starts with a
+/// costly set-up), a separating axis among the first seven that collider tests (the box's
+/// faces, the cylinder's axis, their cross products), by a margin far above the rounding
+/// differences to ODE's arithmetic. False for every other pair.
+bool certainlyApart(dGeomID o1, dGeomID o2);
+
 /// A box polyhedron of the given full edge lengths, centred at the origin.
 ConvexPolyhedron boxPolyhedron(const Eigen::Vector3d& size_m);
 

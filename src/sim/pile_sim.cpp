@@ -365,6 +365,9 @@ struct PileSim::World {
     if (!dyn1 && !dyn2) return;
     const bool enabled1 = b1 != nullptr && dBodyIsEnabled(b1), enabled2 = b2 != nullptr && dBodyIsEnabled(b2);
     if (!enabled1 && !enabled2) return;
+    // Most cylinder-box pairs whose boxes overlap are still apart; a cheap exact test saves
+    // ODE's costly collider for them (the pair would give no contact either way).
+    if (ode_contact::certainlyApart(o1, o2)) return;
     dContact contacts[kContactBuffer];
     const int max_contacts = std::min(self->config.max_contacts_per_pair, kContactBuffer);
     const int n = dCollide(o1, o2, max_contacts, &contacts[0].geom, sizeof(dContact));
