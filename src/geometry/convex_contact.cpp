@@ -560,11 +560,52 @@ struct WorkingFrame {
   PointSet a_points, b_points;
 };
 
-WorkingFrame expressInFrameOfA(const ConvexContactShape& a, const Eigen::Isometry3d& pose_a,
-                               const ConvexContactShape& b, const Eigen::Isometry3d& pose_b, Scratch& work) {
+// B's pose in A's frame: rotation and translation.
+void relativePose(const Eigen::Isometry3d& pose_a, const Eigen::Isometry3d& pose_b, Eigen::Matrix3d& rotation,
+                  Eigen::Vector3d& translation) {
+  rotation = pose_a.linear().transpose() * pose_b.linear();
+  translation = pose_a.linear().transpose() * (pose_b.translation() - pose_a.translation());
+}
+
+// Stage 0, a cheap exact rejection: a face of one body (normals and offsets in its frame)
+// beyond which the other body's bounding box (centre in that frame, axes the columns of
+// `axes`, half extents `half`) lies by more than kApartMargin_m. The box holds the other's
+// vertices, so that face separates them by more than the margin too: stage 2 would find a
+// positive separation among the face axes (it evaluates every face whose bound can beat its
+// best so far, and stops only at a positive one) and return no contact. The margin is far
+// above the rounding differences between this bound and stage 2's vertex projections, which
+// start from the same relative pose.
+constexpr double kApartMargin_m = 1e-6;
+
+bool faceSeparatesBox(const std::vector<Eigen::Vector3d>& normals, const std::vector<double>& offsets,
+                      const Eigen::Vector3d& centre, const Eigen::Matrix3d& axes, const Eigen::Vector3d& half) {
+  const int count = static_cast<int>(normals.size());
+  for (int i = 0; i < count; ++i) {
+    const Eigen::Vector3d& n = normals[i];
+    const double centre_height = n.dot(centre) - offsets[i] - kApartMargin_m;
+    if (!(centre_height > 0.0)) continue;  // the box's reach is >= 0: no need to compute it
+    const double reach = std::abs(n.dot(axes.col(0))) * half.x() + std::abs(n.dot(axes.col(1))) * half.y() +
+                         std::abs(n.dot(axes.col(2))) * half.z();
+    if (centre_height > reach) return true;
+  }
+  return false;
+}
+
+// A face of A beyond B's box, or a face of B beyond A's box (B's pose in A's frame given).
+bool faceSeparatesBoxes(const ConvexContactShape& a, const ConvexContactShape& b, const Eigen::Matrix3d& rotation,
+                        const Eigen::Vector3d& translation) {
+  const Eigen::Vector3d b_centre = rotation * b.bounds.center() + translation;
+  if (faceSeparatesBox(a.face_normals, a.face_offsets, b_centre, rotation, 0.5 * b.bounds.sizes())) return true;
+  const Eigen::Matrix3d inverse = rotation.transpose();
+  const Eigen::Vector3d a_centre = inverse * (a.bounds.center() - translation);
+  return faceSeparatesBox(b.face_normals, b.face_offsets, a_centre, inverse, 0.5 * a.bounds.sizes());
+}
+
+WorkingFrame expressInFrameOfA(const ConvexContactShape& a, const Eigen::Matrix3d& rotation,
+                               const Eigen::Vector3d& translation, const ConvexContactShape& b, Scratch& work) {
   WorkingFrame frame;
-  frame.rotation = pose_a.linear().transpose() * pose_b.linear();
-  frame.translation = pose_a.linear().transpose() * (pose_b.translation() - pose_a.translation());
+  frame.rotation = rotation;
+  frame.translation = translation;
   const int b_vertex_count = b.vertexCount();
   work.bx.resize(b_vertex_count);
   work.by.resize(b_vertex_count);
@@ -865,8 +906,9 @@ int faceContact(const ConvexContactShape& a, const ConvexContactShape& b, const 
 
 }  // namespace
 
-// Pipeline: working frame -> face axes (reference face) -> edge culling -> best edge pair
-// -> the edge contact, or the reference/incident face clipping and its reduced manifold.
+// Pipeline: quick rejection by bounding boxes -> working frame -> face axes (reference face)
+// -> edge culling -> best edge pair -> the edge contact, or the reference/incident face
+// clipping and its reduced manifold.
 int convexContacts(const ConvexContactShape& a, const Eigen::Isometry3d& pose_a,
                    const ConvexContactShape& b, const Eigen::Isometry3d& pose_b,
                    int max_contacts, ContactPoint* out) {
@@ -880,8 +922,12 @@ int convexContacts(const ConvexContactShape& a, const Eigen::Isometry3d& pose_a,
   if (a.vertexCount() < 4 || b.vertexCount() < 4 || a.faceCount() < 4 || b.faceCount() < 4) {
     throw GeometryError("convexContacts: a ConvexContactShape is empty (not assigned)");
   }
+  Eigen::Matrix3d rotation;
+  Eigen::Vector3d translation;
+  relativePose(pose_a, pose_b, rotation, translation);
+  if (faceSeparatesBoxes(a, b, rotation, translation)) return 0;
   Scratch& work = scratch();
-  const WorkingFrame frame = expressInFrameOfA(a, pose_a, b, pose_b, work);
+  const WorkingFrame frame = expressInFrameOfA(a, rotation, translation, b, work);
   ReferenceFace reference;
   if (!findReferenceFace(a, b, frame, work, reference)) return 0;
 

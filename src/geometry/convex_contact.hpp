@@ -65,7 +65,8 @@ struct ConvexContactShape {
 };
 
 /// Same contract as above on prepared shapes; the fast path the simulator should use.
-/// Cost: SAT over face normals (pruned) and Gauss-map-tested edge pairs near the
+/// Cost: a face of either body beyond the other's bounding box rejects at once; else SAT
+/// over face normals (pruned) and Gauss-map-tested edge pairs near the
 /// overlap, then reference/incident face clipping. No heap allocation once warmed up.
 int convexContacts(const ConvexContactShape& a, const Eigen::Isometry3d& pose_a,
                    const ConvexContactShape& b, const Eigen::Isometry3d& pose_b,
