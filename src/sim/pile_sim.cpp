@@ -735,8 +735,8 @@ void PileSim::refreshState() {
   }
 }
 
-StepResult PileSim::step(const GraspAction& action) {
-  World& w = *world_;
+std::size_t PileSim::validateAction(const GraspAction& action) const {
+  const World& w = *world_;
   if (done_) throw InvalidAction(fmt::format("episode {} is over: no further action is accepted", state_.episode_id));
   const double fields[] = {action.x_m, action.y_m, action.theta_rad, action.depth_m, action.p_grasp};
   for (double f : fields) {
@@ -770,7 +770,55 @@ StepResult PileSim::step(const GraspAction& action) {
       throw InvalidAction(fmt::format("action names item {} which is not in the crate", action.item_id));
     }
   }
+  return target_slot;
+}
 
+void PileSim::settleAfter(SettleStats& stats) {
+  const SettleStats after = settle();
+  stats.sim_s += after.sim_s;
+  stats.hit_cap = after.hit_cap;
+  stats.exploded = after.exploded;
+  stats.max_penetration_m = std::max(stats.max_penetration_m, after.max_penetration_m);
+}
+
+void PileSim::pushStep(const GraspAction& action, StepResult& result) {
+  fell_out_during_settle_.clear();
+  pushAlong(action, result.settle);
+  if (!result.settle.exploded) settleAfter(result.settle);
+  collectFallen(result);
+  ++actions_without_removal_;
+}
+
+void PileSim::graspStep(const GraspAction& action, std::size_t target_slot, StepResult& result) {
+  World& w = *world_;
+  result.grasp_succeeded = action.kind == GraspAction::Kind::OracleRemove || uniform(rng_, 0.0, 1.0) < action.p_grasp;
+  if (!result.grasp_succeeded) {
+    ++actions_without_removal_;
+    return;
+  }
+  actions_without_removal_ = 0;
+  fell_out_during_settle_.clear();
+  result.target_was_stuck = w.crateContactDepth(target_slot) > config_.stuck_penetration_m;
+  if (!result.target_was_stuck) liftOut(target_slot, result.settle);
+  for (std::size_t i = 0; i < w.pile.size(); ++i) {
+    if (w.pile[i].item_id == action.item_id) {
+      w.removeSlot(i);
+      break;
+    }
+  }
+  result.removed_ids.push_back(action.item_id);
+  result.reward += config_.reward_removed;
+  if (!result.settle.exploded) {
+    // A deleted (stuck) item vanishes from under what rested on it: wake everything. After a
+    // lift, what it moved is awake already and the rest is at rest.
+    if (result.target_was_stuck) w.enableAll();
+    settleAfter(result.settle);
+  }
+  collectFallen(result);
+}
+
+StepResult PileSim::step(const GraspAction& action) {
+  const std::size_t target_slot = validateAction(action);
   StepResult result;
   result.action_kind = action.kind;
   result.target_item_id = action.item_id;
@@ -783,46 +831,9 @@ StepResult PileSim::step(const GraspAction& action) {
     return result;
   }
   if (action.kind == GraspAction::Kind::Push) {
-    fell_out_during_settle_.clear();
-    pushAlong(action, result.settle);
-    if (!result.settle.exploded) {
-      const SettleStats after = settle();
-      result.settle.sim_s += after.sim_s;
-      result.settle.hit_cap = after.hit_cap;
-      result.settle.exploded = after.exploded;
-      result.settle.max_penetration_m = std::max(result.settle.max_penetration_m, after.max_penetration_m);
-    }
-    collectFallen(result);
-    ++actions_without_removal_;
-    return finishStep(result);
-  }
-  result.grasp_succeeded = action.kind == GraspAction::Kind::OracleRemove || uniform(rng_, 0.0, 1.0) < action.p_grasp;
-  if (result.grasp_succeeded) {
-    actions_without_removal_ = 0;
-    fell_out_during_settle_.clear();
-    result.target_was_stuck = w.crateContactDepth(target_slot) > config_.stuck_penetration_m;
-    if (!result.target_was_stuck) liftOut(target_slot, result.settle);
-    for (std::size_t i = 0; i < w.pile.size(); ++i) {
-      if (w.pile[i].item_id == action.item_id) {
-        w.removeSlot(i);
-        break;
-      }
-    }
-    result.removed_ids.push_back(action.item_id);
-    result.reward += config_.reward_removed;
-    if (!result.settle.exploded) {
-      // A deleted (stuck) item vanishes from under what rested on it: wake everything. After a
-      // lift, what it moved is awake already and the rest is at rest.
-      if (result.target_was_stuck) w.enableAll();
-      const SettleStats after = settle();
-      result.settle.sim_s += after.sim_s;
-      result.settle.hit_cap = after.hit_cap;
-      result.settle.exploded = after.exploded;
-      result.settle.max_penetration_m = std::max(result.settle.max_penetration_m, after.max_penetration_m);
-    }
-    collectFallen(result);
+    pushStep(action, result);
   } else {
-    ++actions_without_removal_;
+    graspStep(action, target_slot, result);
   }
   return finishStep(result);
 }

@@ -91,6 +91,15 @@ class PileSim {
   /// Moves the closed gripper, a kinematic body, from the action's start pose along its
   /// push direction at push_speed_m_s for push_length_m; what it touches responds.
   void pushAlong(const GraspAction& action, SettleStats& stats);
+  /// step()'s stages. Throws InvalidAction for an action that cannot be executed (episode
+  /// over, non-finite or out-of-range fields, an item not in the crate); returns the target's
+  /// slot (the pile's size for NoCandidate).
+  std::size_t validateAction(const GraspAction& action) const;
+  /// Settles the pile and adds that settle to `stats`.
+  void settleAfter(SettleStats& stats);
+  void pushStep(const GraspAction& action, StepResult& result);
+  /// The grasp's success draw (an oracle removal always succeeds), then the lift and settle.
+  void graspStep(const GraspAction& action, std::size_t target_slot, StepResult& result);
   /// Removes the items that left the crate in this step into result.fell_out_ids, with their
   /// reward.
   void collectFallen(StepResult& result);
