@@ -1,5 +1,5 @@
 // FCL collision check of top-down grasps: OBB BVHs of the items, box sweeps of the gripper,
-// a dynamic AABB tree over the pile and the crate slabs.
+// a dynamic AABB tree over the pile's items, the crate slabs tested first.
 // Why OBB and not OBBRSS: FCL 0.7 has no exact OBBRSS bound of a Box, so every box-vs-mesh
 // query fitted one by an eigen-decomposition of its corners (60% of the time); the OBB
 // specialisation is exact, its mesh-shape traversal does not copy the mesh either, and the
@@ -19,15 +19,15 @@
 #include <cmath>
 #include <cstdint>
 #include <limits>
+#include <optional>
 #include <sstream>
 #include <stdexcept>
 
 namespace deepbin {
 namespace {
 
-// User data of the broadphase objects: the gripper boxes carry 0 (null), the crate slabs
-// kWallTag, the item in slot s carries s + 1.
-constexpr std::intptr_t kWallTag = -1;
+// User data of the broadphase objects: the gripper parts carry 0 (null), the item in slot s
+// carries s + 1.
 std::intptr_t slotTag(std::size_t slot) { return static_cast<std::intptr_t>(slot) + 1; }
 
 // Early outs: before FCL's narrowphase tests a gripper part against an item (its BVH) or a
@@ -207,17 +207,20 @@ struct GripperCollisionChecker::Impl {
   fcl::CollisionRequestd request{1, false};
   fcl::CollisionResultd result;
   fcl::CollisionObjectd* last_blocker = nullptr;  // the item that blocked the last sweep (this state)
-  // Exact-enough early outs in front of FCL's narrowphase (see disjointBounds): the root OBB
-  // of each placed item, the crate slabs' boxes, and the gripper part being checked, grown by
-  // kPrefilterMarginM.
+  // The early outs in front of FCL's narrowphase (kPrefilterMarginM): the root OBB of each
+  // placed item and the crate slabs' boxes, grown by the margin; the slabs' boxes shrunk by it
+  // (when a gripper box's core meets a slab's core the two overlap by at least the margin, a
+  // collision without asking FCL's box-box contact routine).
   std::vector<fcl::OBBd> slot_bounds;
   std::vector<fcl::OBBd> crate_bounds;
-  fcl::OBBd query_bounds;
-  // The same boxes shrunk by the margin: when a gripper box's core meets a slab's core the two
-  // overlap by at least the margin, a collision without asking FCL's box-box contact routine.
   std::vector<fcl::OBBd> crate_cores;
-  fcl::OBBd query_core;
-  bool query_is_box = false;  // the wrist's cylinder only has a bounding box: no core
+};
+
+/// A gripper part placed for a check: its FCL object and its boxes for the early outs.
+struct GripperCollisionChecker::Part {
+  fcl::CollisionObjectd* object = nullptr;
+  fcl::OBBd bounds;               // its box (the wrist: the cylinder's box), grown by the margin
+  std::optional<fcl::OBBd> core;  // its box shrunk by the margin; none for the wrist's cylinder
 };
 
 namespace {
@@ -226,7 +229,7 @@ struct BroadphaseQuery {
   fcl::CollisionRequestd* request;
   fcl::CollisionResultd* result;
   std::intptr_t ignored_tag;
-  const fcl::OBBd* query_bounds;                  // the object's box, grown
+  const fcl::OBBd* query_bounds;                  // the part's box, grown
   const std::vector<fcl::OBBd>* slot_bounds;      // per slot: the item's root OBB
   const fcl::CollisionObjectd* tested = nullptr;  // already tested, free of the object
   fcl::CollisionObjectd* hit = nullptr;           // the first item the object collides with
@@ -288,7 +291,6 @@ GripperCollisionChecker::GripperCollisionChecker(const Catalog& catalog, const P
     pose.translation() = slab.centre;
     auto object = std::make_unique<fcl::CollisionObjectd>(box, pose);
     object->computeAABB();
-    object->setUserData(reinterpret_cast<void*>(kWallTag));
     impl_->crate_objects.push_back(std::move(object));
     impl_->crate_bounds.push_back(grownBounds(pose, 0.5 * slab.size));
     impl_->crate_cores.push_back(grownBounds(pose, 0.5 * slab.size, -kPrefilterMarginM));
@@ -384,8 +386,8 @@ GraspBlock GripperCollisionChecker::check(std::size_t target_slot, const PlacedG
   return fully_open == GraspBlock::Free ? GraspBlock::Free : first;
 }
 
-fcl::CollisionObjectd* GripperCollisionChecker::placeBox(std::size_t b, const Eigen::Isometry3d& gripper_to_crate,
-                                                         const Eigen::Vector3d& center, const Eigen::Vector3d& size) {
+GripperCollisionChecker::Part GripperCollisionChecker::placeBox(std::size_t b, const Eigen::Isometry3d& gripper_to_crate,
+                                                                const Eigen::Vector3d& center, const Eigen::Vector3d& size) {
   Impl& impl = *impl_;
   fcl::Boxd& box = *impl.boxes[b];
   box.side = size;
@@ -394,14 +396,12 @@ fcl::CollisionObjectd* GripperCollisionChecker::placeBox(std::size_t b, const Ei
   tf.translation() += gripper_to_crate.linear() * center;
   impl.box_objects[b]->setTransform(tf);
   impl.box_objects[b]->computeAABB();
-  impl.query_bounds = grownBounds(tf, 0.5 * size);
-  impl.query_core = grownBounds(tf, 0.5 * size, -kPrefilterMarginM);
-  impl.query_is_box = true;
-  return impl.box_objects[b].get();
+  return {impl.box_objects[b].get(), grownBounds(tf, 0.5 * size), grownBounds(tf, 0.5 * size, -kPrefilterMarginM)};
 }
 
-fcl::CollisionObjectd* GripperCollisionChecker::placeWrist(const Eigen::Isometry3d& gripper_to_crate,
-                                                           const Eigen::Vector3d& center, double radius, double length) {
+GripperCollisionChecker::Part GripperCollisionChecker::placeWrist(const Eigen::Isometry3d& gripper_to_crate,
+                                                                  const Eigen::Vector3d& center, double radius,
+                                                                  double length) {
   Impl& impl = *impl_;
   impl.wrist->radius = radius;
   impl.wrist->lz = length;
@@ -410,44 +410,43 @@ fcl::CollisionObjectd* GripperCollisionChecker::placeWrist(const Eigen::Isometry
   tf.translation() += gripper_to_crate.linear() * center;
   impl.wrist_object->setTransform(tf);
   impl.wrist_object->computeAABB();
-  impl.query_bounds = grownBounds(tf, Eigen::Vector3d(radius, radius, 0.5 * length));  // the cylinder's box
-  impl.query_is_box = false;
-  return impl.wrist_object.get();
+  return {impl.wrist_object.get(), grownBounds(tf, Eigen::Vector3d(radius, radius, 0.5 * length)), std::nullopt};
 }
 
-bool GripperCollisionChecker::hitsCrate(fcl::CollisionObjectd* object) {
+bool GripperCollisionChecker::hitsCrate(const Part& part) {
   if (!config_.check_crate) return false;
   Impl& impl = *impl_;
   for (std::size_t k = 0; k < impl.crate_objects.size(); ++k) {
     const fcl::CollisionObjectd* slab = impl.crate_objects[k].get();
-    if (!object->getAABB().overlap(slab->getAABB()) || !impl.query_bounds.overlap(impl.crate_bounds[k])) continue;
-    if (impl.query_is_box && impl.query_core.overlap(impl.crate_cores[k])) return true;
+    if (!part.object->getAABB().overlap(slab->getAABB()) || !part.bounds.overlap(impl.crate_bounds[k])) continue;
+    if (part.core && part.core->overlap(impl.crate_cores[k])) return true;
     impl.result.clear();
     ++narrowphase_queries_;
-    fcl::collide(object, slab, impl.request, impl.result);
+    fcl::collide(part.object, slab, impl.request, impl.result);
     if (impl.result.isCollision()) return true;
   }
   return false;
 }
 
-GraspBlock GripperCollisionChecker::againstPile(fcl::CollisionObjectd* object, std::intptr_t ignored_tag, GraspBlock other,
+GraspBlock GripperCollisionChecker::againstPile(const Part& part, std::intptr_t ignored_tag, GraspBlock other,
                                                 GraspBlock wall) {
   // The crate first: five box-box tests cost less than one box-mesh test, and 40% of the
   // blocked sweeps of a deep pile meet a wall.
-  if (hitsCrate(object)) return wall;
+  if (hitsCrate(part)) return wall;
   Impl& impl = *impl_;
+  fcl::CollisionObjectd* object = part.object;
   // The item that blocked the last sweep first: the grasps of one item are checked one after
   // another, and what blocked one mostly blocks the next (which item blocks is not reported,
   // so the answer is the same in any order).
   fcl::CollisionObjectd* witness = impl.last_blocker;
   if (witness != nullptr && tagOf(witness) != ignored_tag && object->getAABB().overlap(witness->getAABB()) &&
-      impl.query_bounds.overlap(impl.slot_bounds[static_cast<std::size_t>(tagOf(witness) - 1)])) {
+      part.bounds.overlap(impl.slot_bounds[static_cast<std::size_t>(tagOf(witness) - 1)])) {
     impl.result.clear();
     ++narrowphase_queries_;
     fcl::collide(object, witness, impl.request, impl.result);
     if (impl.result.isCollision()) return other;
   }
-  BroadphaseQuery query{&impl.request, &impl.result, ignored_tag, &impl.query_bounds, &impl.slot_bounds, witness};
+  BroadphaseQuery query{&impl.request, &impl.result, ignored_tag, &part.bounds, &impl.slot_bounds, witness};
   impl.manager.collide(object, &query, &onBroadphasePair);
   narrowphase_queries_ += query.narrowphase_queries;
   if (query.hit == nullptr) return GraspBlock::Free;
@@ -461,7 +460,8 @@ GraspBlock GripperCollisionChecker::checkAtOpening(std::size_t target_slot, cons
   (void)grasp;
   const std::intptr_t target_tag = slotTag(target_slot);
   fcl::CollisionObjectd* target = impl.slot_objects[target_slot];
-  auto hits_target = [&](fcl::CollisionObjectd* object) {
+  auto hits_target = [&](const Part& part) {
+    fcl::CollisionObjectd* object = part.object;
     if (!object->getAABB().overlap(target->getAABB())) return false;
     impl.result.clear();
     ++narrowphase_queries_;
@@ -473,7 +473,7 @@ GraspBlock GripperCollisionChecker::checkAtOpening(std::size_t target_slot, cons
   // palm first: its 70 x 20 mm sweep meets what blocks a pose far more often than a finger's
   // 6 x 12 mm does, which halved the planner's instructions (the answer is the same in any
   // order; only which of "item" and "crate" a pose blocked by both reports can change).
-  std::array<fcl::CollisionObjectd*, 3> approach{};
+  std::array<Part, 3> approach{};
   for (const std::size_t b : {std::size_t{2}, std::size_t{0}, std::size_t{1}}) {
     approach[b] = placeBox(b, sweep.gripper_to_crate, sweep.approach_center_m[b], sweep.approach_size_m[b]);
     const GraspBlock block = againstPile(approach[b], target_tag, GraspBlock::ApproachHitsOther, GraspBlock::ApproachHitsWall);
@@ -485,15 +485,14 @@ GraspBlock GripperCollisionChecker::checkAtOpening(std::size_t target_slot, cons
   }
   // 3. The wrist stub above the palm, swept the same way: against everything.
   if (sweep.wrist_length_m > 0.0) {
-    fcl::CollisionObjectd* wrist =
-        placeWrist(sweep.gripper_to_crate, sweep.wrist_center_m, sweep.wrist_radius_m, sweep.wrist_length_m);
+    const Part wrist = placeWrist(sweep.gripper_to_crate, sweep.wrist_center_m, sweep.wrist_radius_m, sweep.wrist_length_m);
     const GraspBlock block = againstPile(wrist, target_tag, GraspBlock::WristHitsOther, GraspBlock::WristHitsWall);
     if (block != GraspBlock::Free) return block;
     if (hits_target(wrist)) return GraspBlock::WristHitsOther;
   }
   // 4. The closing fingers, from open to the contact width: against the pile and the crate.
   for (std::size_t f = 0; f < 2; ++f) {
-    fcl::CollisionObjectd* finger = placeBox(3 + f, sweep.gripper_to_crate, sweep.closing_center_m[f], sweep.closing_size_m[f]);
+    const Part finger = placeBox(3 + f, sweep.gripper_to_crate, sweep.closing_center_m[f], sweep.closing_size_m[f]);
     const GraspBlock block = againstPile(finger, target_tag, GraspBlock::ClosingHitsOther, GraspBlock::ClosingHitsWall);
     if (block != GraspBlock::Free) return block;
   }

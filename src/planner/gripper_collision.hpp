@@ -112,7 +112,7 @@ struct PushPose {
 
 /// Collision world of one pile. Builds one OBB BVH per catalog item (the triangulated
 /// hulls of all its parts, item frame) once; setState() places the items and rebuilds the
-/// broadphase (dynamic AABB tree of items and the 5 crate slabs). Not thread-safe: give
+/// broadphase (dynamic AABB tree of the items; the 5 crate slabs are tested before it). Not thread-safe: give
 /// each thread its own checker.
 class GripperCollisionChecker {
  public:
@@ -153,16 +153,17 @@ class GripperCollisionChecker {
 
  private:
   struct Impl;
+  struct Part;  // a placed gripper part (gripper_collision.cpp)
   GraspBlock checkAtOpening(std::size_t target_slot, const PlacedGrasp& grasp, const GripperSweepBoxes& sweep);
-  fcl::CollisionObjectd* placeBox(std::size_t b, const Eigen::Isometry3d& gripper_to_crate, const Eigen::Vector3d& center,
-                                  const Eigen::Vector3d& size);
-  fcl::CollisionObjectd* placeWrist(const Eigen::Isometry3d& gripper_to_crate, const Eigen::Vector3d& center,
-                                    double radius, double length);
-  /// True when the object collides with a crate slab (never without check_crate).
-  bool hitsCrate(fcl::CollisionObjectd* object);
-  /// The crate, then the first pile item (other than `ignored_tag`) the object collides
+  /// Places gripper box `b` (0..4) or the wrist cylinder at `center` in the gripper frame.
+  Part placeBox(std::size_t b, const Eigen::Isometry3d& gripper_to_crate, const Eigen::Vector3d& center,
+                const Eigen::Vector3d& size);
+  Part placeWrist(const Eigen::Isometry3d& gripper_to_crate, const Eigen::Vector3d& center, double radius, double length);
+  /// True when the part collides with a crate slab (never without check_crate).
+  bool hitsCrate(const Part& part);
+  /// The crate, then the first pile item (other than `ignored_tag`) the part collides
   /// with: Free, or the `wall` / `other` block.
-  GraspBlock againstPile(fcl::CollisionObjectd* object, std::intptr_t ignored_tag, GraspBlock other, GraspBlock wall);
+  GraspBlock againstPile(const Part& part, std::intptr_t ignored_tag, GraspBlock other, GraspBlock wall);
 
   std::unique_ptr<Impl> impl_;
   ParallelJawGripper gripper_;
