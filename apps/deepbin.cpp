@@ -37,7 +37,7 @@ void addEval(CLI::App& app, dl::EvalOptions& o) {
 }
 
 void addTrain(CLI::App& app, dl::TrainOptions& o) {
-  app.add_option("--features", o.features, "simple|complete|stack|pile");
+  app.add_option("--features", o.features, "simple|complete|stack|pile|local");
   app.add_option("--model", o.model, "mlp|linear");
   app.add_option("--steps", o.steps, "environment steps in total");
   app.add_option("--out", o.out, "output folder: checkpoint.bin, curve.csv, curve.png, eval/");

@@ -197,7 +197,7 @@ std::optional<int> parseCommandLine(int argc, char** argv, AgentCommandLine& cmd
   app.add_option("--checkpoint", options.checkpoint, "dqn evaluation: checkpoint file of a trained network");
   app.add_flag("--train", options.train, "dqn: learn (epsilon-greedy) instead of evaluating; writes DIR/checkpoint.bin, "
                "DIR/replay.bin, DIR/curve.csv");
-  app.add_option("--features", options.features, "training: feature set")->check(CLI::IsMember({"simple", "complete", "stack", "pile"}));
+  app.add_option("--features", options.features, "training: feature set")->check(CLI::IsMember({"simple", "complete", "stack", "pile", "local"}));
   app.add_option("--model", options.model, "training: approximator")->check(CLI::IsMember({"mlp", "linear"}));
   app.add_option("--steps", options.train_steps, "training: environment steps in total (a resume counts the earlier ones)")
       ->check(CLI::PositiveNumber);

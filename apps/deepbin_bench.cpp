@@ -510,7 +510,7 @@ nlohmann::ordered_json benchLearner(const LearnerBenchOptions& opt) {
   const auto select_candidates = syntheticCandidates(rng, select_state);
   const deepbin::DqnConfig table1;
   for (const auto features : {deepbin::FeatureKind::Simple, deepbin::FeatureKind::Complete, deepbin::FeatureKind::Stack,
-                               deepbin::FeatureKind::Pile}) {
+                               deepbin::FeatureKind::Pile, deepbin::FeatureKind::Local}) {
     if (!learnerFeaturesWanted(opt.features, features)) continue;
     for (const auto& [optimizer, prioritized] : {std::pair{deepbin::OptimizerKind::Sgd, false},
                                                   std::pair{deepbin::OptimizerKind::Adam, false},
@@ -848,8 +848,8 @@ CLI::App* addLearnerCommand(CLI::App& app, LearnerBenchOptions& learner) {
   learner_cmd->add_option("--fill", learner.fill, "synthetic transitions added to replay first")->check(CLI::Range(1, 100000000));
   learner_cmd->add_option("--items", learner.items, "items per synthetic state")->check(CLI::Range(2, 10));
   learner_cmd->add_option("--seed", learner.seed, "seed");
-  learner_cmd->add_option("--features", learner.features, "simple, complete, stack, pile, both (simple and complete) or all")
-      ->check(CLI::IsMember({"simple", "complete", "stack", "pile", "both", "all"}));
+  learner_cmd->add_option("--features", learner.features, "simple, complete, stack, pile, local, both (stack and pile) or all")
+      ->check(CLI::IsMember({"simple", "complete", "stack", "pile", "local", "both", "all"}));
   learner_cmd->add_flag("!--no-adam", learner.adam, "skip the Adam timings");
   return learner_cmd;
 }

@@ -547,27 +547,28 @@ void AgentCoordinator::completeOpenTransition(WorkerSession& w, const PileState&
     w.open.reset();
     return;
   }
-  std::vector<ActionFeatures> next;
+  std::vector<GraspAction> next;
   next.reserve(candidates.size());
-  for (const PlannedCandidate& c : candidates) next.push_back(toActionFeatures(c.grasp));
+  for (const PlannedCandidate& c : candidates) next.push_back(c.grasp);
   // (has_next first: the by-value parameter may be moved into before other arguments are read)
   const bool has_next = !next.empty();
   observe(w, has_next, state, std::move(next));
 }
 
 void AgentCoordinator::observe(WorkerSession& w, bool has_next, const PileState& next_state,
-             std::vector<ActionFeatures> next) {
+             std::vector<GraspAction> next) {
   Transition t;
   t.state = std::move(w.open->state);
   t.action = w.open->action;
   t.reward = w.open->reward;
   t.done = !has_next;
-  if (has_next) {
-    t.next_state = next_state;
-    t.next_candidates = std::move(next);
-  }
   w.open.reset();
   try {  // (an exception must not cross the transport's dispatch, LCM's C code; tick() stops on fatal_error_)
+    if (has_next) {
+      t.next_state = next_state;
+      // All of them (Q-learning's max), or the behaviour rule's choice ([learner] bootstrap).
+      t.next_candidates = bootstrapCandidates(trainer_->config(), next_state, next);
+    }
     trainer_->observe(t);
     if (!replay_full_logged_ && trainer_->replay().size() >= trainer_->replay().capacity()) {
       replay_full_logged_ = true;  // (from here on memory should stay flat: bench soak measures it)

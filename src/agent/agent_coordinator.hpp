@@ -136,7 +136,7 @@ class AgentCoordinator {
   void act(const ReadyDecision& item);
   void sendPending(WorkerSession& w);
   void completeOpenTransition(WorkerSession& w, const PileState& state, const std::vector<PlannedCandidate>& candidates);
-  void observe(WorkerSession& w, bool has_next, const PileState& next_state, std::vector<ActionFeatures> next);
+  void observe(WorkerSession& w, bool has_next, const PileState& next_state, std::vector<GraspAction> next);
   void saveTraining();
   nlohmann::json healthJson() const;
   void logHealth() const;

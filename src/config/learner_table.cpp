@@ -52,6 +52,11 @@ void readLearner(TableReader& t, LearnerSettings& l) {
   t.read("priority_epsilon", d.priority_epsilon);
   t.read("tied_slot_init", d.tied_slot_init);
   t.read("ensemble_size", d.ensemble_size);
+  std::string behaviour = toString(d.behaviour);
+  t.read("behaviour", behaviour);
+  std::string bootstrap = toString(d.bootstrap);
+  t.read("bootstrap", bootstrap);
+  t.read("uncertainty_penalty", d.uncertainty_penalty);
   t.read("running_average_episodes", l.running_average_episodes);
   t.finish();
   t.validate([&] {
@@ -64,6 +69,16 @@ void readLearner(TableReader& t, LearnerSettings& l) {
       d.optimizer.kind = parseOptimizerKind(optimizer);
     } catch (const std::invalid_argument& e) {
       throw std::invalid_argument(fmt::format("optimizer: {}", e.what()));
+    }
+    try {
+      d.behaviour = parseBehaviourKind(behaviour);
+    } catch (const std::invalid_argument& e) {
+      throw std::invalid_argument(fmt::format("behaviour: {}", e.what()));
+    }
+    try {
+      d.bootstrap = parseBootstrapKind(bootstrap);
+    } catch (const std::invalid_argument& e) {
+      throw std::invalid_argument(fmt::format("bootstrap: {}", e.what()));
     }
     d.validate();
     if (l.running_average_episodes < 1) {
@@ -101,6 +116,9 @@ void writeLearner(TableWriter& t, const LearnerSettings& l) {
   t.write("priority_epsilon", d.priority_epsilon);
   t.write("tied_slot_init", d.tied_slot_init);
   t.write("ensemble_size", d.ensemble_size);
+  t.write("behaviour", std::string(toString(d.behaviour)));
+  t.write("bootstrap", std::string(toString(d.bootstrap)));
+  t.write("uncertainty_penalty", d.uncertainty_penalty);
   t.write("running_average_episodes", l.running_average_episodes);
 }
 

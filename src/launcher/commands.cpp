@@ -241,11 +241,12 @@ int runEval(const LaunchContext& context, const EvalOptions& o, bool print_summa
 
 void checkTrainOptions(const TrainOptions& o, bool check_files) {
   const std::string usage =
-      "usage: deepbin train --features simple|complete|stack|pile --model mlp|linear --steps K --out DIR [--resume] "
+      "usage: deepbin train --features simple|complete|stack|pile|local --model mlp|linear --steps K --out DIR [--resume] "
       "[--seed S (2)] [--catalog DIR] [--eval-episodes N (500)] [--eval-seed S (1)] [--epsilon-decay-steps K (20000)] "
       "[--lr-decay-steps K (40000)] [--ensemble K (1)] [--config FILE] [--lcm-url URL] [--workers N (cores)]\n";
-  if (o.features != "simple" && o.features != "complete" && o.features != "stack" && o.features != "pile") {
-    throw LaunchError(usage + "train: --features '" + o.features + "' is not one of: simple, complete, stack, pile");
+  if (o.features != "simple" && o.features != "complete" && o.features != "stack" && o.features != "pile" &&
+      o.features != "local") {
+    throw LaunchError(usage + "train: --features '" + o.features + "' is not one of: simple, complete, stack, pile, local");
   }
   if (o.model != "mlp" && o.model != "linear") {
     throw LaunchError(usage + "train: --model '" + o.model + "' is not one of: mlp, linear");

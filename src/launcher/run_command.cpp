@@ -1,4 +1,4 @@
-// `deepbin run`, the main job: a DQN training (φ_simple, an ensemble of 5 MLPs) in the
+// `deepbin run`, the main job: a DQN training (φ_local, an ensemble of 5 MLPs) in the
 // background while the five baselines are evaluated, the trained network's evaluation, the
 // comparison, the grasp database's figures, snapshots of the first greedy_highest episode
 // and runs/<UTC time>/report.md, filled from the results read as typed structs.
@@ -185,7 +185,7 @@ void writeReport(const LaunchContext& context, const ReportInput& in) {
   std::string times;
   for (const std::string& t : in.times) times += (times.empty() ? "" : " ") + t;
   r << "Wall time per evaluation [s]: " << times << ".\n\n";
-  r << "## Training (DQN, φ_simple, an ensemble of " << kRunEnsemble << " MLPs 200-10)\n\n";
+  r << "## Training (DQN, φ_local, an ensemble of " << kRunEnsemble << " MLPs 200-10)\n\n";
   const fs::path train_dir = dir / "dqn_train";
   const std::optional<nlohmann::json> train_summary = readJsonIfAny(train_dir / "train_summary.json");
   if (in.training_ok && train_summary) {
@@ -202,7 +202,11 @@ void writeReport(const LaunchContext& context, const ReportInput& in) {
       << " (piles different from the evaluation's),\n"
       << integer(*train_summary, "episodes") << " episodes in " << number(*train_summary, "wall_s", 0) << " s\n"
       << "(the run waited " << in.train_wait_s << " s for it after the baselines). Last curve row (episode, step, return,\n"
-      << "running average, ε, loss): `" << last << "`. The `dqn` row above is the final network, greedy.\n\n";
+      << "running average, ε, loss): `" << last << "`. The `dqn` row above is the final network, greedy.\n"
+      << "One training's result: across trainings the return varies by about ±0.05. Three trainings\n"
+      << "(seeds 2-4, `./deepbin train --features local --model mlp --steps 30000 --seed S --ensemble 5\n"
+      << "--epsilon-decay-steps 22500 --lr-decay-steps 30000`, Double DQN) against the baselines on\n"
+      << "the same 500 piles: docs/results/2026-12-17-bin-clearing.md.\n\n";
     if (fs::exists(train_dir / "curve.png")) r << "![learning curve](dqn_train/curve.png)\n";
   } else {
     r << "Training failed (" << in.train_status << "); see `train.out` and `dqn_train/agent.log`.\n";
@@ -297,12 +301,12 @@ int runMain(const LaunchContext& context, const RunOptions& o) {
   // Training in the background, baselines in the foreground; each on a private LCM URL of its
   // own (also with LCM_DEFAULT_URL set: they must not share one bus, both as worker 0).
   const fs::path train_dir = run_dir / "dqn_train";
-  log(fmt::format("run: training φ_simple/MLP (ensemble of {}) for {} steps in the background ({})", kRunEnsemble,
+  log(fmt::format("run: training φ_local/MLP (ensemble of {}) for {} steps in the background ({})", kRunEnsemble,
                   train_steps, train_dir.string()));
   sv::Supervisor background(context.supervisorOptions());
   sv::ChildSpec train;
   train.name = "deepbin train (background)";
-  train.argv = {context.app("deepbin"), "train", "--features", "simple", "--model", "mlp", "--steps", train_steps,
+  train.argv = {context.app("deepbin"), "train", "--features", "local", "--model", "mlp", "--steps", train_steps,
                 "--seed", std::to_string(std::stoll(o.seed) + 1), "--out", train_dir.string(), "--eval-episodes", "0",
                 "--epsilon-decay-steps", eps_decay, "--lr-decay-steps", lr_decay, "--ensemble", std::to_string(kRunEnsemble),
                 "--lcm-url", privateLcmUrl()};

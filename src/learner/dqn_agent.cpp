@@ -18,7 +18,7 @@ namespace deepbin {
 namespace {
 constexpr char kCheckpointMagic[8] = {'D', 'B', 'D', 'Q', 'N', 'C', 'K', '\0'};
 // Version 2 added the features' length unit (the config's last field); version 1 had metres.
-constexpr std::uint32_t kCheckpointVersion = 3;  // 2: feature length unit, 3: prioritized replay, tied slot init, ensemble
+constexpr std::uint32_t kCheckpointVersion = 4;  // 2: feature length unit, 3: prioritized replay, tied slot init, ensemble, 4: behaviour, bootstrap
 constexpr std::uint32_t kOldestCheckpointVersion = 1;
 
 ModelShape shapeFor(const DqnConfig& config, const FeatureSpec& spec, ModelKind model) {
@@ -94,6 +94,9 @@ void putConfig(BlobWriter& w, const DqnConfig& c) {
   w.put<double>(c.priority_epsilon);
   w.put<std::uint8_t>(c.tied_slot_init ? 1 : 0);
   w.put<std::int32_t>(c.ensemble_size);
+  w.put<std::int32_t>(static_cast<std::int32_t>(c.behaviour));  // since version 4
+  w.put<std::int32_t>(static_cast<std::int32_t>(c.bootstrap));
+  w.put<double>(c.uncertainty_penalty);
 }
 
 DqnConfig getConfig(BlobReader& r, std::uint32_t version) {
@@ -137,6 +140,17 @@ DqnConfig getConfig(BlobReader& r, std::uint32_t version) {
     c.tied_slot_init = r.get<std::uint8_t>("tied_slot_init") != 0;
     c.ensemble_size = r.get<std::int32_t>("ensemble_size");
   }
+  if (version >= 4) {  // before: the networks' own epsilon-greedy behaviour, Q-learning's max
+    const auto behaviour = r.get<std::int32_t>("behaviour");
+    if (behaviour < 0 || behaviour > static_cast<int>(BehaviourKind::GreedyHighest)) {
+      throw std::runtime_error(fmt::format("{}: behaviour kind {} unknown", r.what(), behaviour));
+    }
+    c.behaviour = static_cast<BehaviourKind>(behaviour);
+    const auto bootstrap = r.get<std::int32_t>("bootstrap");
+    if (bootstrap != 0 && bootstrap != 1) throw std::runtime_error(fmt::format("{}: bootstrap kind {} unknown", r.what(), bootstrap));
+    c.bootstrap = static_cast<BootstrapKind>(bootstrap);
+    c.uncertainty_penalty = r.get<double>("uncertainty_penalty");
+  }
   return c;
 }
 
@@ -171,7 +185,7 @@ DqnAgent::DqnAgent(const DqnConfig& config, FeatureKind features, ModelKind mode
     Member m{QModel(shape), QModel(shape), nullptr, {}};
     m.optimizer = makeOptimizer(config_.optimizer, m.online.parameterCount());
     m.online.initialize(init_rng_);
-    if (config_.tied_slot_init) {
+    if (config_.tied_slot_init && spec_.stateDim() > 0) {  // (no item slots to tie in phi_local)
       for (int slot = 0; slot < spec_.max_items; ++slot) {
         const int begin = slot * spec_.slotDim();
         m.online.tieInputColumns(begin, begin + spec_.catalog_size);
@@ -209,6 +223,37 @@ void DqnAgent::meanQ(bool target, const FeatureBatch& batch, Eigen::VectorXf& q)
 
 void DqnAgent::onlineQ(const FeatureBatch& batch, Eigen::VectorXf& q) { meanQ(false, batch, q); }
 
+void DqnAgent::actionScores(const FeatureBatch& batch, Eigen::VectorXf& score) {
+  const double penalty = config_.uncertainty_penalty;
+  if (penalty == 0.0 || members_.size() == 1) {
+    meanQ(false, batch, score);  // the mean exactly
+    return;
+  }
+  const int n = batch.samples();
+  member_qs_.resize(n, static_cast<Eigen::Index>(members_.size()));
+  for (std::size_t k = 0; k < members_.size(); ++k) {
+    members_[k].online.evaluate(batch, member_q_);
+    member_qs_.col(static_cast<Eigen::Index>(k)) = member_q_;
+  }
+  const double members = static_cast<double>(members_.size());
+  score.resize(n);
+  for (int i = 0; i < n; ++i) {
+    double mean = 0.0;
+    for (Eigen::Index k = 0; k < member_qs_.cols(); ++k) mean += member_qs_(i, k);
+    mean /= members;
+    double variance = 0.0;
+    for (Eigen::Index k = 0; k < member_qs_.cols(); ++k) variance += (member_qs_(i, k) - mean) * (member_qs_(i, k) - mean);
+    score[i] = static_cast<float>(mean - penalty * std::sqrt(variance / members));
+  }
+}
+
+std::vector<double> DqnAgent::actionScores(const PileState& state, const std::vector<ActionFeatures>& candidates) {
+  if (candidates.empty()) return {};
+  const FeatureBatch batch = features_.build(state, candidates);
+  actionScores(batch, q_);
+  return std::vector<double>(q_.data(), q_.data() + q_.size());
+}
+
 std::vector<double> DqnAgent::qValues(const PileState& state, const std::vector<ActionFeatures>& candidates) {
   if (candidates.empty()) return {};
   const FeatureBatch batch = features_.build(state, candidates);
@@ -226,14 +271,26 @@ double DqnAgent::targetMaxQ(const PileState& state, const std::vector<ActionFeat
 int DqnAgent::selectAction(const PileState& state, const std::vector<ActionFeatures>& candidates, bool explore) {
   if (candidates.empty()) throw std::invalid_argument("DqnAgent::selectAction: no candidates");
   if (explore) {
-    std::uniform_real_distribution<double> unit(0.0, 1.0);
-    if (unit(explore_rng_) < epsilon()) {
-      std::uniform_int_distribution<int> pick(0, static_cast<int>(candidates.size()) - 1);
-      return pick(explore_rng_);
-    }
+    const int random = drawExploration(static_cast<int>(candidates.size()));
+    if (random >= 0) return random;
   }
-  const std::vector<double> q = qValues(state, candidates);
-  return static_cast<int>(std::max_element(q.begin(), q.end()) - q.begin());
+  const std::vector<double> score = actionScores(state, candidates);
+  return static_cast<int>(std::max_element(score.begin(), score.end()) - score.begin());
+}
+
+void DqnAgent::setUncertaintyPenalty(double penalty) {
+  DqnConfig changed = config_;
+  changed.uncertainty_penalty = penalty;
+  changed.validate();
+  config_ = changed;
+}
+
+int DqnAgent::drawExploration(int candidates) {
+  if (candidates < 1) throw std::invalid_argument("DqnAgent::drawExploration: no candidates");
+  std::uniform_real_distribution<double> unit(0.0, 1.0);
+  if (!(unit(explore_rng_) < epsilon())) return -1;
+  std::uniform_int_distribution<int> pick(0, candidates - 1);
+  return pick(explore_rng_);
 }
 
 void DqnAgent::observe(const Transition& t) {
@@ -409,7 +466,7 @@ DqnAgent DqnAgent::loadCheckpoint(const std::string& path, int expected_catalog_
     const DqnConfig config = getConfig(r, version);
     const auto feature_kind = r.get<std::int32_t>("feature_kind");
     const auto model_kind = r.get<std::int32_t>("model_kind");
-    if (feature_kind < 0 || feature_kind > static_cast<int>(FeatureKind::Pile)) throw CheckpointError(fmt::format("{}: feature kind {} unknown", file, feature_kind));
+    if (feature_kind < 0 || feature_kind > static_cast<int>(FeatureKind::Local)) throw CheckpointError(fmt::format("{}: feature kind {} unknown", file, feature_kind));
     if (model_kind != 0 && model_kind != 1) throw CheckpointError(fmt::format("{}: model kind {} unknown", file, model_kind));
     const auto catalog_size = r.get<std::int32_t>("catalog_size");
     if (expected_catalog_size >= 0 && catalog_size != expected_catalog_size) {

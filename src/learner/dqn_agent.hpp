@@ -48,11 +48,21 @@ class DqnAgent {
   DqnAgent(const DqnConfig& config, FeatureKind features, ModelKind model, int catalog_size, std::uint64_t seed);
 
   /// Index into `candidates` of the chosen action: with probability ε (explore == true) a
-  /// uniformly random candidate, else the one with the largest online q (first on ties).
+  /// uniformly random candidate, else the one with the largest actionScores (the online q;
+  /// first on ties).
   /// ε = epsilonSchedule().value(steps()). Throws std::invalid_argument when empty.
   int selectAction(const PileState& state, const std::vector<ActionFeatures>& candidates, bool explore);
+  /// Training's ε draw among `candidates` choices: a uniformly random index with probability
+  /// ε, else -1 (what selectAction draws first; the same generator).
+  int drawExploration(int candidates);
   /// Online-network q of every candidate (the ensemble's mean).
   std::vector<double> qValues(const PileState& state, const std::vector<ActionFeatures>& candidates);
+  /// What greedy choices maximise, per candidate: the members' mean q minus
+  /// config().uncertainty_penalty standard deviations of their q (the mean exactly for a
+  /// penalty of 0 or a single network).
+  std::vector<double> actionScores(const PileState& state, const std::vector<ActionFeatures>& candidates);
+  /// The same for every sample of a batch built with featureSpec(); `score` is resized.
+  void actionScores(const FeatureBatch& batch, Eigen::VectorXf& score);
   /// The same for every sample of a batch built with featureSpec() (what batched action
   /// choice uses); `q` is resized to batch.samples().
   void onlineQ(const FeatureBatch& batch, Eigen::VectorXf& q);
@@ -78,6 +88,9 @@ class DqnAgent {
   double learningRate() const;                           // at steps()
 
   const DqnConfig& config() const { return config_; }
+  /// Sets config().uncertainty_penalty (how greedy choices weigh the members' disagreement; an
+  /// acting setting: training's targets do not use it). Throws std::invalid_argument outside [0, 100].
+  void setUncertaintyPenalty(double penalty);
   FeatureKind featureKind() const { return spec_.kind; }
   /// The features the networks read (kind, catalog size, item slots, length unit): build
   /// batches for online()/target() with exactly this spec.
@@ -139,6 +152,7 @@ class DqnAgent {
   double last_loss_;
   // scratch
   FeatureBatch batch_, next_batch_;
+  Eigen::MatrixXf member_qs_;  // (samples x members) for actionScores
   Eigen::VectorXf q_, member_q_, next_q_, next_online_q_, dq_, td_target_;
   std::vector<int> next_sample_owner_;
   std::vector<int> slots_;

@@ -27,6 +27,30 @@ LossKind parseLossKind(const std::string& name) {
 
 const char* toString(LossKind kind) { return kind == LossKind::Huber ? "huber" : "mse"; }
 
+BehaviourKind parseBehaviourKind(const std::string& name) {
+  if (name == "self") return BehaviourKind::Self;
+  if (name == "greedy") return BehaviourKind::Greedy;
+  if (name == "greedy_highest") return BehaviourKind::GreedyHighest;
+  throw std::invalid_argument(fmt::format("behaviour '{}': expected 'self', 'greedy' or 'greedy_highest'", name));
+}
+
+const char* toString(BehaviourKind kind) {
+  switch (kind) {
+    case BehaviourKind::Self: return "self";
+    case BehaviourKind::Greedy: return "greedy";
+    case BehaviourKind::GreedyHighest: return "greedy_highest";
+  }
+  return "?";
+}
+
+BootstrapKind parseBootstrapKind(const std::string& name) {
+  if (name == "max") return BootstrapKind::Max;
+  if (name == "behaviour") return BootstrapKind::Behaviour;
+  throw std::invalid_argument(fmt::format("bootstrap '{}': expected 'max' or 'behaviour'", name));
+}
+
+const char* toString(BootstrapKind kind) { return kind == BootstrapKind::Max ? "max" : "behaviour"; }
+
 void DqnConfig::validate() const {
   auto positive = [](const char* field, double v) {
     if (!(v > 0.0) || !std::isfinite(v)) throw std::invalid_argument(fmt::format("DqnConfig.{} = {} must be > 0", field, v));
@@ -67,6 +91,13 @@ void DqnConfig::validate() const {
   if (lr_decay_steps < 0) throw std::invalid_argument(fmt::format("DqnConfig.lr_decay_steps = {} must be >= 0", lr_decay_steps));
   if (epsilon_decay_steps < 0) {
     throw std::invalid_argument(fmt::format("DqnConfig.epsilon_decay_steps = {} must be >= 0", epsilon_decay_steps));
+  }
+  if (bootstrap == BootstrapKind::Behaviour && behaviour == BehaviourKind::Self) {
+    throw std::invalid_argument("DqnConfig.bootstrap = \"behaviour\" needs a baseline rule as behaviour "
+                                "(\"greedy\" or \"greedy_highest\"), not \"self\"");
+  }
+  if (!(uncertainty_penalty >= 0.0 && uncertainty_penalty <= 100.0)) {
+    throw std::invalid_argument(fmt::format("DqnConfig.uncertainty_penalty = {} must be in [0, 100]", uncertainty_penalty));
   }
   optimizer.validate();
   replayConfigFor(*this).validate();

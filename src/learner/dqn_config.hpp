@@ -21,6 +21,21 @@ enum class LossKind { Huber, Mse };
 LossKind parseLossKind(const std::string& name);
 const char* toString(LossKind kind);
 
+/// Who acts while training, besides the ε-random actions: the networks themselves (the seed's
+/// DQN), or a baseline rule (learner/baseline_policies.hpp) whose experience the networks learn from.
+enum class BehaviourKind { Self, Greedy, GreedyHighest };
+/// "self" / "greedy" / "greedy_highest"; throws std::invalid_argument naming the value otherwise.
+BehaviourKind parseBehaviourKind(const std::string& name);
+const char* toString(BehaviourKind kind);
+
+/// What a TD target bootstraps on in the next state: the best candidate by the target network
+/// (Q-learning: q*), or the candidate the behaviour rule would take there (q of that rule; the
+/// greedy policy over it is one step of policy improvement over the rule).
+enum class BootstrapKind { Max, Behaviour };
+/// "max" / "behaviour"; throws std::invalid_argument naming the value otherwise.
+BootstrapKind parseBootstrapKind(const std::string& name);
+const char* toString(BootstrapKind kind);
+
 /// Table 1 defaults. Steps are environment steps, i.e. calls of DqnAgent::observe().
 struct DqnConfig {
   int batch_size = 50;
@@ -75,6 +90,15 @@ struct DqnConfig {
   /// single network. Averaging removes much of what one network's q owes to its own
   /// initialisation and batches (not in the seed).
   int ensemble_size = 1;
+  /// Training's behaviour: with probability ε a uniformly random candidate, else the networks'
+  /// best (self) or the baseline rule's choice. Evaluation is always greedy over the networks.
+  BehaviourKind behaviour = BehaviourKind::Self;
+  /// Behaviour needs a rule as behaviour (self would make it the max).
+  BootstrapKind bootstrap = BootstrapKind::Max;
+  /// Greedy choices maximise the members' mean q minus this many standard deviations of their
+  /// q (an ensemble's disagreement: what the data says little about scores lower), not the mean
+  /// alone. 0: the mean (the only choice with one network). Targets are not affected.
+  double uncertainty_penalty = 0.0;
 
   LinearSchedule epsilonSchedule() const { return {epsilon_start, epsilon_end, epsilon_decay_steps}; }
   LinearSchedule learningRateSchedule() const { return {learning_rate_start, learning_rate_end, lr_decay_steps}; }

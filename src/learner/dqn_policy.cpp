@@ -9,12 +9,35 @@
 
 namespace deepbin {
 
+BaselinePolicy baselineOf(BehaviourKind behaviour) {
+  switch (behaviour) {
+    case BehaviourKind::Greedy: return BaselinePolicy::Greedy;
+    case BehaviourKind::GreedyHighest: return BaselinePolicy::GreedyHighest;
+    case BehaviourKind::Self: break;
+  }
+  throw std::invalid_argument("baselineOf: behaviour 'self' is the networks, not a baseline rule");
+}
+
+std::vector<ActionFeatures> bootstrapCandidates(const DqnConfig& config, const PileState& next_state,
+                                                const std::vector<GraspAction>& next_candidates) {
+  if (config.bootstrap == BootstrapKind::Max || next_candidates.empty()) return toActionFeatures(next_candidates);
+  std::mt19937_64 unused(0);  // (the rules draw nothing)
+  const int index = chooseBaselineCandidate(baselineOf(config.behaviour), next_state, next_candidates, unused);
+  return {toActionFeatures(next_candidates[static_cast<std::size_t>(index)])};
+}
+
 DqnPolicy::DqnPolicy(DqnAgent& agent, bool explore, std::uint64_t seed)
     : agent_(agent), explore_(explore), builder_(agent.featureSpec()),
       rng_(splitmix64(seed ^ 0x6261746368656421ULL)) {}
 
 int DqnPolicy::choose(const PileState& state, const std::vector<GraspAction>& candidates, std::mt19937_64&) {
   if (candidates.empty()) return -1;
+  if (explore_ && agent_.config().behaviour != BehaviourKind::Self) {
+    const int random = agent_.drawExploration(static_cast<int>(candidates.size()));
+    if (random >= 0) return random;
+    std::mt19937_64 unused(0);  // (the rules draw nothing)
+    return chooseBaselineCandidate(baselineOf(agent_.config().behaviour), state, candidates, unused);
+  }
   ++forward_passes_;
   return agent_.selectAction(state, toActionFeatures(candidates), explore_);
 }
@@ -42,6 +65,15 @@ void DqnPolicy::chooseMany(const std::vector<PolicyDecision>& decisions, std::ve
       choices[i] = pick(rng_);
       continue;
     }
+    if (explore_ && agent_.config().behaviour != BehaviourKind::Self) {
+      try {
+        std::mt19937_64 unused(0);  // (the rules draw nothing)
+        choices[i] = chooseBaselineCandidate(baselineOf(agent_.config().behaviour), state, candidates, unused);
+      } catch (const std::exception& e) {
+        errors[i] = e.what();
+      }
+      continue;
+    }
     // Validate before appending, so a bad decision cannot leave a half-built block.
     if (static_cast<int>(state.items.size()) > spec.max_items) {
       errors[i] = fmt::format("{} items, the network has {} item slots", state.items.size(), spec.max_items);
@@ -63,7 +95,7 @@ void DqnPolicy::chooseMany(const std::vector<PolicyDecision>& decisions, std::ve
     for (std::size_t k = 0; k < candidates.size(); ++k) builder_.addSample(batch_, block, actions[k], targets[k]);
   }
   if (batch_.samples() == 0) return;
-  agent_.onlineQ(batch_, q_);
+  agent_.actionScores(batch_, q_);
   ++forward_passes_;
   std::size_t states = 0;
   for (std::size_t i = 0; i < n; ++i) {

@@ -44,8 +44,9 @@ FeatureKind parseFeatureKind(const std::string& name) {
   if (name == "complete") return FeatureKind::Complete;
   if (name == "stack") return FeatureKind::Stack;
   if (name == "pile") return FeatureKind::Pile;
+  if (name == "local") return FeatureKind::Local;
   throw std::invalid_argument(
-      fmt::format("feature kind '{}': expected 'simple', 'complete', 'stack' or 'pile'", name));
+      fmt::format("feature kind '{}': expected 'simple', 'complete', 'stack', 'pile' or 'local'", name));
 }
 
 const char* toString(FeatureKind kind) {
@@ -54,22 +55,28 @@ const char* toString(FeatureKind kind) {
     case FeatureKind::Complete: return "complete";
     case FeatureKind::Stack: return "stack";
     case FeatureKind::Pile: return "pile";
+    case FeatureKind::Local: return "local";
   }
   return "?";
 }
 
 int FeatureSpec::slotDim() const { return kind == FeatureKind::Complete ? catalog_size + 7 : catalog_size; }
-int FeatureSpec::stateDim() const { return max_items * slotDim(); }
+int FeatureSpec::stateDim() const { return kind == FeatureKind::Local ? 0 : max_items * slotDim(); }
 int FeatureSpec::actionDim() const {
   switch (kind) {
     case FeatureKind::Simple: return 3;
     case FeatureKind::Complete:
     case FeatureKind::Stack: return 6;
-    case FeatureKind::Pile: return 15;
+    case FeatureKind::Pile:
+    case FeatureKind::Local: return 15;
   }
   return 0;
 }
-int FeatureSpec::nonZerosPerItem() const { return kind == FeatureKind::Complete ? 8 : 1; }
+int FeatureSpec::nonZerosPerItem() const {
+  if (kind == FeatureKind::Local) return 0;
+  return kind == FeatureKind::Complete ? 8 : 1;
+}
+bool FeatureSpec::hasPileActionBlock() const { return kind == FeatureKind::Pile || kind == FeatureKind::Local; }
 
 void FeatureSpec::validate() const {
   if (catalog_size < 1) throw std::invalid_argument(fmt::format("FeatureSpec.catalog_size = {} must be >= 1", catalog_size));
@@ -119,6 +126,10 @@ int FeatureBuilder::addState(FeatureBatch& batch, const ItemPose* items, int ite
     if (!p.position_m.allFinite() || !p.orientation.coeffs().allFinite()) {
       throw std::invalid_argument(fmt::format("features: items[{}] (item {}) has a non-finite pose", i, p.item_id));
     }
+  }
+  if (spec_.stateDim() == 0) {  // phi_local: the items enter through each action block only
+    batch.state_start.push_back(static_cast<int>(batch.state_index.size()));
+    return batch.states() - 1;
   }
   // The same order as std::stable_sort by this comparison (which would allocate a buffer on
   // every call) for the few items of a state.
@@ -218,7 +229,7 @@ void FeatureBuilder::addSample(FeatureBatch& batch, int state, const ActionFeatu
     batch.actions.conservativeResize(batch.action_dim, std::max<Eigen::Index>(8, 2 * batch.actions.cols()));
   }
   const double per_unit = 1.0 / spec_.length_unit_m;
-  if (spec_.kind == FeatureKind::Pile) {
+  if (spec_.hasPileActionBlock()) {
     float* col = batch.actions.col(j).data();
     col[0] = a.push ? 1.0f : 0.0f;
     col[1] = static_cast<float>(a.depth_m * per_unit);
@@ -301,7 +312,8 @@ TargetInfo FeatureBuilder::target(const ItemPose* items, int item_count, int ite
 TargetInfo FeatureBuilder::targetFor(const ItemPose* items, int item_count, int item_id) const {
   switch (spec_.kind) {
     case FeatureKind::Stack:
-    case FeatureKind::Pile: return target(items, item_count, item_id);
+    case FeatureKind::Pile:
+    case FeatureKind::Local: return target(items, item_count, item_id);
     case FeatureKind::Simple: {
       TargetInfo info;
       info.z_m = findItem(items, item_count, item_id).position_m.z();
@@ -315,7 +327,7 @@ TargetInfo FeatureBuilder::targetFor(const ItemPose* items, int item_count, int 
 
 TargetInfo FeatureBuilder::targetFor(const ItemPose* items, int item_count, const ActionFeatures& action) const {
   TargetInfo info = targetFor(items, item_count, action.item_id);
-  if (spec_.kind == FeatureKind::Pile && action.push) info.ahead = pushAhead(items, item_count, action);
+  if (spec_.hasPileActionBlock() && action.push) info.ahead = pushAhead(items, item_count, action);
   return info;
 }
 

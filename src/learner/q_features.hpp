@@ -27,8 +27,8 @@ struct ActionFeatures {
 ActionFeatures toActionFeatures(const GraspAction& action);
 std::vector<ActionFeatures> toActionFeatures(const std::vector<GraspAction>& actions);
 
-enum class FeatureKind { Simple, Complete, Stack, Pile };
-/// "simple" / "complete" / "stack" / "pile"; throws std::invalid_argument naming the value otherwise.
+enum class FeatureKind { Simple, Complete, Stack, Pile, Local };
+/// "simple" / "complete" / "stack" / "pile" / "local"; throws std::invalid_argument naming the value otherwise.
 FeatureKind parseFeatureKind(const std::string& name);
 const char* toString(FeatureKind kind);
 
@@ -68,6 +68,11 @@ const char* toString(FeatureKind kind);
 ///                       the target by at most length + kPushReachM, within kPushHalfWidthM
 ///                       of its line), length]                                          (15)
 ///   (the grasp-only entries are 0 for a push, the push-only ones 0 for a grasp)
+/// Local (ours): phi_pile's action block alone, with no state block: the pile enters only as it
+///   bears on each candidate (heights, what rests on and under the target, the walls, the push's
+///   corridor), not as item-id slots. state_dim = 0. With the catalog's 96 ids x 10 slots the
+///   state block is 960 inputs a network must learn to ignore for ranking candidates; without it
+///   the same training chose better (docs/results, session 11).
 ///
 /// Every length (x, y, z, depth, z_top - z_target, opening, push length) enters in units of length_unit_m: the
 /// same information whatever the unit, but a network's first layer learns from inputs of
@@ -80,9 +85,10 @@ struct FeatureSpec {
   double length_unit_m = 1.0;
 
   int slotDim() const;     // catalog_size (simple) or catalog_size + 7 (complete)
-  int stateDim() const;    // max_items * slotDim()
-  int actionDim() const;   // 3 (simple), 6 (complete, stack) or 15 (pile)
-  int nonZerosPerItem() const;  // at most, in the state block: 1 (simple, stack, pile) or 8 (complete)
+  int stateDim() const;    // max_items * slotDim(); 0 (local)
+  int actionDim() const;   // 3 (simple), 6 (complete, stack) or 15 (pile, local)
+  int nonZerosPerItem() const;  // at most, in the state block: 1 (simple, stack, pile), 8 (complete) or 0 (local)
+  bool hasPileActionBlock() const;  // pile and local
   int inputDim() const { return stateDim() + actionDim(); }
   /// Throws std::invalid_argument naming the field when catalog_size or max_items < 1 or
   /// length_unit_m is not a positive finite number.

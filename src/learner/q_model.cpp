@@ -21,7 +21,7 @@ ModelKind parseModelKind(const std::string& name) {
 const char* toString(ModelKind kind) { return kind == ModelKind::Linear ? "linear" : "mlp"; }
 
 void ModelShape::validate() const {
-  if (state_dim < 1) throw std::invalid_argument(fmt::format("ModelShape.state_dim = {} must be >= 1", state_dim));
+  if (state_dim < 0) throw std::invalid_argument(fmt::format("ModelShape.state_dim = {} must be >= 0", state_dim));
   if (action_dim < 1) throw std::invalid_argument(fmt::format("ModelShape.action_dim = {} must be >= 1", action_dim));
   if (kind == ModelKind::Mlp && (hidden1 < 1 || hidden2 < 1)) {
     throw std::invalid_argument(fmt::format("ModelShape hidden sizes {}, {} must be >= 1", hidden1, hidden2));

@@ -289,6 +289,41 @@ struct TrainingHarness {
   AgentCoordinator coordinator;
 };
 
+// Learning from a rule's experience ([learner] behaviour = greedy_highest, bootstrap =
+// behaviour, ε 0): the agent acts as the rule does (the highest item), and each transition
+// keeps only the candidate the rule takes in the next state for its target.
+TEST(AgentCoordinatorTraining, ARuleActsAndTheTargetsBootstrapOnItsNextChoice) {
+  const std::filesystem::path dir = std::filesystem::temp_directory_path() /
+                                    ("deepbin_agent_core_rule_" + std::to_string(std::random_device{}()));
+  std::filesystem::remove_all(dir);
+  AgentOptions options;
+  options.policy = "dqn";
+  options.train = true;
+  options.train_steps = 1000;
+  options.checkpoint_every = 1000;
+  options.out_dir = dir.string();
+  DqnConfig config;
+  config.replay_capacity = 64;
+  config.hidden1 = 8;
+  config.hidden2 = 4;
+  config.epsilon_start = config.epsilon_end = 0.0;
+  config.behaviour = BehaviourKind::GreedyHighest;
+  config.bootstrap = BootstrapKind::Behaviour;
+  DqnAgent dqn(config, FeatureKind::Simple, ModelKind::Mlp, 3, 11);
+  TrainingHarness h(options, dqn);
+  for (std::int64_t e = 0; e < 3; ++e) h.playEpisode(e);
+  // pileState puts item i at z = 0.05 + 0.03 i: the rule takes the last item of each state.
+  ASSERT_EQ(h.sent.size(), 6u);
+  for (std::size_t i = 0; i < h.sent.size(); ++i) EXPECT_EQ(h.sent[i].action.item_id, i % 2 == 0 ? 2 : 1) << i;
+  ASSERT_EQ(dqn.replay().size(), 6);
+  for (int slot = 0; slot < 6; slot += 2) {
+    ASSERT_EQ(dqn.replay().nextCandidateCount(slot), 1) << slot;  // of the next state's 2
+    EXPECT_EQ(dqn.replay().get(slot).next_candidates.at(0).item_id, 1) << slot;
+    EXPECT_EQ(dqn.replay().nextCandidateCount(slot + 1), 0) << slot + 1;  // terminal
+  }
+  std::filesystem::remove_all(dir);
+}
+
 TEST(AgentCoordinatorTraining, CheckpointIsTheCommitPointOfCurveAndResume) {
   const std::filesystem::path dir = std::filesystem::temp_directory_path() /
                                     ("deepbin_agent_core_training_" + std::to_string(std::random_device{}()));

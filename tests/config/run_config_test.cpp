@@ -71,13 +71,14 @@ void expectSame(const RunConfig& a, const RunConfig& b) {
   SAME(learner.dqn.hidden1); SAME(learner.dqn.hidden2); SAME(learner.dqn.feature_length_unit_m);
   SAME(learner.dqn.prioritized_replay); SAME(learner.dqn.priority_alpha); SAME(learner.dqn.priority_beta_start);
   SAME(learner.dqn.priority_beta_end); SAME(learner.dqn.priority_beta_steps); SAME(learner.dqn.priority_epsilon);
-  SAME(learner.dqn.tied_slot_init); SAME(learner.dqn.ensemble_size);
+  SAME(learner.dqn.tied_slot_init); SAME(learner.dqn.ensemble_size); SAME(learner.dqn.behaviour);
+  SAME(learner.dqn.bootstrap); SAME(learner.dqn.uncertainty_penalty);
   SAME(learner.running_average_episodes);
   SAME(metrics.sense_plan_s); SAME(metrics.approach_s); SAME(metrics.close_s); SAME(metrics.lift_s);
   SAME(metrics.place_s); SAME(metrics.return_s); SAME(metrics.push_s); SAME(metrics.retreat_s);
 #undef SAME
 }
-constexpr int kFieldCount = 2 + 35 + 9 + 3 + 7 + 17 + 7 + 7 + 27 + 8;  // sim 35, planner 17, check 7, catalog 7
+constexpr int kFieldCount = 2 + 35 + 9 + 3 + 7 + 17 + 7 + 7 + 30 + 8;  // sim 35, planner 17, check 7, catalog 7, learner 30
 
 /// Every field moved off its default to another valid value (awkward decimals on purpose).
 RunConfig everyFieldChanged() {
@@ -120,6 +121,8 @@ RunConfig everyFieldChanged() {
   d.huber_delta = 2.0; d.double_dqn = true; d.hidden1 = 64; d.hidden2 = 8; d.feature_length_unit_m = 0.0123;
   d.prioritized_replay = true; d.priority_alpha = 0.7; d.priority_beta_start = 0.5; d.priority_beta_end = 0.9;
   d.priority_beta_steps = 12345; d.priority_epsilon = 0.02; d.tied_slot_init = true; d.ensemble_size = 3;
+  d.behaviour = BehaviourKind::Greedy; d.bootstrap = BootstrapKind::Behaviour;
+  d.uncertainty_penalty = 1.25;
   c.learner.running_average_episodes = 100;
   RobotTimeModel& m = c.metrics;
   m.sense_plan_s = 0.7; m.approach_s = 1.9; m.close_s = 0.35; m.lift_s = 1.1; m.place_s = 2.3; m.return_s = 1.7;
@@ -266,6 +269,9 @@ TEST(RunConfigErrors, UnknownKeysAndTablesAreNamedWithTheirPlace) {
   EXPECT_CONTAINS(parseError("[learner]\nbatch = 50\n"), "run.toml:2:1: [learner] batch = 50: unknown key");
   EXPECT_CONTAINS(parseError("[learner]\nloss = \"l1\"\n"), "run.toml:2:1: [learner] loss = 'l1'");
   EXPECT_CONTAINS(parseError("[learner]\nloss = \"l1\"\n"), "expected 'huber' or 'mse'");
+  EXPECT_CONTAINS(parseError("[learner]\nbehaviour = \"best\"\n"), "expected 'self', 'greedy' or 'greedy_highest'");
+  EXPECT_CONTAINS(parseError("[learner]\nbootstrap = \"mean\"\n"), "expected 'max' or 'behaviour'");
+  EXPECT_CONTAINS(parseError("[learner]\nbootstrap = \"behaviour\"\n"), "needs a baseline rule as behaviour");
   EXPECT_CONTAINS(parseError("[learner]\nbatch_size = 0\n"), "run.toml:2:1: [learner] batch_size = 0");
   EXPECT_CONTAINS(parseError("seed = 3\n"), "run.toml:1:1: seed = 3: unknown table");
   EXPECT_CONTAINS(parseError("[metrics]\nlift = 1.0\n"), "run.toml:2:1: [metrics] lift = 1.0: unknown key");

@@ -247,8 +247,8 @@ TEST(Dqn, LearnsChainMdpQValuesStackFeatures) {
 // towards the centre (reward 0) leads to state 1, where the item stands free at the centre and
 // its top-down grasp always succeeds (reward 1). Optimal: Q(0, push) = 0.9 > Q(0, grasp) = 0.5,
 // Q(1, grasp) = 1; the greedy policy pushes first.
-TEST(Dqn, LearnsThatPushingFirstIsOptimal) {
-  DqnAgent agent(chainConfig(), FeatureKind::Pile, ModelKind::Mlp, 4, 31);
+void checkLearnsThatPushingFirstIsOptimal(FeatureKind kind) {
+  DqnAgent agent(chainConfig(), kind, ModelKind::Mlp, 4, 31);
   auto state = [](int k) {
     PileState s;
     s.items.push_back(oneItemState(0, 0.03).items[0]);
@@ -297,6 +297,9 @@ TEST(Dqn, LearnsThatPushingFirstIsOptimal) {
   EXPECT_NEAR(q1[0], 1.0, 0.06) << "grasp the freed item";
   EXPECT_EQ(agent.selectAction(state(0), candidates(0), false), 1);
 }
+
+TEST(Dqn, LearnsThatPushingFirstIsOptimal) { checkLearnsThatPushingFirstIsOptimal(FeatureKind::Pile); }
+TEST(Dqn, LearnsThatPushingFirstIsOptimalLocalFeatures) { checkLearnsThatPushingFirstIsOptimal(FeatureKind::Local); }
 
 // With prioritized replay the chain's Q values are still learned (the bias of the draws
 // themselves is tested on a noisy grasp below: here every state has its own features and
@@ -488,6 +491,49 @@ void drive(DqnAgent& agent, int steps, std::uint64_t seed) {
 // An ensemble acts on the mean q of its members; each member starts from its own draw (member
 // 0 being the single network of the same seed), learns from its own batches, and has its own
 // target network.
+// Greedy choices with an uncertainty penalty maximise mean - penalty * sd over the members'
+// q (population sd), computed here from each member's own q; penalty 0 is the mean exactly.
+TEST(Dqn, UncertaintyPenaltyScoresTheMeanMinusTheMembersSpread) {
+  DqnConfig c = smallConfig();
+  c.ensemble_size = 4;
+  DqnAgent agent(c, FeatureKind::Simple, ModelKind::Mlp, 9, 21);
+  drive(agent, 300, 3);  // members differ by initialisation and batches
+  PileState s;
+  for (int id : {1, 3, 4, 8}) s.items.push_back(oneItemState(id, 0.02 * id).items[0]);
+  std::vector<ActionFeatures> cands;
+  for (int id : {1, 3, 4, 8}) cands.push_back(act(id, 0.005 * id, 0.1 * id));
+  EXPECT_EQ(agent.actionScores(s, cands), agent.qValues(s, cands));
+  FeatureBuilder builder(agent.featureSpec());
+  const FeatureBatch batch = builder.build(s, cands);
+  std::vector<std::vector<double>> member(4);
+  for (int k = 0; k < 4; ++k) {
+    Eigen::VectorXf q;
+    agent.online(k).evaluate(batch, q);
+    member[k].assign(q.data(), q.data() + q.size());
+  }
+  bool choice_changes = false;
+  const int mean_choice = agent.selectAction(s, cands, false);
+  for (const double penalty : {0.5, 3.0, 40.0}) {
+    agent.setUncertaintyPenalty(penalty);
+    const std::vector<double> score = agent.actionScores(s, cands);
+    ASSERT_EQ(score.size(), cands.size());
+    std::vector<double> expected(cands.size());
+    for (std::size_t i = 0; i < cands.size(); ++i) {
+      double mean = 0.0, var = 0.0;
+      for (int k = 0; k < 4; ++k) mean += member[k][i] / 4.0;
+      for (int k = 0; k < 4; ++k) var += (member[k][i] - mean) * (member[k][i] - mean) / 4.0;
+      expected[i] = mean - penalty * std::sqrt(var);
+      EXPECT_NEAR(score[i], expected[i], 1e-5 * (1.0 + std::abs(expected[i]))) << penalty << " " << i;
+    }
+    const int best = static_cast<int>(std::max_element(expected.begin(), expected.end()) - expected.begin());
+    EXPECT_EQ(agent.selectAction(s, cands, false), best) << penalty;
+    choice_changes |= best != mean_choice;
+  }
+  EXPECT_TRUE(choice_changes);  // (a large penalty picks the members' agreed candidate)
+  EXPECT_THROW(agent.setUncertaintyPenalty(-1.0), std::invalid_argument);
+  EXPECT_EQ(agent.config().uncertainty_penalty, 40.0);  // unchanged by the refused value
+}
+
 TEST(Dqn, EnsembleActsOnTheMeanQOfIndependentMembers) {
   DqnConfig c = smallConfig();
   c.learning_starts = 20;
@@ -579,6 +625,7 @@ void checkRoundTripContinuesBitIdentically(FeatureKind features, bool prioritize
 TEST(Checkpoint, RoundTripContinuesBitIdentically) { checkRoundTripContinuesBitIdentically(FeatureKind::Simple); }
 TEST(Checkpoint, RoundTripOfStackFeatures) { checkRoundTripContinuesBitIdentically(FeatureKind::Stack); }
 TEST(Checkpoint, RoundTripOfPileFeaturesWithPushes) { checkRoundTripContinuesBitIdentically(FeatureKind::Pile); }
+TEST(Checkpoint, RoundTripOfLocalFeatures) { checkRoundTripContinuesBitIdentically(FeatureKind::Local); }
 TEST(Checkpoint, RoundTripWithPrioritizedReplay) { checkRoundTripContinuesBitIdentically(FeatureKind::Simple, true); }
 TEST(Checkpoint, RoundTripOfAnEnsemble) { checkRoundTripContinuesBitIdentically(FeatureKind::Simple, false, 3); }
 
@@ -587,24 +634,32 @@ TEST(Checkpoint, RoundTripOfAnEnsemble) { checkRoundTripContinuesBitIdentically(
 TEST(Checkpoint, LengthUnitIsKeptAndVersionOneFilesLoadAsMetres) {
   DqnConfig c = smallConfig();
   c.feature_length_unit_m = 0.0123;
+  c.behaviour = BehaviourKind::GreedyHighest;
+  c.bootstrap = BootstrapKind::Behaviour;
+  c.uncertainty_penalty = 0.75;
   DqnAgent agent(c, FeatureKind::Simple, ModelKind::Mlp, 9, 4);
   drive(agent, 120, 1);
   const std::string path = tempPath("unit.ckpt"), old_path = tempPath("unit_v1.ckpt");
   agent.saveCheckpoint(path);
   DqnAgent loaded = DqnAgent::loadCheckpoint(path, 9);
   EXPECT_EQ(loaded.config().feature_length_unit_m, 0.0123);
+  EXPECT_EQ(loaded.config().behaviour, BehaviourKind::GreedyHighest);
+  EXPECT_EQ(loaded.config().bootstrap, BootstrapKind::Behaviour);
+  EXPECT_EQ(loaded.config().uncertainty_penalty, 0.75);
   PileState s;
   for (int id : {2, 5, 7}) s.items.push_back(oneItemState(id, 0.03 * id).items[0]);
   const std::vector<ActionFeatures> c3 = {act(2, 0.01, 0.5), act(5, 0.02, 0.9), act(7, 0.03, 0.2)};
   EXPECT_EQ(loaded.qValues(s, c3), agent.qValues(s, c3));
 
-  // Version 2 = version 3 without the prioritized-replay, tied-init and ensemble fields (the
-  // config's last: a flag byte, alpha, beta start and end, beta steps, epsilon, a flag byte,
-  // an int32 = 46 bytes); version 1 = version 2 without the unit (the field before them).
+  // Version 3 = version 4 without the behaviour and bootstrap kinds and the uncertainty
+  // penalty (two int32 and a double after the ensemble size); version 2 = version 3 without the prioritized-replay, tied-init and
+  // ensemble fields (the config's last: a flag byte, alpha, beta start and end, beta steps,
+  // epsilon, a flag byte, an int32 = 46 bytes); version 1 = version 2 without the unit (the
+  // field before them).
   static const char magic[8] = {'D', 'B', 'D', 'Q', 'N', 'C', 'K', '\0'};
   std::uint32_t version = 0;
-  std::string payload = readContainerFile(path, magic, 1, 3, &version);
-  EXPECT_EQ(version, 3u);
+  std::string payload = readContainerFile(path, magic, 1, 4, &version);
+  EXPECT_EQ(version, 4u);
   const double unit = 0.0123;
   const std::string unit_bytes(reinterpret_cast<const char*>(&unit), sizeof unit);
   const std::size_t at = payload.find(unit_bytes);
@@ -612,6 +667,20 @@ TEST(Checkpoint, LengthUnitIsKeptAndVersionOneFilesLoadAsMetres) {
   EXPECT_EQ(payload.find(unit_bytes, at + 1), std::string::npos);
   const double alpha = c.priority_alpha;
   ASSERT_EQ(payload.substr(at + sizeof unit + 1, sizeof alpha), std::string(reinterpret_cast<const char*>(&alpha), sizeof alpha));
+  const std::int32_t kinds[2] = {static_cast<std::int32_t>(BehaviourKind::GreedyHighest),
+                                 static_cast<std::int32_t>(BootstrapKind::Behaviour)};
+  ASSERT_EQ(payload.substr(at + sizeof unit + 46, sizeof kinds), std::string(reinterpret_cast<const char*>(kinds), sizeof kinds));
+  const double penalty = 0.75;
+  ASSERT_EQ(payload.substr(at + sizeof unit + 46 + sizeof kinds, sizeof penalty),
+            std::string(reinterpret_cast<const char*>(&penalty), sizeof penalty));
+  payload.erase(at + sizeof unit + 46, sizeof kinds + sizeof penalty);
+  writeContainerFile(old_path, magic, 3, payload);
+  DqnAgent v3 = DqnAgent::loadCheckpoint(old_path, 9);
+  EXPECT_EQ(v3.config().behaviour, BehaviourKind::Self);  // before version 4: the seed's DQN
+  EXPECT_EQ(v3.config().bootstrap, BootstrapKind::Max);
+  EXPECT_EQ(v3.config().uncertainty_penalty, 0.0);
+  EXPECT_EQ(v3.config().ensemble_size, c.ensemble_size);
+  EXPECT_EQ(v3.online().parameters(), agent.online().parameters());
   payload.erase(at + sizeof unit, 46);
   writeContainerFile(old_path, magic, 2, payload);
   DqnAgent v2 = DqnAgent::loadCheckpoint(old_path, 9);
@@ -627,12 +696,12 @@ TEST(Checkpoint, LengthUnitIsKeptAndVersionOneFilesLoadAsMetres) {
   EXPECT_EQ(old.online().parameters(), agent.online().parameters());
   EXPECT_EQ(old.steps(), agent.steps());
   // A version this program does not know is refused, naming the versions it reads.
-  writeContainerFile(old_path, magic, 4, payload);
+  writeContainerFile(old_path, magic, 5, payload);
   try {
     DqnAgent::loadCheckpoint(old_path, 9);
-    ADD_FAILURE() << "version 4 accepted";
+    ADD_FAILURE() << "version 5 accepted";
   } catch (const CheckpointError& e) {
-    EXPECT_NE(std::string(e.what()).find("versions 1 to 3"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("versions 1 to 4"), std::string::npos) << e.what();
   }
   std::filesystem::remove(path);
   std::filesystem::remove(old_path);

@@ -177,6 +177,50 @@ TEST(Features, PileDescribesSupportTiltAndPushes) {
   EXPECT_THROW(builder.dense(s, push), std::invalid_argument);
 }
 
+// phi_local is phi_pile's action block with no state block: the same 15 entries for every
+// candidate, nothing per item slot.
+TEST(Features, LocalIsThePileActionBlockAlone) {
+  FeatureBuilder pile(FeatureSpec{FeatureKind::Pile, 10, 5, 0.02});
+  FeatureBuilder local(FeatureSpec{FeatureKind::Local, 10, 5, 0.02});
+  EXPECT_EQ(local.spec().stateDim(), 0);
+  EXPECT_EQ(local.spec().actionDim(), 15);
+  EXPECT_EQ(local.spec().nonZerosPerItem(), 0);
+  PileState s;
+  s.items = {pose(3, 0.05, 0.00, 0.04), pose(5, 0.06, 0.01, 0.09), pose(7, 0.02, 0.00, 0.01),
+             pose(8, -0.04, 0.00, 0.02), pose(9, -0.06, 0.03, 0.12)};
+  ActionFeatures push;
+  push.item_id = 3;
+  push.push = true;
+  push.depth_m = 0.03;
+  push.push_dx = -1.0;
+  push.push_length_m = 0.05;
+  ActionFeatures grasp;
+  grasp.item_id = 5;
+  grasp.depth_m = 0.045;
+  grasp.p_grasp = 0.7;
+  grasp.tilt_rad = 0.3;
+  grasp.opening_m = 0.04;
+  for (const ActionFeatures& a : {push, grasp}) {
+    const Eigen::VectorXf xp = pile.dense(s, a);
+    const Eigen::VectorXf xl = local.dense(s, a);
+    ASSERT_EQ(xl.size(), 15);
+    EXPECT_EQ(xl, xp.tail(15)) << (a.push ? "push" : "grasp");
+  }
+  // Of the hand-computed push of PileDescribesSupportTiltAndPushes: support and corridor.
+  const Eigen::VectorXf x = local.dense(s, push);
+  EXPECT_NEAR(x[5], 0.1f, 1e-6);   // one item on the target
+  EXPECT_NEAR(x[7], 0.1f, 1e-6);   // one under it
+  EXPECT_NEAR(x[13], 0.2f, 1e-6);  // two in the push's corridor
+  const FeatureBatch batch = local.build(s, {push, grasp});
+  EXPECT_EQ(batch.states(), 1);
+  EXPECT_TRUE(batch.state_index.empty());
+  EXPECT_EQ(parseFeatureKind("local"), FeatureKind::Local);
+  EXPECT_STREQ(toString(FeatureKind::Local), "local");
+  // The items are still checked: an id outside the catalog is refused.
+  s.items[0].item_id = 10;
+  EXPECT_THROW(local.build(s, {grasp}), std::invalid_argument);
+}
+
 // toActionFeatures carries what phi_pile reads: a push's kind, direction and length; a grasp's
 // approach tilt (from its orientation) and opening.
 TEST(Features, ActionFeaturesOfTiltedGraspsAndPushes) {
@@ -609,7 +653,8 @@ INSTANTIATE_TEST_SUITE_P(All, ModelTest,
                                            ModelCase{FeatureKind::Simple, ModelKind::Mlp},
                                            ModelCase{FeatureKind::Complete, ModelKind::Linear},
                                            ModelCase{FeatureKind::Complete, ModelKind::Mlp},
-                                           ModelCase{FeatureKind::Pile, ModelKind::Mlp}),
+                                           ModelCase{FeatureKind::Pile, ModelKind::Mlp},
+                                           ModelCase{FeatureKind::Local, ModelKind::Mlp}),
                          [](const auto& info) {
                            return std::string(toString(info.param.features)) + "_" + toString(info.param.model);
                          });
