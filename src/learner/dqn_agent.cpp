@@ -18,7 +18,7 @@ namespace deepbin {
 namespace {
 constexpr char kCheckpointMagic[8] = {'D', 'B', 'D', 'Q', 'N', 'C', 'K', '\0'};
 // Version 2 added the features' length unit (the config's last field); version 1 had metres.
-constexpr std::uint32_t kCheckpointVersion = 4;  // 2: feature length unit, 3: prioritized replay, tied slot init, ensemble, 4: behaviour, bootstrap
+constexpr std::uint32_t kCheckpointVersion = 4;  // 2: feature length unit, 3: prioritized replay, tied slot init, ensemble, 4: behaviour, bootstrap, uncertainty penalty
 constexpr std::uint32_t kOldestCheckpointVersion = 1;
 
 ModelShape shapeFor(const DqnConfig& config, const FeatureSpec& spec, ModelKind model) {

@@ -93,7 +93,7 @@ struct DqnConfig {
   /// Training's behaviour: with probability ε a uniformly random candidate, else the networks'
   /// best (self) or the baseline rule's choice. Evaluation is always greedy over the networks.
   BehaviourKind behaviour = BehaviourKind::Self;
-  /// Behaviour needs a rule as behaviour (self would make it the max).
+  /// Bootstrap behaviour needs a rule as behaviour (validate refuses it with self).
   BootstrapKind bootstrap = BootstrapKind::Max;
   /// Greedy choices maximise the members' mean q minus this many standard deviations of their
   /// q (an ensemble's disagreement: what the data says little about scores lower), not the mean

@@ -18,11 +18,16 @@ BaselinePolicy baselineOf(BehaviourKind behaviour) {
   throw std::invalid_argument("baselineOf: behaviour 'self' is the networks, not a baseline rule");
 }
 
+int ruleChoice(BehaviourKind behaviour, const PileState& state, const std::vector<GraspAction>& candidates) {
+  // Greedy and GreedyHighest draw nothing: one idle generator per thread, not one per call.
+  thread_local std::mt19937_64 unused;
+  return chooseBaselineCandidate(baselineOf(behaviour), state, candidates, unused);
+}
+
 std::vector<ActionFeatures> bootstrapCandidates(const DqnConfig& config, const PileState& next_state,
                                                 const std::vector<GraspAction>& next_candidates) {
   if (config.bootstrap == BootstrapKind::Max || next_candidates.empty()) return toActionFeatures(next_candidates);
-  std::mt19937_64 unused(0);  // (the rules draw nothing)
-  const int index = chooseBaselineCandidate(baselineOf(config.behaviour), next_state, next_candidates, unused);
+  const int index = ruleChoice(config.behaviour, next_state, next_candidates);
   return {toActionFeatures(next_candidates[static_cast<std::size_t>(index)])};
 }
 
@@ -34,9 +39,7 @@ int DqnPolicy::choose(const PileState& state, const std::vector<GraspAction>& ca
   if (candidates.empty()) return -1;
   if (explore_ && agent_.config().behaviour != BehaviourKind::Self) {
     const int random = agent_.drawExploration(static_cast<int>(candidates.size()));
-    if (random >= 0) return random;
-    std::mt19937_64 unused(0);  // (the rules draw nothing)
-    return chooseBaselineCandidate(baselineOf(agent_.config().behaviour), state, candidates, unused);
+    return random >= 0 ? random : ruleChoice(agent_.config().behaviour, state, candidates);
   }
   ++forward_passes_;
   return agent_.selectAction(state, toActionFeatures(candidates), explore_);
@@ -67,8 +70,7 @@ void DqnPolicy::chooseMany(const std::vector<PolicyDecision>& decisions, std::ve
     }
     if (explore_ && agent_.config().behaviour != BehaviourKind::Self) {
       try {
-        std::mt19937_64 unused(0);  // (the rules draw nothing)
-        choices[i] = chooseBaselineCandidate(baselineOf(agent_.config().behaviour), state, candidates, unused);
+        choices[i] = ruleChoice(agent_.config().behaviour, state, candidates);
       } catch (const std::exception& e) {
         errors[i] = e.what();
       }

@@ -19,6 +19,9 @@ namespace deepbin {
 
 /// The baseline rule of a behaviour (Greedy, GreedyHighest); throws std::invalid_argument for Self.
 BaselinePolicy baselineOf(BehaviourKind behaviour);
+/// Index of the behaviour rule's choice among `candidates` (-1 when empty); throws like
+/// chooseBaselineCandidate, and std::invalid_argument for Self.
+int ruleChoice(BehaviourKind behaviour, const PileState& state, const std::vector<GraspAction>& candidates);
 
 /// The next state's candidates a transition keeps for its TD target: all of them (bootstrap
 /// max), or only the one the behaviour rule chooses in `next_state` (bootstrap behaviour; none

@@ -60,8 +60,11 @@ const char* toString(FeatureKind kind) {
   return "?";
 }
 
-int FeatureSpec::slotDim() const { return kind == FeatureKind::Complete ? catalog_size + 7 : catalog_size; }
-int FeatureSpec::stateDim() const { return kind == FeatureKind::Local ? 0 : max_items * slotDim(); }
+int FeatureSpec::slotDim() const {
+  if (kind == FeatureKind::Local) return 0;  // no item slots
+  return kind == FeatureKind::Complete ? catalog_size + 7 : catalog_size;
+}
+int FeatureSpec::stateDim() const { return max_items * slotDim(); }
 int FeatureSpec::actionDim() const {
   switch (kind) {
     case FeatureKind::Simple: return 3;

@@ -84,8 +84,8 @@ struct FeatureSpec {
   int max_items = 10;
   double length_unit_m = 1.0;
 
-  int slotDim() const;     // catalog_size (simple) or catalog_size + 7 (complete)
-  int stateDim() const;    // max_items * slotDim(); 0 (local)
+  int slotDim() const;     // catalog_size (simple, stack, pile), catalog_size + 7 (complete) or 0 (local)
+  int stateDim() const;    // max_items * slotDim()
   int actionDim() const;   // 3 (simple), 6 (complete, stack) or 15 (pile, local)
   int nonZerosPerItem() const;  // at most, in the state block: 1 (simple, stack, pile), 8 (complete) or 0 (local)
   bool hasPileActionBlock() const;  // pile and local

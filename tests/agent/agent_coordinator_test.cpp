@@ -289,6 +289,26 @@ struct TrainingHarness {
   AgentCoordinator coordinator;
 };
 
+/// A training agent writing into `dir`, saving every `checkpoint_every` steps.
+AgentOptions trainingOptions(const std::filesystem::path& dir, std::int64_t checkpoint_every) {
+  AgentOptions options;
+  options.policy = "dqn";
+  options.train = true;
+  options.train_steps = 1000;
+  options.checkpoint_every = checkpoint_every;
+  options.out_dir = dir.string();
+  return options;
+}
+
+/// A tiny network with a small replay, for the training tests.
+DqnConfig smallTrainingConfig() {
+  DqnConfig config;
+  config.replay_capacity = 64;
+  config.hidden1 = 8;
+  config.hidden2 = 4;
+  return config;
+}
+
 // Learning from a rule's experience ([learner] behaviour = greedy_highest, bootstrap =
 // behaviour, ε 0): the agent acts as the rule does (the highest item), and each transition
 // keeps only the candidate the rule takes in the next state for its target.
@@ -296,16 +316,8 @@ TEST(AgentCoordinatorTraining, ARuleActsAndTheTargetsBootstrapOnItsNextChoice) {
   const std::filesystem::path dir = std::filesystem::temp_directory_path() /
                                     ("deepbin_agent_core_rule_" + std::to_string(std::random_device{}()));
   std::filesystem::remove_all(dir);
-  AgentOptions options;
-  options.policy = "dqn";
-  options.train = true;
-  options.train_steps = 1000;
-  options.checkpoint_every = 1000;
-  options.out_dir = dir.string();
-  DqnConfig config;
-  config.replay_capacity = 64;
-  config.hidden1 = 8;
-  config.hidden2 = 4;
+  const AgentOptions options = trainingOptions(dir, 1000);
+  DqnConfig config = smallTrainingConfig();
   config.epsilon_start = config.epsilon_end = 0.0;
   config.behaviour = BehaviourKind::GreedyHighest;
   config.bootstrap = BootstrapKind::Behaviour;
@@ -328,16 +340,8 @@ TEST(AgentCoordinatorTraining, CheckpointIsTheCommitPointOfCurveAndResume) {
   const std::filesystem::path dir = std::filesystem::temp_directory_path() /
                                     ("deepbin_agent_core_training_" + std::to_string(std::random_device{}()));
   std::filesystem::remove_all(dir);
-  AgentOptions options;
-  options.policy = "dqn";
-  options.train = true;
-  options.train_steps = 1000;
-  options.checkpoint_every = 3;
-  options.out_dir = dir.string();
-  DqnConfig config;
-  config.replay_capacity = 64;
-  config.hidden1 = 8;
-  config.hidden2 = 4;
+  AgentOptions options = trainingOptions(dir, 3);
+  const DqnConfig config = smallTrainingConfig();
   const int catalog_size = 3;
   {
     DqnAgent dqn(config, FeatureKind::Simple, ModelKind::Mlp, catalog_size, 11);

@@ -119,14 +119,19 @@ TEST(Features, StackCountsTheItemsAboveTheTarget) {
 // target rests on and carries, a tilted grasp's tilt and opening, a push's direction against the
 // way to the centre and the items in its corridor; grasp-only entries are 0 for a push and
 // push-only ones 0 for a grasp.
-TEST(Features, PileDescribesSupportTiltAndPushes) {
-  FeatureBuilder builder(FeatureSpec{FeatureKind::Pile, 10, 5, 0.02});
+/// Five items around a target (item 3) for the pile features' hand-computed values.
+PileState supportScene() {
   PileState s;
   s.items = {pose(3, 0.05, 0.00, 0.04),    // the target
              pose(5, 0.06, 0.01, 0.09),    // on it (1.4 cm aside)
              pose(7, 0.02, 0.00, 0.01),    // under it (3 cm aside), in the way of a push to -x
              pose(8, -0.04, 0.00, 0.02),   // lower, 9 cm away, 9 cm ahead of a push to -x
              pose(9, -0.06, 0.03, 0.12)};  // higher, far, 11 cm ahead (beyond the corridor)
+  return s;
+}
+
+/// The scene's push of the target towards -x (at the crate centre), 5 cm.
+ActionFeatures pushOfTarget() {
   ActionFeatures push;
   push.item_id = 3;
   push.push = true;
@@ -134,6 +139,13 @@ TEST(Features, PileDescribesSupportTiltAndPushes) {
   push.push_dx = -1.0;
   push.push_dy = 0.0;
   push.push_length_m = 0.05;
+  return push;
+}
+
+TEST(Features, PileDescribesSupportTiltAndPushes) {
+  FeatureBuilder builder(FeatureSpec{FeatureKind::Pile, 10, 5, 0.02});
+  PileState s = supportScene();
+  ActionFeatures push = pushOfTarget();
   const Eigen::VectorXf xp = builder.dense(s, push);
   ASSERT_EQ(xp.size(), 5 * 10 + 15);
   EXPECT_FLOAT_EQ(xp[0 * 10 + 9], 6.0f);  // the state block is phi_simple's: item 9 highest, z 6 units
@@ -185,15 +197,8 @@ TEST(Features, LocalIsThePileActionBlockAlone) {
   EXPECT_EQ(local.spec().stateDim(), 0);
   EXPECT_EQ(local.spec().actionDim(), 15);
   EXPECT_EQ(local.spec().nonZerosPerItem(), 0);
-  PileState s;
-  s.items = {pose(3, 0.05, 0.00, 0.04), pose(5, 0.06, 0.01, 0.09), pose(7, 0.02, 0.00, 0.01),
-             pose(8, -0.04, 0.00, 0.02), pose(9, -0.06, 0.03, 0.12)};
-  ActionFeatures push;
-  push.item_id = 3;
-  push.push = true;
-  push.depth_m = 0.03;
-  push.push_dx = -1.0;
-  push.push_length_m = 0.05;
+  PileState s = supportScene();
+  const ActionFeatures push = pushOfTarget();
   ActionFeatures grasp;
   grasp.item_id = 5;
   grasp.depth_m = 0.045;
