@@ -81,6 +81,8 @@ CLI::App* addRun(CLI::App& app, dl::RunOptions& run) {
   run_cmd->add_option("--episodes", run.episodes, "episodes per policy (500)");
   run_cmd->add_option("--seed", run.seed, "evaluation seed (1; training: seed + 1)");
   run_cmd->add_option("--train-steps", run.train_steps, "training steps (30000)");
+  run_cmd->add_option("--trainings", run.trainings, "networks trained one after another, seeds seed+1 ... (1; 3: "
+                      "the criterion's three training seeds, about 25 min)");
   run_cmd->add_option("--config", run.config, "run config file (TOML)");
   return run_cmd;
 }
@@ -95,7 +97,8 @@ CLI::App* addCompare(CLI::App& app, dl::CompareOptions& compare) {
 CLI::App* addReplay(CLI::App& app, dl::ReplayOptions& replay) {
   CLI::App* replay_cmd = app.add_subcommand("replay", "snapshots of a recorded run, then its bit-for-bit check");
   replay_cmd->add_option("dir", replay.dir, "the run's folder (with run.lcmlog)");
-  replay_cmd->add_option("--episode", replay.episode, "only this episode");
+  replay_cmd->add_option("--episode", replay.episode, "only this episode id (rendered and checked; default: every "
+                         "episode)");
   replay_cmd->add_option("--catalog", replay.catalog, "folder of meshes (default: the run's)");
   replay_cmd->add_option("--view", replay.view, "oblique|top");
   replay_cmd->add_option("--speed", replay.speed, "playback speed (1)");

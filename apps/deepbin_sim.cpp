@@ -39,6 +39,7 @@ struct SimOptions {
   bool allow_off_host = false;
   int items = 10;
   std::string replay_log;        // non-empty: re-execute this log instead of serving
+  std::optional<std::int64_t> replay_episode;  // with replay_log: only this episode id
   std::string config_path;       // run config file (TOML); empty: every default
   std::string dump_config_path;  // non-empty: write the effective config here and exit
   bool items_given = false, catalog_given = false;  // on the command line
@@ -80,6 +81,9 @@ std::optional<int> parseCommandLine(int argc, char** argv, SimOptions& options) 
   app.add_option("--max-episodes", server.max_episodes, "stop after this many episodes (default: unlimited)");
   app.add_option("--replay", options.replay_log, "re-execute the actions of this run.lcmlog from its logged seeds and "
                  "check every pile state bit for bit (no network); --catalog overrides the logged catalog");
+  app.add_option("--replay-episode", options.replay_episode, "with --replay: only the episodes with this id (on every "
+                 "worker)")
+      ->check(CLI::NonNegativeNumber);
   app.add_option("--config", options.config_path, "run config file (TOML, see configs/default.toml; default: every "
                  "default); options given on the command line (--items) override it");
   app.add_option("--dump-config", options.dump_config_path, "write the effective config (file + command line) as "
@@ -125,7 +129,7 @@ int replay(const SimOptions& options, const deepbin::RunConfig& run_config) {
   try {
     const std::optional<std::string> catalog_override =
         options.catalog_given ? std::optional<std::string>(options.server.catalog_dir) : std::nullopt;
-    return deepbin::replay::replayLog(options.replay_log, catalog_override, run_config);
+    return deepbin::replay::replayLog(options.replay_log, catalog_override, run_config, options.replay_episode);
   } catch (const std::exception& e) {
     spdlog::error("deepbin_sim --replay: {}", e.what());
     return 1;

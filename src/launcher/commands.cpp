@@ -420,6 +420,7 @@ int runReplay(const LaunchContext& context, const ReplayOptions& o) {
   std::vector<std::string> sim_args{context.app("deepbin_sim"), "--replay", (dir / "run.lcmlog").string()};
   sim_args.insert(sim_args.end(), config_args.begin(), config_args.end());
   if (!o.catalog.empty()) sim_args.insert(sim_args.end(), {"--catalog", o.catalog});
+  if (!o.episode.empty()) sim_args.insert(sim_args.end(), {"--replay-episode", o.episode});  // the episode rendered
   const std::string sim_log = (out / "sim_replay.log").string();
   const sv::ExitStatus status = runToEnd(context, "deepbin_sim --replay", sim_args, sim_log);
   std::cerr << readWhole(sim_log);

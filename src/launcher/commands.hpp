@@ -105,6 +105,7 @@ struct RunOptions {
   std::string episodes;     // empty: 500 (--quick: 20)
   std::string seed = "1";
   std::string train_steps;  // empty: 30000 (--quick: 800)
+  std::string trainings;    // empty: 1; K: K networks, training seeds seed + 1 ... seed + K
   std::string config;
 };
 

@@ -113,7 +113,7 @@ void compareResults(const deepbin::step_result_t& logged, const deepbin::step_re
 }
 
 int replayLog(const std::string& path, const std::optional<std::string>& catalog_override,
-              const deepbin::RunConfig& run_config) {
+              const deepbin::RunConfig& run_config, std::optional<std::int64_t> only_episode) {
   const LoggedRun run = readLog(path);
   std::map<std::string, deepbin::Catalog> catalogs;  // by folder
   std::int64_t episodes = 0, steps = 0, states_compared = 0, incomplete = 0;
@@ -144,7 +144,9 @@ int replayLog(const std::string& path, const std::optional<std::string>& catalog
       const tx::ValidationLimits limits{static_cast<int>(catalog.items.size())};
       ++workers;
       std::set<std::int64_t> episode_ids;
-      for (const auto& [key, state] : logged.states) episode_ids.insert(key.first);
+      for (const auto& [key, state] : logged.states) {
+        if (!only_episode || key.first == *only_episode) episode_ids.insert(key.first);
+      }
       for (const std::int64_t episode : episode_ids) {
         sim.reset(static_cast<std::uint64_t>(info.pile_seed), episode);
         ++episodes;
@@ -196,9 +198,14 @@ int replayLog(const std::string& path, const std::optional<std::string>& catalog
     spdlog::error("log '{}' ({} events) holds no pile states to replay", path, run.events);
     return 1;
   }
-  spdlog::info("replay OK: {} worker(s), {} episodes ({} ending with the log), {} steps re-executed, {} pile states "
+  if (only_episode && episodes == 0) {
+    spdlog::error("log '{}' has no pile state of episode {} (on any of its {} worker(s))", path, *only_episode, workers);
+    return 1;
+  }
+  spdlog::info("replay OK: {} worker(s), {} episodes{} ({} ending with the log), {} steps re-executed, {} pile states "
                "identical bit for bit, {} events in the log ({} undecodable)",
-               workers, episodes, incomplete, steps, states_compared, run.events, run.undecodable);
+               workers, episodes, only_episode ? fmt::format(" with id {}", *only_episode) : "", incomplete, steps,
+               states_compared, run.events, run.undecodable);
   return 0;
 }
 

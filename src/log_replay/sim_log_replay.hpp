@@ -63,7 +63,9 @@ void compareResults(const deepbin::step_result_t& logged, const deepbin::step_re
 /// Returns the process exit code: 0 when everything matched, 1 at a mismatch or a bad log.
 /// `run_config` is the run's effective config (deepbin_sim --config; the log holds only items per
 /// episode, seeds and catalog): it must be the recorded run's for the piles to be the same.
+/// `only_episode`: re-execute only the episodes with this id (on every worker); 1 when the log
+/// has none.
 int replayLog(const std::string& path, const std::optional<std::string>& catalog_override,
-              const deepbin::RunConfig& run_config);
+              const deepbin::RunConfig& run_config, std::optional<std::int64_t> only_episode = std::nullopt);
 
 }  // namespace deepbin::replay

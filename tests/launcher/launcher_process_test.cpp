@@ -311,13 +311,14 @@ TEST_F(LauncherProcess, TwoLaunchersSideBySideNeverShareABus) {
 }
 
 TEST_F(LauncherProcess, RunGivesTrainingAndEachEvaluationItsOwnBus) {
-  // The main job, small, with LCM_DEFAULT_URL set: its background training and its
-  // evaluations must still each get a private URL (not one bus, all as worker 0).
+  // The main job, small, with two trainings and LCM_DEFAULT_URL set: its background trainings
+  // and its evaluations must still each get a private URL (not one bus, all as worker 0), and
+  // the report judges each trained network against the rules.
   const fs::path root = scratch("run_root");
   fs::create_directories(root);
   ::setenv("DEEPBIN_ROOT", root.c_str(), 1);
   ::setenv("LCM_DEFAULT_URL", th::isolatedUrl(6).c_str(), 1);
-  const pid_t launcher = th::spawn({kLauncher, "run", "--quick", "--episodes", "2", "--train-steps", "520"},
+  const pid_t launcher = th::spawn({kLauncher, "run", "--quick", "--episodes", "2", "--train-steps", "520", "--trainings", "2"},
                                    root.string() + "/run.log");
   ::unsetenv("DEEPBIN_ROOT");
   ::unsetenv("LCM_DEFAULT_URL");
@@ -327,25 +328,33 @@ TEST_F(LauncherProcess, RunGivesTrainingAndEachEvaluationItsOwnBus) {
   ASSERT_EQ(runs.size(), 1u);
   const fs::path dir = runs.front();
   std::set<std::string> urls;
-  const std::vector<std::string> policies{"lowest", "random", "greedy", "greedy_highest", "highest", "dqn"};
-  for (const std::string& policy : policies) {
-    const nlohmann::json summary = readJson(dir / policy / "summary.json");
-    EXPECT_EQ(summary.at("episodes"), 2) << policy;
+  const std::vector<std::string> evaluations{"lowest", "random", "greedy", "greedy_highest", "highest", "dqn_s2", "dqn_s3"};
+  for (const std::string& name : evaluations) {
+    const nlohmann::json summary = readJson(dir / name / "summary.json");
+    EXPECT_EQ(summary.at("episodes"), 2) << name;
     urls.insert(summary.at("lcm_url").get<std::string>());
   }
-  urls.insert(readJson(dir / "dqn_train" / "train_summary.json").at("lcm_url").get<std::string>());
-  EXPECT_EQ(urls.size(), policies.size() + 1) << "the training and the evaluations shared a bus";
+  for (const char* training : {"dqn_s2_train", "dqn_s3_train"}) {
+    const nlohmann::json summary = readJson(dir / training / "train_summary.json");
+    EXPECT_EQ(summary.at("seed"), training == std::string("dqn_s2_train") ? 2 : 3) << training;
+    urls.insert(summary.at("lcm_url").get<std::string>());
+  }
+  EXPECT_EQ(urls.size(), evaluations.size() + 2) << "the trainings and the evaluations shared a bus";
   for (const std::string& url : urls) EXPECT_EQ(url.find(th::isolatedUrl(6)), std::string::npos) << url;
   const std::string report = th::readFile(dir / "report.md");
   EXPECT_NE(report.find("2 episodes per policy, evaluation seed 1"), std::string::npos) << report;
-  EXPECT_NE(report.find("| dqn |"), std::string::npos) << report;
+  EXPECT_NE(report.find("| dqn (dqn_s2) |"), std::string::npos) << report;
+  EXPECT_NE(report.find("| dqn (dqn_s3) | 3 |"), std::string::npos) << "the criterion's row of the seed-3 network: " << report;
+  EXPECT_NE(report.find(" of 2 trainings meet it"), std::string::npos) << report;
   EXPECT_NE(report.find("520 environment steps"), std::string::npos) << report;
   EXPECT_NE(report.find("successful grasp 8 s"), std::string::npos) << "the time model from summary.json: " << report;
   EXPECT_NE(report.find("grasps on 96 items"), std::string::npos) << report;
   EXPECT_TRUE(fs::exists(dir / "greedy_highest" / "replay_snapshots" / "index.md"));
   EXPECT_TRUE(fs::exists(dir / "compare.json"));
-  // The training's progress, passed on by its launcher, shown while the run waits for it.
-  EXPECT_NE(th::readFile(root.string() + "/run.log").find("run: training: "), std::string::npos);
+  // Each training's progress, passed on by its launcher, shown while the run waits for it.
+  const std::string log = th::readFile(root.string() + "/run.log");
+  EXPECT_NE(log.find("run: training dqn_s2 (1/2)"), std::string::npos) << log;
+  EXPECT_NE(log.find("run: training dqn_s3 (2/2)"), std::string::npos) << log;
 }
 
 TEST_F(LauncherProcess, LcmToolsAreDebiansNotTheFirstOnPath) {

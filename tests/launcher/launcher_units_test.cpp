@@ -1,12 +1,14 @@
 // The launcher's pieces without processes: grasp database cache paths (build/graspdb/ and
 // graspdb's name), the benchmarks' figures from a child's exit stats file, summary.json read as
-// a typed struct with errors naming file and field, the progress text, private URLs.
+// a typed struct with errors naming file and field, the progress text, private URLs, the main
+// job's criterion read from compare.json (either order of a pair).
 #include "graspdb/cache_name.hpp"
 #include "launcher/bench_stats.hpp"
 #include "launcher/graspdb_cache.hpp"
 #include "launcher/lcm_choice.hpp"
 #include "launcher/progress_meter.hpp"
 #include "launcher/results.hpp"
+#include "launcher/run_report.hpp"
 
 #include "scratch_dir.hpp"
 
@@ -128,4 +130,60 @@ TEST(LcmChoice, PrivateUrlsStayOnHostAndDiffer) {
   EXPECT_EQ(dl::chooseLcmUrl("", dl::UrlFallback::Private), "udpm://239.255.76.67:7777?ttl=0");
   ::unsetenv("LCM_DEFAULT_URL");
   EXPECT_EQ(dl::chooseLcmUrl("", dl::UrlFallback::LcmDefault), "udpm://239.255.76.67:7667?ttl=0");
+}
+
+namespace {
+
+nlohmann::json evaluation(const std::string& label, const std::string& dir, double mean) {
+  return {{"label", label}, {"dir", "/runs/x/" + dir}, {"mean_return", mean}};
+}
+
+nlohmann::json pair(const std::string& a, const std::string& b, double welch, double paired) {
+  return {{"a", a}, {"b", b}, {"p_one_tailed", welch}, {"paired", {{"n", 500}, {"p_one_tailed", paired}}}};
+}
+
+}  // namespace
+
+TEST(RunReport, CriterionNeedsBothTestsAgainstBothRulesInEitherOrderOfAPair) {
+  // dqn_s2 above both rules by both tests; dqn_s3 above greedy_highest by the paired test only;
+  // dqn_s4 below greedy_highest (compare lists greedy_highest first: the complement).
+  nlohmann::json compare;
+  compare["evaluations"] = {evaluation("greedy_highest", "greedy_highest", 3.1), evaluation("greedy", "greedy", 2.9),
+                            evaluation("random", "random", 0.8), evaluation("dqn (dqn_s2)", "dqn_s2", 3.4),
+                            evaluation("dqn (dqn_s3)", "dqn_s3", 3.3), evaluation("dqn (dqn_s4)", "dqn_s4", 3.0)};
+  compare["pairs"] = {pair("dqn (dqn_s2)", "greedy_highest", 0.01, 0.001), pair("dqn (dqn_s2)", "greedy", 0.002, 0.0001),
+                      pair("dqn (dqn_s3)", "greedy_highest", 0.10, 0.03), pair("dqn (dqn_s3)", "greedy", 0.01, 0.002),
+                      pair("greedy_highest", "dqn (dqn_s4)", 0.2, 0.1), pair("dqn (dqn_s4)", "greedy", 0.3, 0.2)};
+  const dl::Superiority below = dl::superiority(compare, "dqn (dqn_s4)", "greedy_highest");
+  ASSERT_TRUE(below.found);
+  EXPECT_NEAR(below.welch, 0.8, 1e-12);
+  EXPECT_NEAR(below.paired, 0.9, 1e-12);
+  EXPECT_FALSE(dl::superiority(compare, "dqn (dqn_s2)", "highest").found);
+
+  const fs::path dir = scratch("criterion");
+  fs::create_directories(dir);
+  writeText(dir / "compare.json", compare.dump());
+  std::vector<dl::Training> trainings(4);
+  for (int i = 0; i < 4; ++i) {
+    trainings[i].seed = 2 + i;
+    trainings[i].name = "dqn_s" + std::to_string(2 + i);
+  }
+  trainings[3].status = "exit status 1";  // dqn_s5: failed, never evaluated
+  const std::string section = dl::criterionSection(dir, trainings);
+  EXPECT_NE(section.find("| dqn (dqn_s2) | 2 | 3.400 | 0.010 / 0.001 | 0.002 / 1.0e-04 | **yes** |"), std::string::npos)
+      << section;
+  EXPECT_NE(section.find("| dqn (dqn_s3) | 3 | 3.300 | 0.100 / 0.030 | 0.010 / 0.002 | no |"), std::string::npos) << section;
+  EXPECT_NE(section.find("| dqn (dqn_s4) | 4 | 3.000 | 0.800 / 0.900 | 0.300 / 0.200 | no |"), std::string::npos) << section;
+  EXPECT_NE(section.find("(no evaluation: exit status 1)"), std::string::npos) << section;
+  EXPECT_NE(section.find("1 of 4 trainings meet it (3 evaluated)"), std::string::npos) << section;
+  EXPECT_NE(section.find("(greedy here;"), std::string::npos) << "greedy is the better of greedy and random: " << section;
+
+  EXPECT_NE(dl::criterionSection(dir, {trainings[0]}).find("The training meets it."), std::string::npos);
+  EXPECT_NE(dl::criterionSection(dir, {trainings[1]}).find("The training does not meet it."), std::string::npos);
+
+  compare["evaluations"].erase(1);  // no greedy: no verdict rather than a wrong one
+  writeText(dir / "compare.json", compare.dump());
+  EXPECT_EQ(dl::criterionSection(dir, trainings), "");
+  writeText(dir / "compare.json", "{ not json");
+  EXPECT_EQ(dl::criterionSection(dir, trainings), "");
 }

@@ -1,7 +1,7 @@
 // Log replay (deepbin_sim --replay) without processes: a SimServer's run written to an LCM log
 // file (its states, results and sim info, and the actions it was sent, a refused one among
 // them) replays bit for bit; one flipped bit of a logged pose, a damaged end of the file and a
-// changed result are each reported, naming what differs.
+// changed result are each reported, naming what differs; a replay of one episode looks at it only.
 #include "log_replay/sim_log_replay.hpp"
 
 #include "config/run_catalog.hpp"
@@ -150,6 +150,13 @@ TEST_F(LogReplay, OneFlippedBitOfALoggedPoseIsTheMismatch) {
     EXPECT_NE(std::string(e.what()).find("position_m[0]"), std::string::npos) << e.what();
   }
   EXPECT_NO_THROW(comparePileStates(clean.workers.at(2).states.at({0, 1}), flipped.workers.at(2).states.at({0, 1})));
+}
+
+TEST_F(LogReplay, OnlyTheChosenEpisodeIsReplayed) {
+  const fs::path log = recordRun("flipped.lcmlog", StepKey{1, 1});
+  EXPECT_EQ(replayLog(log.string(), std::nullopt, config_, 0), 0);  // episode 1's flipped bit is not looked at
+  EXPECT_EQ(replayLog(log.string(), std::nullopt, config_, 1), 1);
+  EXPECT_EQ(replayLog(recordRun("clean.lcmlog").string(), std::nullopt, config_, 2), 1);  // no episode 2 in the log
 }
 
 TEST_F(LogReplay, ADamagedEndIsReportedAndFailsTheReplay) {
