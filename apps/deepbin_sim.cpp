@@ -79,11 +79,12 @@ std::optional<int> parseCommandLine(int argc, char** argv, SimOptions& options) 
                  "worker may start at a later one (e.g. $(date +%s)) so its episode ids do not repeat")
       ->check(CLI::NonNegativeNumber);
   app.add_option("--max-episodes", server.max_episodes, "stop after this many episodes (default: unlimited)");
-  app.add_option("--replay", options.replay_log, "re-execute the actions of this run.lcmlog from its logged seeds and "
+  CLI::Option* replay_option = app.add_option("--replay", options.replay_log, "re-execute the actions of this run.lcmlog from its logged seeds and "
                  "check every pile state bit for bit (no network); --catalog overrides the logged catalog");
   app.add_option("--replay-episode", options.replay_episode, "with --replay: only the episodes with this id (on every "
                  "worker)")
-      ->check(CLI::NonNegativeNumber);
+      ->check(CLI::NonNegativeNumber)
+      ->needs(replay_option);
   app.add_option("--config", options.config_path, "run config file (TOML, see configs/default.toml; default: every "
                  "default); options given on the command line (--items) override it");
   app.add_option("--dump-config", options.dump_config_path, "write the effective config (file + command line) as "

@@ -24,6 +24,7 @@
 namespace deepbin::launcher {
 namespace {
 
+namespace fs = std::filesystem;
 namespace sv = deepbin::supervisor;
 using Clock = std::chrono::steady_clock;
 
@@ -182,7 +183,15 @@ int runMain(const LaunchContext& context, const RunOptions& o) {
     t.ok = status.success() && fs::exists(t.dir / "checkpoint.bin");
     if (i + 1 < trainings.size()) trainer = startTraining(trainings[i + 1]);  // beside this one's evaluation
     if (t.ok) {
-      evaluate("dqn", t.name, (t.dir / "checkpoint.bin").string());
+      try {
+        evaluate("dqn", t.name, (t.dir / "checkpoint.bin").string());
+      } catch (const sv::StopRequested&) {
+        throw;  // SIGINT/SIGTERM: stop everything (the supervisors stop their children)
+      } catch (const std::exception& e) {
+        // One network's failed evaluation must not lose the others (or the baselines' report).
+        t.status = std::string("its evaluation failed: ") + e.what();
+        log(fmt::format("warning: evaluation of {} failed ({}); the report has no row of it", t.name, e.what()));
+      }
     } else {
       log(fmt::format("warning: training {} failed ({}, see {}_train.out); the report has no evaluation of it", t.name,
                       t.status, (run_dir / t.name).string()));

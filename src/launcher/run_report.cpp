@@ -19,6 +19,8 @@
 namespace deepbin::launcher {
 namespace {
 
+namespace fs = std::filesystem;
+
 std::optional<nlohmann::json> readJsonIfAny(const fs::path& path) {
   std::ifstream in(path);
   if (!in) return std::nullopt;
@@ -113,8 +115,9 @@ void trainingParagraph(std::ostringstream& r, const Training& t) {
   const std::optional<nlohmann::json> summary = readJsonIfAny(t.dir / "train_summary.json");
   const std::string folder = t.dir.filename().string();
   if (!t.ok || !summary) {
-    r << "Training " << t.name << " (seed " << t.seed << ") failed (" << t.status << "); see `" << folder
-      << ".out` and `" << folder << "/agent.log`.\n\n";
+    r << "Training " << t.name << " (seed " << t.seed << ") failed ("
+      << (t.ok ? "no readable " + folder + "/train_summary.json" : t.status) << "); see `" << folder << ".out` and `"
+      << folder << "/agent.log`.\n\n";
     return;
   }
   std::string last;
@@ -193,8 +196,11 @@ std::string criterionSection(const fs::path& run_dir, const std::vector<Training
     const bool meets = g.found && o.found && g.welch < 0.05 && g.paired < 0.05 && o.welch < 0.05 && o.paired < 0.05;
     ++evaluated;
     met += meets ? 1 : 0;
-    r << fmt::format("| {} | {} | {:.3f} | {} / {} | {} / {} | {} |\n", label, t.seed, mean, pValue(g.welch),
-                     pValue(g.paired), pValue(o.welch), pValue(o.paired), meets ? "**yes**" : "no");
+    const auto shown = [](const Superiority& p) {
+      return p.found ? pValue(p.welch) + " / " + pValue(p.paired) : std::string("n/a (no such pair)");
+    };
+    r << fmt::format("| {} | {} | {:.3f} | {} | {} | {} |\n", label, t.seed, mean, shown(g), shown(o),
+                     meets ? "**yes**" : "no");
   }
   if (trainings.size() == 1) {
     r << "\nThe training " << (met == 1 ? "meets" : "does not meet") << " it";
@@ -202,9 +208,11 @@ std::string criterionSection(const fs::path& run_dir, const std::vector<Training
     r << "\n" << met << " of " << trainings.size() << " trainings meet it";
     if (evaluated < static_cast<int>(trainings.size())) r << " (" << evaluated << " evaluated)";
   }
-  r << ". The claim needs at least 2 of 3 training seeds\n(`./deepbin run --trainings 3`, about 25 minutes "
-       "here); one training's result varies (2 workers: not bit-reproducible),\nand the learned policy's edge over "
-       "greedy_highest (about +0.24 in ten trainings) is close to what\nWelch's test can show at 500 episodes: "
+  r << ". The claim needs at least 2 of 3 training seeds: `./deepbin run --trainings 3`\n"
+       "(about 25 minutes here) tests it for this run's training (the results page's protocol was the\n"
+       "same with `[learner] double_dqn = true`, evaluated in-process). One training's result varies\n"
+       "(2 workers: not bit-reproducible), and the learned policy's edge over greedy_highest (about\n"
+       "+0.24 in ten trainings) is close to what Welch's test can show at 500 episodes:\n"
        "docs/results/2026-12-17-bin-clearing.md.\n\n";
   return r.str();
 }
@@ -227,8 +235,9 @@ void writeReport(const LaunchContext& context, const ReportInput& in) {
     << (weak < std::stol(in.episodes) ? fmt::format(" (lowest and random, far below the others: {})", weak) : "")
     << ", evaluation seed " << in.seed << "\n(the same piles for every policy). Return =\n"
     << "discounted (γ = 0.9) total reward per episode; ci95 = Student-t 95% interval of the mean. The\n"
-       "paper's values are its average total reward over 500 episodes (Table 2). Welch's test is the\n"
-       "criterion; the paired test (same piles, matched by worker and episode) is shown beside it.\n\n";
+       "paper's values are its average total reward over 500 episodes (Table 2). Welch's test and the\n"
+       "paired test (same piles, matched by worker and episode) are both shown; the learned policy's\n"
+       "criterion below needs both.\n\n";
   r << "Clearing the bin (VPG's and Dex-Net 4.0's metrics, beside the return): clearance = items removed /\n"
        "items in the crate at reset (mean ± ci95 over episodes); grasp success = removals / grasp attempts;\n"
        "action efficiency = removals / actions (grasps and pushes); fell out and pushes per episode; picks/h =\n"

@@ -15,13 +15,11 @@
 
 namespace deepbin::launcher {
 
-namespace fs = std::filesystem;
-
 /// One of the run's trainings: `name` is its evaluation's folder (and label), `name`_train its own.
 struct Training {
   std::int64_t seed = 0;
   std::string name;                   // "dqn" (one training) or "dqn_s<seed>"
-  fs::path dir;                       // the training's output folder
+  std::filesystem::path dir;          // the training's output folder
   std::string status = "not started";  // how it ended ("exit status 0", ...)
   bool ok = false;                    // exited with 0 and wrote its checkpoint
   long wait_s = 0;                    // how long the run waited for it
@@ -29,7 +27,7 @@ struct Training {
 
 /// What the report says beyond what it reads from the run's folder.
 struct ReportInput {
-  fs::path run_dir;
+  std::filesystem::path run_dir;
   std::string episodes, seed, train_steps, config, graspdb_state;
   std::vector<Training> trainings;
   int ensemble = 5;                   // networks per training
@@ -51,12 +49,12 @@ Superiority superiority(const nlohmann::json& compare, const std::string& a, con
 
 /// The criterion's table, one row per training (its evaluation folder is `Training::name`), and
 /// how many meet it; empty when compare.json or one of greedy_highest, greedy and random is missing.
-std::string criterionSection(const fs::path& run_dir, const std::vector<Training>& trainings);
+std::string criterionSection(const std::filesystem::path& run_dir, const std::vector<Training>& trainings);
 
 /// Writes run_dir/report.md (atomically); throws LaunchError when it cannot.
 void writeReport(const LaunchContext& context, const ReportInput& in);
 
 /// The text of a file ("" when it cannot be read).
-std::string readText(const fs::path& path);
+std::string readText(const std::filesystem::path& path);
 
 }  // namespace deepbin::launcher

@@ -117,7 +117,7 @@ int replayLog(const std::string& path, const std::optional<std::string>& catalog
   const LoggedRun run = readLog(path);
   std::map<std::string, deepbin::Catalog> catalogs;  // by folder
   std::int64_t episodes = 0, steps = 0, states_compared = 0, incomplete = 0;
-  int workers = 0;
+  int workers = 0, workers_with_episode = 0;  // (with only_episode: those that hold it)
   try {
     for (const auto& [worker_id, logged] : run.workers) {
       if (!logged.info) {
@@ -147,6 +147,7 @@ int replayLog(const std::string& path, const std::optional<std::string>& catalog
       for (const auto& [key, state] : logged.states) {
         if (!only_episode || key.first == *only_episode) episode_ids.insert(key.first);
       }
+      if (only_episode && !episode_ids.empty()) ++workers_with_episode;
       for (const std::int64_t episode : episode_ids) {
         sim.reset(static_cast<std::uint64_t>(info.pile_seed), episode);
         ++episodes;
@@ -204,8 +205,9 @@ int replayLog(const std::string& path, const std::optional<std::string>& catalog
   }
   spdlog::info("replay OK: {} worker(s), {} episodes{} ({} ending with the log), {} steps re-executed, {} pile states "
                "identical bit for bit, {} events in the log ({} undecodable)",
-               workers, episodes, only_episode ? fmt::format(" with id {}", *only_episode) : "", incomplete, steps,
-               states_compared, run.events, run.undecodable);
+               only_episode ? workers_with_episode : workers, episodes,
+               only_episode ? fmt::format(" with id {}", *only_episode) : "", incomplete, steps, states_compared,
+               run.events, run.undecodable);
   return 0;
 }
 

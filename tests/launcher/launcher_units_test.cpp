@@ -181,6 +181,18 @@ TEST(RunReport, CriterionNeedsBothTestsAgainstBothRulesInEitherOrderOfAPair) {
   EXPECT_NE(dl::criterionSection(dir, {trainings[0]}).find("The training meets it."), std::string::npos);
   EXPECT_NE(dl::criterionSection(dir, {trainings[1]}).find("The training does not meet it."), std::string::npos);
 
+  // Other piles (no paired test: null): never a pass; random above greedy is the other rule.
+  compare["pairs"][0]["paired"] = nullptr;
+  compare["evaluations"][2]["mean_return"] = 3.0;
+  compare["pairs"].push_back(pair("dqn (dqn_s2)", "random", 0.01, 0.001));
+  writeText(dir / "compare.json", compare.dump());
+  const std::string other_piles = dl::criterionSection(dir, {trainings[0], trainings[1]});
+  EXPECT_NE(other_piles.find("(random here;"), std::string::npos) << other_piles;
+  EXPECT_NE(other_piles.find("| dqn (dqn_s2) | 2 | 3.400 | 0.010 / n/a | 0.010 / 0.001 | no |"), std::string::npos)
+      << other_piles;
+  EXPECT_NE(other_piles.find("| dqn (dqn_s3) | 3 | 3.300 | 0.100 / 0.030 | n/a (no such pair) | no |"), std::string::npos)
+      << other_piles;
+
   compare["evaluations"].erase(1);  // no greedy: no verdict rather than a wrong one
   writeText(dir / "compare.json", compare.dump());
   EXPECT_EQ(dl::criterionSection(dir, trainings), "");

@@ -156,7 +156,9 @@ TEST_F(LogReplay, OnlyTheChosenEpisodeIsReplayed) {
   const fs::path log = recordRun("flipped.lcmlog", StepKey{1, 1});
   EXPECT_EQ(replayLog(log.string(), std::nullopt, config_, 0), 0);  // episode 1's flipped bit is not looked at
   EXPECT_EQ(replayLog(log.string(), std::nullopt, config_, 1), 1);
-  EXPECT_EQ(replayLog(recordRun("clean.lcmlog").string(), std::nullopt, config_, 2), 1);  // no episode 2 in the log
+  const fs::path clean = recordRun("clean.lcmlog");
+  EXPECT_EQ(replayLog(clean.string(), std::nullopt, config_, 1), 0);  // a later episode alone, from its own seed
+  EXPECT_EQ(replayLog(clean.string(), std::nullopt, config_, 2), 1);  // no episode 2 in the log
 }
 
 TEST_F(LogReplay, ADamagedEndIsReportedAndFailsTheReplay) {
