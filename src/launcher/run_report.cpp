@@ -159,13 +159,14 @@ Superiority superiority(const nlohmann::json& compare, const std::string& a, con
       s.paired = forward ? paired : 1.0 - paired;
     }
     s.found = true;
+    return s;
   }
   return s;
 }
 
-/// The criterion for each trained network: above greedy_highest and the best other
-/// non-oracle baseline (greedy or random, by mean) at one-tailed p < 0.05 by Welch's and by the
-/// paired test. Empty when compare.json or a baseline is missing.
+/// The criterion for each trained network: above greedy_highest and the best other non-oracle
+/// baseline (greedy or random, by mean) at one-tailed p below compare.json's significance (0.05)
+/// by Welch's and by the paired test. Empty when compare.json or a baseline is missing.
 std::string criterionSection(const fs::path& run_dir, const std::vector<Training>& trainings) {
   const std::optional<nlohmann::json> compare = readJsonIfAny(run_dir / "compare.json");
   if (!compare || !compare->contains("evaluations") || !compare->at("evaluations").is_array()) return "";
@@ -177,12 +178,15 @@ std::string criterionSection(const fs::path& run_dir, const std::vector<Training
   }
   if (!by_dir.count("greedy_highest") || !by_dir.count("greedy") || !by_dir.count("random")) return "";
   const std::string other = by_dir.at("greedy").second >= by_dir.at("random").second ? "greedy" : "random";
+  const double alpha = compare->contains("significance") && compare->at("significance").is_number()
+                           ? compare->at("significance").get<double>()
+                           : 0.05;
   std::ostringstream r;
   r << "## The learned policy against the rules\n\n"
     << "The criterion: above greedy_highest and the best other baseline that plans its grasps\n(" << other
     << " here; lowest and highest are oracles that remove an item without a grasp), at one-tailed\n"
-       "p < 0.05 by Welch's test and by the paired test over the same piles.\n\n"
-       "| network | training seed | mean return | > greedy_highest: Welch / paired | > "
+    << fmt::format("p < {:g} by Welch's test and by the paired test over the same piles.\n\n", alpha)
+    << "| network | training seed | mean return | > greedy_highest: Welch / paired | > "
     << other << ": Welch / paired | meets |\n|---|---|---|---|---|---|\n";
   int evaluated = 0, met = 0;
   for (const Training& t : trainings) {
@@ -193,7 +197,8 @@ std::string criterionSection(const fs::path& run_dir, const std::vector<Training
     const auto& [label, mean] = by_dir.at(t.name);
     const Superiority g = superiority(*compare, label, by_dir.at("greedy_highest").first);
     const Superiority o = superiority(*compare, label, by_dir.at(other).first);
-    const bool meets = g.found && o.found && g.welch < 0.05 && g.paired < 0.05 && o.welch < 0.05 && o.paired < 0.05;
+    const auto passes = [&](const Superiority& p) { return p.found && p.welch < alpha && p.paired < alpha; };
+    const bool meets = passes(g) && passes(o);
     ++evaluated;
     met += meets ? 1 : 0;
     const auto shown = [](const Superiority& p) {

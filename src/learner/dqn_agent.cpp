@@ -235,16 +235,11 @@ void DqnAgent::actionScores(const FeatureBatch& batch, Eigen::VectorXf& score) {
     members_[k].online.evaluate(batch, member_q_);
     member_qs_.col(static_cast<Eigen::Index>(k)) = member_q_;
   }
-  const double members = static_cast<double>(members_.size());
-  score.resize(n);
-  for (int i = 0; i < n; ++i) {
-    double mean = 0.0;
-    for (Eigen::Index k = 0; k < member_qs_.cols(); ++k) mean += member_qs_(i, k);
-    mean /= members;
-    double variance = 0.0;
-    for (Eigen::Index k = 0; k < member_qs_.cols(); ++k) variance += (member_qs_(i, k) - mean) * (member_qs_(i, k) - mean);
-    score[i] = static_cast<float>(mean - penalty * std::sqrt(variance / members));
-  }
+  // Per candidate (row): the members' mean and population sd, in double.
+  const Eigen::MatrixXd qs = member_qs_.cast<double>();
+  const Eigen::VectorXd mean = qs.rowwise().mean();
+  const Eigen::VectorXd sd = (qs.colwise() - mean).array().square().rowwise().mean().sqrt().matrix();
+  score = (mean - penalty * sd).cast<float>();
 }
 
 std::vector<double> DqnAgent::actionScores(const PileState& state, const std::vector<ActionFeatures>& candidates) {

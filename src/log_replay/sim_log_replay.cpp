@@ -117,7 +117,7 @@ int replayLog(const std::string& path, const std::optional<std::string>& catalog
   const LoggedRun run = readLog(path);
   std::map<std::string, deepbin::Catalog> catalogs;  // by folder
   std::int64_t episodes = 0, steps = 0, states_compared = 0, incomplete = 0;
-  int workers = 0, workers_with_episode = 0;  // (with only_episode: those that hold it)
+  int workers = 0;  // that had episodes to replay
   try {
     for (const auto& [worker_id, logged] : run.workers) {
       if (!logged.info) {
@@ -142,12 +142,11 @@ int replayLog(const std::string& path, const std::optional<std::string>& catalog
       config.items_per_episode = info.items_per_episode;
       deepbin::PileSim sim(catalog, config, run_config.gripper);
       const tx::ValidationLimits limits{static_cast<int>(catalog.items.size())};
-      ++workers;
       std::set<std::int64_t> episode_ids;
       for (const auto& [key, state] : logged.states) {
         if (!only_episode || key.first == *only_episode) episode_ids.insert(key.first);
       }
-      if (only_episode && !episode_ids.empty()) ++workers_with_episode;
+      if (!episode_ids.empty()) ++workers;
       for (const std::int64_t episode : episode_ids) {
         sim.reset(static_cast<std::uint64_t>(info.pile_seed), episode);
         ++episodes;
@@ -196,16 +195,16 @@ int replayLog(const std::string& path, const std::optional<std::string>& catalog
     return 1;
   }
   if (workers == 0) {
-    spdlog::error("log '{}' ({} events) holds no pile states to replay", path, run.events);
-    return 1;
-  }
-  if (only_episode && episodes == 0) {
-    spdlog::error("log '{}' has no pile state of episode {} (on any of its {} worker(s))", path, *only_episode, workers);
+    if (only_episode) {
+      spdlog::error("log '{}' ({} events) has no pile state of episode {}", path, run.events, *only_episode);
+    } else {
+      spdlog::error("log '{}' ({} events) holds no pile states to replay", path, run.events);
+    }
     return 1;
   }
   spdlog::info("replay OK: {} worker(s), {} episodes{} ({} ending with the log), {} steps re-executed, {} pile states "
                "identical bit for bit, {} events in the log ({} undecodable)",
-               only_episode ? workers_with_episode : workers, episodes,
+               workers, episodes,
                only_episode ? fmt::format(" with id {}", *only_episode) : "", incomplete, steps, states_compared,
                run.events, run.undecodable);
   return 0;
