@@ -61,7 +61,12 @@ add_subdirectory(src/sim_service)
 add_subdirectory(src/planner_service)
 # The libFuzzer targets of fuzz/ (= fuzz/corpus/<name>/): built there with -DDEEPBIN_FUZZ=ON,
 # run by `deepbin fuzz` (src/launcher), which knows them by this list.
-set(DEEPBIN_FUZZ_TARGETS pile_state grasp_candidates grasp_action step_result mesh_obj mesh_stl mesh_ply urdf config)
+set(DEEPBIN_FUZZ_TARGETS pile_state grasp_candidates grasp_action step_result sim_info mesh_obj mesh_stl mesh_ply urdf
+    config planner_state sim_action agent_messages)
+# What the fuzz targets (and their regression test) link: the decoders and loaders, and the
+# consumers past them (planner, simulator, agent).
+set(DEEPBIN_FUZZ_LIBRARIES deepbin_transport deepbin_catalog deepbin_config deepbin_graspdb deepbin_planner
+    deepbin_planner_service deepbin_sim deepbin_agent_core)
 add_subdirectory(src/launcher)
 add_subdirectory(apps)
 option(DEEPBIN_FUZZ "Build the libFuzzer targets in fuzz/ (needs clang; ./deepbin fuzz)" OFF)

@@ -50,10 +50,12 @@ std::vector<agent::PlannedCandidate> plannedCandidates(const std::vector<tx::Pla
 /// The coordinator wired to LCM: decoded messages in, actions out, and the wait loop.
 class LcmAgent {
  public:
-  LcmAgent(lcm::LCM& lcm, const agent::AgentOptions& options, const std::string& lcm_url,
+  /// `limits`: what a message must satisfy (the run's crate; the catalog's size when known).
+  LcmAgent(lcm::LCM& lcm, const agent::AgentOptions& options, const std::string& lcm_url, tx::ValidationLimits limits,
            std::unique_ptr<agent::Policy> policy, deepbin::DqnAgent* trainer = nullptr,
            std::uint64_t expected_catalog_hash = 0)
       : lcm_(lcm),
+        limits_(std::move(limits)),
         coordinator_(options, lcm_url, std::move(policy),
                      [this](int worker_id, const agent::PendingAction& action) { publishAction(worker_id, action); },
                      trainer, expected_catalog_hash) {
@@ -106,38 +108,39 @@ class LcmAgent {
 
   void onPileState(const lcm::ReceiveBuffer* rbuf, const std::string&) {
     agent::BusyScope busy = coordinator_.measureBusy();
-    tx::Decoded<deepbin::pile_state_t> d = tx::decodeMessage<deepbin::pile_state_t>(*rbuf);
+    tx::Decoded<deepbin::pile_state_t> d = tx::decodeMessage<deepbin::pile_state_t>(*rbuf, limits_);
     if (!d) {
       coordinator_.rejectMalformed("malformed pile state rejected: " + d.error);
       return;
     }
     coordinator_.onPileState(d.message->worker_id, static_cast<std::uint64_t>(d.message->catalog_hash),
-                             tx::fromMessage(*d.message));
+                             tx::fromMessage(*d.message, limits_));
   }
 
   void onCandidates(const lcm::ReceiveBuffer* rbuf, const std::string&) {
     agent::BusyScope busy = coordinator_.measureBusy();
-    tx::Decoded<deepbin::grasp_candidates_t> d = tx::decodeMessage<deepbin::grasp_candidates_t>(*rbuf);
+    tx::Decoded<deepbin::grasp_candidates_t> d = tx::decodeMessage<deepbin::grasp_candidates_t>(*rbuf, limits_);
     if (!d) {
       coordinator_.rejectMalformed("malformed candidates rejected: " + d.error);
       return;
     }
     coordinator_.onCandidates(d.message->worker_id, {d.message->episode_id, d.message->step_index},
-                              plannedCandidates(tx::fromMessage(*d.message)));
+                              plannedCandidates(tx::fromMessage(*d.message, limits_)));
   }
 
   void onStepResult(const lcm::ReceiveBuffer* rbuf, const std::string&) {
     agent::BusyScope busy = coordinator_.measureBusy();
-    tx::Decoded<deepbin::step_result_t> d = tx::decodeMessage<deepbin::step_result_t>(*rbuf);
+    tx::Decoded<deepbin::step_result_t> d = tx::decodeMessage<deepbin::step_result_t>(*rbuf, limits_);
     if (!d) {
       coordinator_.rejectMalformed("malformed step result rejected: " + d.error);
       return;
     }
     coordinator_.onStepResult(d.message->worker_id, {d.message->episode_id, d.message->step_index},
-                              tx::fromMessage(*d.message));
+                              tx::fromMessage(*d.message, limits_));
   }
 
   lcm::LCM& lcm_;
+  tx::ValidationLimits limits_;
   agent::AgentCoordinator coordinator_;
   const std::chrono::steady_clock::time_point started_ = std::chrono::steady_clock::now();
 };
@@ -303,7 +306,7 @@ int serve(const AgentCommandLine& cmd, const deepbin::RunConfig& run_config) {
     std::unique_ptr<deepbin::Policy> policy = deepbin::makeNonLearningPolicy(options.policy);
     spdlog::info("policy '{}', {} episodes, worker {}, seed {}, LCM '{}' (from {})", options.policy,
                  options.episodes, workersText(options), options.seed, url.url, url.source);
-    LcmAgent agent(lcm, options, url.url, std::move(policy));
+    LcmAgent agent(lcm, options, url.url, tx::limitsFor(-1, run_config.sim.crate), std::move(policy));
     return agent.run();
   }
   // The catalog the simulator uses (same config, import and fit filter), for its size and hash.
@@ -314,7 +317,8 @@ int serve(const AgentCommandLine& cmd, const deepbin::RunConfig& run_config) {
                options.train ? fmt::format("training to {} steps", options.train_steps) : "greedy evaluation",
                deepbin::toString(dqn->featureKind()), deepbin::toString(dqn->modelKind()), dqn->steps(),
                workersText(options), options.seed, url.url, url.source);
-  LcmAgent agent(lcm, options, url.url, std::make_unique<deepbin::agent::DqnPolicy>(*dqn, options.train, options.seed),
+  LcmAgent agent(lcm, options, url.url, tx::limitsFor(catalog_size, run_config.sim.crate),
+                 std::make_unique<deepbin::agent::DqnPolicy>(*dqn, options.train, options.seed),
                  options.train ? dqn.get() : nullptr, catalog.hash());
   return agent.run();
 }

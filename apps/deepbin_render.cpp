@@ -41,10 +41,10 @@ struct RenderOptions {
 /// Decodes each message, checks it against the catalog and hands it to the recorder.
 class RenderListener {
  public:
-  RenderListener(deepbin::render::SnapshotRecorder& recorder, const deepbin::Catalog& catalog)
-      : recorder_(recorder), catalog_hash_(catalog.hash()) {
-    limits_.catalog_size = static_cast<int>(catalog.items.size());
-  }
+  RenderListener(deepbin::render::SnapshotRecorder& recorder, const deepbin::Catalog& catalog,
+                 const deepbin::CrateConfig& crate)
+      : recorder_(recorder), catalog_hash_(catalog.hash()),
+        limits_(tx::limitsFor(static_cast<int>(catalog.items.size()), crate)) {}
   void onPileState(const lcm::ReceiveBuffer* rbuf, const std::string&) {
     last_message_ = Clock::now();
     auto decoded = tx::decodeMessage<deepbin::pile_state_t>(*rbuf, limits_);
@@ -141,7 +141,7 @@ int main(int argc, char** argv) {
       spdlog::error("cannot open LCM at '{}' (from {})", url.url, url.source);
       return 1;
     }
-    RenderListener listener(recorder, catalog);
+    RenderListener listener(recorder, catalog, sim_config.crate);
     lcm.subscribe(tx::kPileStateChannel, &RenderListener::onPileState, &listener);
     lcm.subscribe(tx::kActionChannel, &RenderListener::onAction, &listener);
     lcm.subscribe(tx::kStepResultChannel, &RenderListener::onStepResult, &listener);

@@ -1,7 +1,8 @@
-// What every fuzz target does with one input, shared by the libFuzzer targets (fuzz/) and the
-// regression test (tests/fuzz_regressions/): run the real decoder/validator or loader, accept a
-// clean rejection, and check properties of what was accepted. A property that fails throws
-// PropertyViolation; any other exception or a crash is a finding too.
+// What the input fuzz targets do with one input, shared by the libFuzzer targets (fuzz/) and
+// the regression test (tests/fuzz_regressions/): run the real decoder/validator or loader,
+// accept a clean rejection, and check properties of what was accepted. A property that fails
+// throws PropertyViolation; any other exception or a crash is a finding too. The targets that
+// go on to the consumers are in consumer_checks.hpp; fuzz_targets.hpp lists them all.
 #pragma once
 
 #include "catalog/catalog.hpp"
@@ -21,6 +22,7 @@
 #include <stdexcept>
 #include <string>
 #include <system_error>
+#include <type_traits>
 #include <vector>
 
 namespace deepbin::fuzz {
@@ -45,10 +47,12 @@ Outcome checkMessage(const std::uint8_t* data, std::size_t size) {
   transport::Decoded<Message> decoded = transport::decodeMessage<Message>(data, size, limits);
   require(decoded.message.has_value() != !decoded.error.empty(), "decodeMessage: exactly one of message / error");
   if (!decoded) return Outcome::Rejected;
-  try {
-    (void)transport::fromMessage(*decoded.message, limits);
-  } catch (const transport::MessageError& error) {
-    throw PropertyViolation(std::string("fromMessage refused a validated message: ") + error.what());
+  if constexpr (!std::is_same_v<Message, deepbin::sim_info_t>) {  // (sim_info_t has no plain struct)
+    try {
+      (void)transport::fromMessage(*decoded.message, limits);
+    } catch (const transport::MessageError& error) {
+      throw PropertyViolation(std::string("fromMessage refused a validated message: ") + error.what());
+    }
   }
   const std::vector<std::uint8_t> again = transport::encodeMessage(*decoded.message, limits);
   require(again.size() == size && std::memcmp(again.data(), data, size) == 0,
@@ -191,36 +195,8 @@ inline Outcome checkConfig(const std::uint8_t* data, std::size_t size) {
   return Outcome::Accepted;
 }
 
-/// Every fuzz target by name (= its corpus folder fuzz/corpus/<name>/).
-struct Target {
-  const char* name;
-  Outcome (*check)(const std::uint8_t*, std::size_t);
-};
-
 inline Outcome checkObj(const std::uint8_t* d, std::size_t n) { return checkMesh(d, n, ".obj"); }
 inline Outcome checkStl(const std::uint8_t* d, std::size_t n) { return checkMesh(d, n, ".stl"); }
 inline Outcome checkPly(const std::uint8_t* d, std::size_t n) { return checkMesh(d, n, ".ply"); }
-
-inline const std::vector<Target>& allTargets() {
-  static const std::vector<Target> targets = {
-      {"pile_state", &checkMessage<deepbin::pile_state_t>},
-      {"grasp_candidates", &checkMessage<deepbin::grasp_candidates_t>},
-      {"grasp_action", &checkMessage<deepbin::grasp_action_t>},
-      {"step_result", &checkMessage<deepbin::step_result_t>},
-      {"mesh_obj", &checkObj},
-      {"mesh_stl", &checkStl},
-      {"mesh_ply", &checkPly},
-      {"urdf", &checkUrdf},
-      {"config", &checkConfig},
-  };
-  return targets;
-}
-
-inline const Target& targetNamed(const std::string& name) {
-  for (const Target& target : allTargets()) {
-    if (name == target.name) return target;
-  }
-  throw std::invalid_argument("no fuzz target named '" + name + "'");
-}
 
 }  // namespace deepbin::fuzz

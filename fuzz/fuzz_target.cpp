@@ -1,6 +1,6 @@
 // One libFuzzer entry point, compiled once per target with DEEPBIN_FUZZ_TARGET naming the
 // check of fuzz_checks.hpp to run (an escaping exception aborts: libFuzzer saves the input).
-#include "fuzz/fuzz_checks.hpp"
+#include "fuzz/fuzz_targets.hpp"
 
 #ifndef DEEPBIN_FUZZ_TARGET
 #error "compile with -DDEEPBIN_FUZZ_TARGET=\"<target name>\""

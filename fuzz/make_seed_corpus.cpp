@@ -1,6 +1,10 @@
 // Writes the seed corpus: a few valid encoded messages per type, small OBJ/STL/PLY meshes,
-// URDFs and config files, as fuzz/corpus/<target>/seed_*. Usage: fuzz_make_seed_corpus DIR
-#include "fuzz/fuzz_checks.hpp"
+// URDFs and config files, and inputs the consumers act on (a pile state of the fuzz world's
+// catalog, actions on its small pile, message sequences for the agent), as
+// fuzz/corpus/<target>/seed_*; and the regressions written by hand (regressions/hand_*), such
+// as the pile state with an item at x = 1e250 m that crashed the planner in FCL.
+// Usage: fuzz_make_seed_corpus DIR
+#include "fuzz/fuzz_targets.hpp"
 
 #include <iostream>
 #include <sstream>
@@ -38,6 +42,153 @@ PileState pile(int items) {
   return state;
 }
 
+/// A saved input that must stay handled (fuzz/corpus/<target>/regressions/hand_<name>).
+void saveRegression(const fs::path& dir, const std::string& target, const std::string& name, const std::string& bytes) {
+  fs::create_directories(dir / target / "regressions");
+  const fs::path file = dir / target / "regressions" / ("hand_" + name);
+  fuzz::writeFile(file, reinterpret_cast<const std::uint8_t*>(bytes.data()), bytes.size());
+  const fuzz::Outcome outcome = fuzz::targetNamed(target).check(reinterpret_cast<const std::uint8_t*>(bytes.data()),
+                                                                bytes.size());
+  std::cout << file.string() << ": " << (outcome == fuzz::Outcome::Accepted ? "accepted" : "rejected") << "\n";
+}
+
+template <class Message>
+std::string rawBytes(const Message& msg) {  // encoded without validation (for regressions)
+  std::string bytes(static_cast<std::size_t>(msg.getEncodedSize()), '\0');
+  msg.encode(bytes.data(), 0, static_cast<int>(bytes.size()));
+  return bytes;
+}
+template <class Message>
+std::string validBytes(const Message& msg) {
+  const std::vector<std::uint8_t> bytes = transport::encodeMessage(msg);
+  return std::string(bytes.begin(), bytes.end());
+}
+
+void simInfoSeeds(const fs::path& dir) {
+  deepbin::sim_info_t info;
+  info.utime = 1700000000000000;
+  info.worker_id = 1;
+  info.episode_id = 4;
+  info.step_index = 0;
+  info.base_seed = 7;
+  info.pile_seed = static_cast<std::int64_t>(0x9e3779b97f4a7c15ULL);
+  info.items_per_episode = 10;
+  info.catalog_hash = 0x1234;
+  info.catalog_dir = "";
+  saveMessage(dir, "sim_info", "builtin", info);
+  info.catalog_dir = "../shared/meshes/random_objects";
+  saveMessage(dir, "sim_info", "catalog_dir", info);
+}
+
+/// The pile state with an item at x = 1e250 m (finite, accepted before bounds existed): it
+/// crashed deepbin_planner in FCL's AABB tree (issue #27). Rejected now, naming the field.
+deepbin::pile_state_t farAwayState(std::uint64_t catalog_hash) {
+  deepbin::pile_state_t msg = transport::toMessage(fuzz::smallPile(), 0, catalog_hash, 1);
+  msg.items[1].position_m[0] = 1e250;
+  return msg;
+}
+
+void plannerSeeds(const fs::path& dir) {
+  const std::uint64_t hash = fuzz::consumerWorld().catalog.hash();
+  saveMessage(dir, "planner_state", "small_pile", transport::toMessage(fuzz::smallPile(), 0, hash, 1));
+  PileState stacked = fuzz::smallPile(2);
+  stacked.step_index = 3;
+  stacked.items[1].position_m = stacked.items[0].position_m + Eigen::Vector3d(0.005, 0.0, 0.03);
+  stacked.items.push_back(ItemPose{5, Eigen::Vector3d(0.03, -0.04, 0.02),
+                                   Eigen::Quaterniond(Eigen::AngleAxisd(0.7, Eigen::Vector3d(1, 1, 0).normalized()))});
+  saveMessage(dir, "planner_state", "stacked", transport::toMessage(stacked, 1, hash, 2));
+  saveRegression(dir, "planner_state", "item_at_1e250_m", rawBytes(farAwayState(hash)));
+  saveRegression(dir, "pile_state", "item_at_1e250_m", rawBytes(farAwayState(hash)));
+}
+
+void simActionSeeds(const fs::path& dir, const transport::MessageHeader& header) {
+  const PileState pile = fuzz::smallPile();
+  GraspAction grasp;
+  grasp.item_id = 2;
+  grasp.x_m = pile.items[1].position_m.x();
+  grasp.y_m = pile.items[1].position_m.y();
+  grasp.depth_m = pile.items[1].position_m.z();
+  grasp.p_grasp = 0.9;
+  grasp.opening_m = 0.03;
+  saveMessage(dir, "sim_action", "grasp", transport::toMessage(grasp, header, 0));
+  GraspAction unlikely = grasp;
+  unlikely.item_id = 4;
+  unlikely.p_grasp = 0.0;
+  saveMessage(dir, "sim_action", "failed_grasp", transport::toMessage(unlikely, header, 1));
+  GraspAction push;
+  push.kind = GraspAction::Kind::Push;
+  push.item_id = 0;
+  push.x_m = pile.items[0].position_m.x() - 0.04;
+  push.y_m = pile.items[0].position_m.y();
+  push.depth_m = 0.01;
+  push.push_direction = Eigen::Vector3d::UnitX();
+  push.push_length_m = 0.05;
+  saveMessage(dir, "sim_action", "push", transport::toMessage(push, header));
+  GraspAction oracle;
+  oracle.kind = GraspAction::Kind::OracleRemove;
+  oracle.item_id = 4;
+  saveMessage(dir, "sim_action", "oracle", transport::toMessage(oracle, header));
+  GraspAction none;
+  none.kind = GraspAction::Kind::NoCandidate;
+  saveMessage(dir, "sim_action", "no_candidate", transport::toMessage(none, header));
+  GraspAction far = push;
+  far.x_m = 1e250;
+  deepbin::grasp_action_t far_msg = transport::toMessage(push, header);
+  far_msg.grasp.x_m = far.x_m;
+  saveRegression(dir, "sim_action", "push_from_1e250_m", rawBytes(far_msg));
+}
+
+/// An episode the agent plays on the small pile: the candidates of the first state, the
+/// result of its grasp, the next state, its candidates and a final result; plus the same with
+/// stale, foreign and duplicated copies mixed in.
+void agentSeeds(const fs::path& dir) {
+  const std::uint64_t hash = fuzz::consumerWorld().catalog.hash();
+  const PileState first = fuzz::smallPile();
+  auto candidatesFor = [](const PileState& state, int step) {
+    std::vector<transport::PlannedGrasp> planned;
+    for (std::size_t i = 0; i < state.items.size(); ++i) {
+      GraspAction g;
+      g.item_id = state.items[i].item_id;
+      g.x_m = state.items[i].position_m.x();
+      g.y_m = state.items[i].position_m.y();
+      g.depth_m = state.items[i].position_m.z();
+      g.p_grasp = 0.5 + 0.1 * static_cast<double>(i);
+      g.opening_m = 0.03;
+      planned.push_back({g, static_cast<int>(i)});
+    }
+    return validBytes(transport::toMessage(planned, {2, 0, state.episode_id, step}));
+  };
+  auto resultFor = [](int step, int removed, bool done) {
+    StepResult r;
+    r.target_item_id = removed;
+    r.grasp_succeeded = true;
+    r.removed_ids = {removed};
+    r.reward = 1.0;
+    r.done = done;
+    r.termination = done ? Termination::CrateEmpty : Termination::NotDone;
+    return validBytes(transport::toMessage(r, {3, 0, 0, step}, 0.01));
+  };
+  auto bytesOf = [](const std::string& s) { return std::vector<std::uint8_t>(s.begin(), s.end()); };
+  PileState second = first;
+  second.step_index = 1;
+  second.items.erase(second.items.begin() + 2);
+  const std::string episode = fuzz::agentFrame(1, bytesOf(candidatesFor(first, 0))) +
+                              fuzz::agentFrame(2, bytesOf(resultFor(0, 4, false))) +
+                              fuzz::agentFrame(0, bytesOf(validBytes(transport::toMessage(second, 0, hash, 4)))) +
+                              fuzz::agentFrame(1, bytesOf(candidatesFor(second, 1))) +
+                              fuzz::agentFrame(2, bytesOf(resultFor(1, 2, true)));
+  save(dir, "agent_messages", "episode", episode);
+  PileState foreign = first;
+  foreign.episode_id = 9;
+  const std::string noisy = fuzz::agentFrame(2, bytesOf(resultFor(5, 4, false))) +
+                            fuzz::agentFrame(0, bytesOf(validBytes(transport::toMessage(foreign, 3, hash, 4)))) +
+                            fuzz::agentFrame(1, bytesOf(candidatesFor(first, 0))) +
+                            fuzz::agentFrame(1, bytesOf(candidatesFor(first, 0))) +
+                            fuzz::agentFrame(0, bytesOf(validBytes(transport::toMessage(first, 0, hash ^ 1, 4)))) +
+                            fuzz::agentFrame(2, bytesOf(resultFor(0, 4, false)));
+  save(dir, "agent_messages", "noisy", noisy);
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -47,6 +198,10 @@ int main(int argc, char** argv) {
   }
   const fs::path dir = argv[1];
   const transport::MessageHeader header{1700000000000000, 1, 5, 2};
+  simInfoSeeds(dir);
+  plannerSeeds(dir);
+  simActionSeeds(dir, header);
+  agentSeeds(dir);
   saveMessage(dir, "pile_state", "empty", transport::toMessage(pile(0), 0, 42, 1));
   saveMessage(dir, "pile_state", "three_items", transport::toMessage(pile(3), 1, 0x1234567890abcdefULL, 2));
   saveMessage(dir, "pile_state", "ten_items", transport::toMessage(pile(10), 2, 7, 3));

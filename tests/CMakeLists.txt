@@ -48,7 +48,7 @@ if(TARGET test_launcher)
   add_dependencies(test_launcher deepbin_launcher)
 endif()
 # Saved fuzz inputs (fuzz/corpus/) through the fuzz targets' checks, and malformed inputs.
-deepbin_test_suite(fuzz_regressions deepbin_transport deepbin_catalog deepbin_config deepbin_graspdb)
+deepbin_test_suite(fuzz_regressions ${DEEPBIN_FUZZ_LIBRARIES})
 if(TARGET test_fuzz_regressions)
   target_include_directories(test_fuzz_regressions PRIVATE ${PROJECT_SOURCE_DIR})
   list(JOIN DEEPBIN_FUZZ_TARGETS " " fuzz_targets)

@@ -41,12 +41,9 @@ LoggedRun readLog(const std::string& path) {
     const auto size = static_cast<std::size_t>(event->datalen);
     auto header_of = [&](const auto& m) { return StepKey{m.episode_id, m.step_index}; };
     if (event->channel == kSimInfoChannel) {
-      deepbin::sim_info_t info;
-      if (info.decode(data, 0, static_cast<int>(size)) < 0) {
-        ++run.undecodable;
-        continue;
-      }
-      run.workers[info.worker_id].info = info;
+      auto d = tx::decodeMessage<deepbin::sim_info_t>(data, size);
+      if (!d) { ++run.undecodable; continue; }
+      run.workers[d.message->worker_id].info = *d.message;
     } else if (event->channel == tx::kPileStateChannel) {
       auto d = tx::decodeMessage<deepbin::pile_state_t>(data, size);
       if (!d) { ++run.undecodable; continue; }
@@ -141,7 +138,7 @@ int replayLog(const std::string& path, const std::optional<std::string>& catalog
       deepbin::SimConfig config = run_config.sim;
       config.items_per_episode = info.items_per_episode;
       deepbin::PileSim sim(catalog, config, run_config.gripper);
-      const tx::ValidationLimits limits{static_cast<int>(catalog.items.size())};
+      const tx::ValidationLimits limits = tx::limitsFor(static_cast<int>(catalog.items.size()), config.crate);
       std::set<std::int64_t> episode_ids;
       for (const auto& [key, state] : logged.states) {
         if (!only_episode || key.first == *only_episode) episode_ids.insert(key.first);

@@ -10,6 +10,10 @@
 
 namespace deepbin {
 
+/// The largest reward per item, in size, an MDP may give (SimConfig's reward_removed and
+/// reward_fell_out): bounds what a step's reward can be (transport's validation).
+inline constexpr double kMaxRewardPerItem = 1000.0;
+
 /// Pose of one item of the pile, in the crate frame (origin at the centre of the inner
 /// floor, z up); the item frame's origin is its centre of mass.
 struct ItemPose {

@@ -317,6 +317,9 @@ void GripperCollisionChecker::setState(const PileState& state) {
   std::vector<std::size_t> pool_used(impl.item_models.size(), 0);
   double pile_top_z = -std::numeric_limits<double>::infinity();
   std::vector<fcl::CollisionObjectd*> registered;
+  // Defence in depth at the FCL boundary: FCL's AABB tree is only built from finite boxes of a
+  // bounded world (a centre at 1e250 m crashed its bottom-up build), whatever the caller checked.
+  const Eigen::AlignedBox3d workspace = crateWorkspace(crate_);
   for (std::size_t slot = 0; slot < state.items.size(); ++slot) {
     const ItemPose& pose = state.items[slot];
     if (pose.item_id < 0 || static_cast<std::size_t>(pose.item_id) >= impl.item_models.size()) {
@@ -333,6 +336,13 @@ void GripperCollisionChecker::setState(const PileState& state) {
               << pose.orientation.w() << " " << pose.orientation.vec().transpose();
       throw std::invalid_argument(message.str());
     }
+    if (!workspace.contains(pose.position_m)) {
+      std::ostringstream message;
+      message << "GripperCollisionChecker::setState: items[" << slot << "] (id " << pose.item_id << ") at "
+              << pose.position_m.transpose() << " m is outside the crate's workspace " << workspace.min().transpose()
+              << " .. " << workspace.max().transpose() << " m";
+      throw std::invalid_argument(message.str());
+    }
     auto& pool = impl.item_object_pool[static_cast<std::size_t>(pose.item_id)];
     std::size_t& used = pool_used[static_cast<std::size_t>(pose.item_id)];
     if (used == pool.size()) {
@@ -344,6 +354,13 @@ void GripperCollisionChecker::setState(const PileState& state) {
     tf.translation() = pose.position_m;
     object->setTransform(tf);
     object->computeAABB();
+    if (!object->getAABB().min_.allFinite() || !object->getAABB().max_.allFinite()) {
+      std::ostringstream message;
+      message << "GripperCollisionChecker::setState: items[" << slot << "] (id " << pose.item_id
+              << ") has a non-finite bounding box " << object->getAABB().min_.transpose() << " .. "
+              << object->getAABB().max_.transpose();
+      throw std::invalid_argument(message.str());
+    }
     object->setUserData(reinterpret_cast<void*>(slotTag(slot)));
     const fcl::OBBd& root = impl.item_models[static_cast<std::size_t>(pose.item_id)]->getBV(0).bv;
     fcl::OBBd& bounds = impl.slot_bounds.emplace_back();

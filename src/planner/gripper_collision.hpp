@@ -124,8 +124,9 @@ class GripperCollisionChecker {
   GripperCollisionChecker(const GripperCollisionChecker&) = delete;
   GripperCollisionChecker& operator=(const GripperCollisionChecker&) = delete;
 
-  /// Places the pile. Throws std::invalid_argument for an item id outside the catalog or a
-  /// non-finite pose (naming the slot, id and value).
+  /// Places the pile. Throws std::invalid_argument for an item id outside the catalog, a
+  /// non-finite pose, a position outside the crate's workspace (mdp/crate.hpp) or a
+  /// non-finite bounding box (naming the slot, id and value): FCL sees only bounded boxes.
   void setState(const PileState& state);
 
   /// Checks the grasp on the item in `target_slot` of the current state: TooWide when the
@@ -150,6 +151,7 @@ class GripperCollisionChecker {
   std::uint64_t graspChecks() const { return grasp_checks_; }       // calls of check()
   std::uint64_t narrowphaseQueries() const { return narrowphase_queries_; }  // fcl::collide calls
   const ParallelJawGripper& gripper() const { return gripper_; }
+  const CrateConfig& crate() const { return crate_; }
 
  private:
   struct Impl;

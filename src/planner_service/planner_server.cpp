@@ -19,7 +19,7 @@ PlannerServer::PlannerServer(CandidatePlanner& planner, SearchMode mode, int wor
                              std::uint64_t catalog_hash, CandidatesSender send, TimeSource now)
     : planner_(planner), mode_(mode), worker_filter_(worker_filter), catalog_hash_(catalog_hash),
       send_(std::move(send)), now_(std::move(now)), started_(now_()) {
-  limits_.catalog_size = catalog_size;
+  limits_ = tx::limitsFor(catalog_size, planner.checker().crate());
 }
 
 StateVerdict PlannerServer::reject(StateOutcome outcome, const std::string& kind, const std::string& text) {

@@ -1,5 +1,6 @@
 // The planner process's protocol without any transport: a PILE_STATE (raw bytes) -> decode +
-// validate (malformed, another worker's or another catalog's states are not answered; the
+// validate against the catalog and the crate's workspace (malformed, another worker's or
+// another catalog's states are not answered; the
 // reason is counted and logged, rate-limited) -> CandidatePlanner::plan -> the CANDIDATES
 // reply, with the state's worker, episode and step ids, handed to a sender. A re-sent state
 // (same worker, episode, step and contents) gets the same reply without planning again.

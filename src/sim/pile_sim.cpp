@@ -426,14 +426,20 @@ struct PileSim::World {
   }
 
   bool bodyIsSane(std::size_t slot) const {
-    const dReal* p = dBodyGetPosition(pile[slot].body);
     const dReal* v = dBodyGetLinearVel(pile[slot].body);
     const dReal* w = dBodyGetAngularVel(pile[slot].body);
     for (int k = 0; k < 3; ++k) {
-      if (!std::isfinite(p[k]) || !std::isfinite(v[k]) || !std::isfinite(w[k])) return false;
+      if (!std::isfinite(v[k]) || !std::isfinite(w[k])) return false;
     }
-    return Eigen::Vector3d(v[0], v[1], v[2]).norm() <= config.explosion_speed_m_s &&
+    return poseIsFinite(slot) && Eigen::Vector3d(v[0], v[1], v[2]).norm() <= config.explosion_speed_m_s &&
            Eigen::Vector3d(w[0], w[1], w[2]).norm() <= 50.0 * config.explosion_speed_m_s;
+  }
+  /// The body's position and quaternion are finite.
+  bool poseIsFinite(std::size_t slot) const {
+    const dReal* p = dBodyGetPosition(pile[slot].body);
+    const dReal* q = dBodyGetQuaternion(pile[slot].body);
+    return std::isfinite(p[0]) && std::isfinite(p[1]) && std::isfinite(p[2]) && std::isfinite(q[0]) &&
+           std::isfinite(q[1]) && std::isfinite(q[2]) && std::isfinite(q[3]);
   }
 
   void enableAll() {
@@ -720,6 +726,12 @@ void PileSim::placeItems(const std::vector<ItemPose>& items, std::int64_t episod
     if (item.item_id < 0 || item.item_id >= static_cast<int>(catalog_.items.size())) {
       throw std::invalid_argument(fmt::format("placeItems: item id {} is not in the catalog (size {})", item.item_id, catalog_.items.size()));
     }
+    const double qn = item.orientation.norm();
+    if (!crateWorkspace(config_.crate).contains(item.position_m) || !(std::abs(qn - 1.0) < 1e-3)) {
+      throw std::invalid_argument(fmt::format("placeItems: item {} at ({}, {}, {}) m with a quaternion of norm {} is not "
+                                              "a unit-quaternion pose inside the crate's workspace",
+                                              item.item_id, item.position_m.x(), item.position_m.y(), item.position_m.z(), qn));
+    }
     const ItemModel& model = catalog_.items[static_cast<std::size_t>(item.item_id)];
     w.addItem(item.item_id, model, item.position_m, item.orientation,
               model.friction >= 0.0 ? model.friction : 0.5 * (config_.friction_min + config_.friction_max));
@@ -741,6 +753,14 @@ std::size_t PileSim::validateAction(const GraspAction& action) const {
   const double fields[] = {action.x_m, action.y_m, action.theta_rad, action.depth_m, action.p_grasp};
   for (double f : fields) {
     if (!std::isfinite(f)) throw InvalidAction(fmt::format("action for item {} has a non-finite field ({})", action.item_id, f));
+  }
+  const Eigen::AlignedBox3d workspace = crateWorkspace(config_.crate);
+  if (action.kind != GraspAction::Kind::NoCandidate &&
+      !workspace.contains(Eigen::Vector3d(action.x_m, action.y_m, action.depth_m))) {
+    throw InvalidAction(fmt::format("action for item {} at ({}, {}, {}) m is outside the crate's workspace (x, y in "
+                                    "[{:.4g}, {:.4g}], z in [{:.4g}, {:.4g}] m)",
+                                    action.item_id, action.x_m, action.y_m, action.depth_m, workspace.min().x(),
+                                    workspace.max().x(), workspace.min().z(), workspace.max().z()));
   }
   if (action.kind == GraspAction::Kind::Grasp && (action.p_grasp < 0.0 || action.p_grasp > 1.0)) {
     throw InvalidAction(fmt::format("action p_grasp = {} is outside [0, 1]", action.p_grasp));
@@ -853,6 +873,10 @@ void PileSim::collectFallen(StepResult& result) {
 
 StepResult PileSim::finishStep(StepResult& result) {
   World& w = *world_;
+  // Defence in depth: nothing non-finite leaves a step (the loops check velocities as they go).
+  for (std::size_t i = 0; i < w.pile.size() && !result.settle.exploded; ++i) {
+    if (!w.poseIsFinite(i)) result.settle.exploded = true;
+  }
   ++state_.step_index;
   refreshState();
   if (result.settle.exploded) {

@@ -46,7 +46,8 @@ class PileSim {
   /// same arguments => bit-identical pile.
   const PileState& reset(std::uint64_t seed, std::int64_t episode_id);
   /// Executes one action. Throws InvalidAction (state unchanged) for an action that is
-  /// not finite, names an item not in the crate, has p_grasp outside [0, 1], a push whose
+  /// not finite, lies outside the crate's workspace (mdp/crate.hpp), names an item not in
+  /// the crate, has p_grasp outside [0, 1], a push whose
   /// direction is not a horizontal unit vector or whose length is not in (0, 0.5] m, or
   /// when the episode is already done.
   StepResult step(const GraspAction& action);
@@ -59,6 +60,8 @@ class PileSim {
   /// Deepest contact among the current contacts [m] (after the last settle).
   double currentMaxPenetration() const;
   /// Debug/testing: place the pile exactly (items in the given poses, velocities zero).
+  /// Throws std::invalid_argument for an id outside the catalog or a pose that is not a unit
+  /// quaternion with its position inside the crate's workspace.
   void placeItems(const std::vector<ItemPose>& items, std::int64_t episode_id = 0);
   /// Simulates until static equilibrium or the cap; refreshes state().
   SettleStats settle();

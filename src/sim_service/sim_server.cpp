@@ -33,7 +33,7 @@ SimServer::SimServer(PileSim& sim, SimServerOptions options, std::uint64_t catal
     : sim_(sim), options_(std::move(options)), catalog_hash_(catalog_hash),
       pile_seed_(workerPileSeed(options_.seed, options_.worker_id)),
       outbox_(outbox), now_(std::move(now)) {
-  limits_.catalog_size = static_cast<int>(sim.catalog().items.size());
+  limits_ = tx::limitsFor(static_cast<int>(sim.catalog().items.size()), sim.config().crate);
 }
 
 void SimServer::start() {
@@ -101,6 +101,7 @@ void SimServer::publishSimInfo(std::int64_t episode_id) {
   info.items_per_episode = sim_.config().items_per_episode;
   info.catalog_hash = static_cast<std::int64_t>(catalog_hash_);
   info.catalog_dir = options_.catalog_dir;
+  tx::throwIfInvalid(info, limits_);  // (e.g. a --catalog path over 4 096 bytes: refused, not published)
   outbox_.publish(info);
 }
 

@@ -1,9 +1,11 @@
 // Conversion, validation and safe decoding of the deepbin LCM messages (see messages.hpp).
 #include "transport/messages.hpp"
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <set>
+#include <tuple>
 
 #include <fmt/format.h>
 
@@ -11,6 +13,27 @@ namespace deepbin::transport {
 namespace {
 
 bool finite(double v) { return std::isfinite(v); }
+
+/// Empty when `value` is finite and in [lo, hi]; else why not, naming `where`.
+std::string checkRange(const std::string& where, double value, double lo, double hi) {
+  if (!finite(value)) return fmt::format("{} = {} is not finite", where, value);
+  if (value < lo || value > hi) return fmt::format("{} = {} is outside [{}, {}]", where, value, lo, hi);
+  return {};
+}
+
+/// Empty when (x, y, z) lies in the workspace; else why not, naming the fields and the box.
+std::string checkPosition(const std::string& where, double x, double y, double z, const ValidationLimits& limits) {
+  for (double v : {x, y, z}) {
+    if (!finite(v)) return fmt::format("{} = ({}, {}, {}) is not finite", where, x, y, z);
+  }
+  const Eigen::AlignedBox3d& box = limits.workspace;
+  if (!box.contains(Eigen::Vector3d(x, y, z))) {
+    return fmt::format("{} = ({:.6g}, {:.6g}, {:.6g}) m is outside the workspace x, y in [{:.4g}, {:.4g}], z in [{:.4g}, "
+                       "{:.4g}] m (the crate's, mdp/crate.hpp)",
+                       where, x, y, z, box.min().x(), box.max().x(), box.min().z(), box.max().z());
+  }
+  return {};
+}
 
 std::string checkItemId(const char* where, int id, const ValidationLimits& limits) {
   if (id < 0 || (limits.catalog_size >= 0 && id >= limits.catalog_size)) {
@@ -24,8 +47,28 @@ std::string checkItemId(const char* where, int id, const ValidationLimits& limit
 
 std::string checkHeader(const char* type, std::int32_t worker_id, std::int64_t episode_id, std::int32_t step_index) {
   if (worker_id < 0) return fmt::format("{}.worker_id = {} is negative", type, worker_id);
+  if (worker_id > kMaxWorkerId) return fmt::format("{}.worker_id = {} exceeds the limit {}", type, worker_id, kMaxWorkerId);
   if (episode_id < 0) return fmt::format("{}.episode_id = {} is negative", type, episode_id);
+  if (episode_id > kMaxEpisodeId) {
+    return fmt::format("{}.episode_id = {} exceeds the limit {}", type, episode_id, kMaxEpisodeId);
+  }
   if (step_index < 0) return fmt::format("{}.step_index = {} is negative", type, step_index);
+  if (step_index > kMaxStepIndex) {
+    return fmt::format("{}.step_index = {} exceeds the limit {}", type, step_index, kMaxStepIndex);
+  }
+  return {};
+}
+
+/// Empty when no id appears twice in `ids` (nor in `others`, when given).
+std::string checkDistinct(const std::string& where, const std::vector<std::int32_t>& ids,
+                          const std::vector<std::int32_t>* others = nullptr, const char* others_name = "") {
+  std::set<std::int32_t> seen;
+  for (std::size_t i = 0; i < ids.size(); ++i) {
+    if (!seen.insert(ids[i]).second) return fmt::format("{}[{}] = {} appears twice", where, i, ids[i]);
+    if (others != nullptr && std::find(others->begin(), others->end(), ids[i]) != others->end()) {
+      return fmt::format("{}[{}] = {} is in {} too", where, i, ids[i], others_name);
+    }
+  }
   return {};
 }
 
@@ -48,7 +91,9 @@ std::string checkCandidate(const std::string& where, const deepbin::grasp_candid
     std::string e = checkItemId((where + ".item_id").c_str(), c.item_id, limits);
     if (!e.empty()) return e;
   }
-  if (c.grasp_index < -1) return fmt::format("{}.grasp_index = {} is below -1", where, c.grasp_index);
+  if (c.grasp_index < -1 || c.grasp_index > kMaxGraspIndex) {
+    return fmt::format("{}.grasp_index = {} is outside [-1, {}]", where, c.grasp_index, kMaxGraspIndex);
+  }
   const std::pair<const char*, double> fields[] = {
       {"x_m", c.x_m},         {"y_m", c.y_m},         {"theta_rad", c.theta_rad},
       {"depth_m", c.depth_m}, {"p_grasp", c.p_grasp}, {"opening_m", c.opening_m},
@@ -56,6 +101,10 @@ std::string checkCandidate(const std::string& where, const deepbin::grasp_candid
   for (const auto& [name, value] : fields) {
     if (!finite(value)) return fmt::format("{}.{} = {} is not finite", where, name, value);
   }
+  std::string e = checkPosition(where + ".(x_m, y_m, depth_m)", c.x_m, c.y_m, c.depth_m, limits);
+  if (!e.empty()) return e;
+  e = checkRange(where + ".theta_rad", c.theta_rad, -kMaxAbsAngle_rad, kMaxAbsAngle_rad);
+  if (!e.empty()) return e;
   if (c.p_grasp < 0.0 || c.p_grasp > 1.0) {
     return fmt::format("{}.p_grasp = {} is outside [0, 1]", where, c.p_grasp);
   }
@@ -140,7 +189,26 @@ std::string precheckCounts(const deepbin::step_result_t*, const std::uint8_t* da
                        removed_offset + 4 + 4 * static_cast<std::size_t>(num_removed), kMaxItems, num_fell_out);
 }
 
+std::string precheckCounts(const deepbin::sim_info_t*, const std::uint8_t* data, std::size_t size) {
+  // base_seed (8), pile_seed (8), items_per_episode (4), catalog_hash (8), then the string's
+  // length with its terminating NUL: the generated decoder copies length - 1 bytes.
+  const std::size_t length_offset = kHashBytes + kCommonHeaderBytes + 8 + 8 + 4 + 8;
+  std::int32_t length = 0;
+  std::string e = checkRawCount("sim_info_t", "catalog_dir's length", data, size, length_offset,
+                                static_cast<int>(kMaxCatalogDirBytes) + 1, length);
+  if (!e.empty()) return e;
+  if (length < 1) return "sim_info_t.catalog_dir's length is 0 (an LCM string counts its NUL)";
+  return {};
+}
+
 }  // namespace
+
+ValidationLimits limitsFor(int catalog_size, const CrateConfig& crate) {
+  ValidationLimits limits;
+  limits.catalog_size = catalog_size;
+  limits.workspace = crateWorkspace(crate);
+  return limits;
+}
 
 std::int64_t nowUtime() {
   return std::chrono::duration_cast<std::chrono::microseconds>(std::chrono::system_clock::now().time_since_epoch())
@@ -208,9 +276,8 @@ std::string validationError(const deepbin::pile_state_t& msg, const ValidationLi
     if (!seen_ids.insert(item.item_id).second) {
       return fmt::format("{}.item_id = {} appears twice in the pile", where, item.item_id);
     }
-    for (int k = 0; k < 3; ++k) {
-      if (!finite(item.position_m[k])) return fmt::format("{}.position_m[{}] = {} is not finite", where, k, item.position_m[k]);
-    }
+    e = checkPosition(where + ".position_m", item.position_m[0], item.position_m[1], item.position_m[2], limits);
+    if (!e.empty()) return e;
     double norm_sq = 0.0;
     for (int k = 0; k < 4; ++k) {
       if (!finite(item.orientation_wxyz[k])) {
@@ -286,12 +353,39 @@ std::string validationError(const deepbin::step_result_t& msg, const ValidationL
     return fmt::format("step_result_t.episode_done = {} contradicts termination = {}", msg.episode_done,
                        int{msg.termination});
   }
-  const std::pair<const char*, double> fields[] = {{"reward", msg.reward},
-                                                   {"settle_sim_s", msg.settle_sim_s},
-                                                   {"max_penetration_m", msg.max_penetration_m},
-                                                   {"step_wall_s", msg.step_wall_s}};
-  for (const auto& [name, value] : fields) {
-    if (!finite(value)) return fmt::format("step_result_t.{} = {} is not finite", name, value);
+  e = checkDistinct("step_result_t.removed_ids", msg.removed_ids, &msg.fell_out_ids, "fell_out_ids");
+  if (!e.empty()) return e;
+  e = checkDistinct("step_result_t.fell_out_ids", msg.fell_out_ids);
+  if (!e.empty()) return e;
+  const double workspace_diagonal_m = limits.workspace.diagonal().norm();
+  const std::tuple<const char*, double, double, double> fields[] = {
+      {"reward", msg.reward, -kMaxAbsStepReward, kMaxAbsStepReward},
+      {"settle_sim_s", msg.settle_sim_s, 0.0, kMaxStepSimTime_s},
+      {"max_penetration_m", msg.max_penetration_m, 0.0, workspace_diagonal_m},
+      {"step_wall_s", msg.step_wall_s, 0.0, kMaxStepWallTime_s}};
+  for (const auto& [name, value, lo, hi] : fields) {
+    e = checkRange(fmt::format("step_result_t.{}", name), value, lo, hi);
+    if (!e.empty()) return e;
+  }
+  return {};
+}
+
+std::string validationError(const deepbin::sim_info_t& msg, const ValidationLimits&) {
+  std::string e = checkHeader("sim_info_t", msg.worker_id, msg.episode_id, msg.step_index);
+  if (!e.empty()) return e;
+  if (msg.step_index != 0) return fmt::format("sim_info_t.step_index = {} must be 0 (an episode's start)", msg.step_index);
+  if (msg.items_per_episode < 1 || msg.items_per_episode > kMaxItems) {
+    return fmt::format("sim_info_t.items_per_episode = {} is outside [1, {}]", msg.items_per_episode, kMaxItems);
+  }
+  if (msg.catalog_dir.size() > kMaxCatalogDirBytes) {
+    return fmt::format("sim_info_t.catalog_dir is {} bytes long, over the limit {}", msg.catalog_dir.size(),
+                       kMaxCatalogDirBytes);
+  }
+  for (std::size_t i = 0; i < msg.catalog_dir.size(); ++i) {
+    const auto byte = static_cast<unsigned char>(msg.catalog_dir[i]);
+    if (byte < 0x20 || byte == 0x7f) {
+      return fmt::format("sim_info_t.catalog_dir has a control byte 0x{:02x} at offset {} (not a path)", byte, i);
+    }
   }
   return {};
 }
@@ -527,9 +621,11 @@ template Decoded<deepbin::pile_state_t> decodeMessage(const void*, std::size_t, 
 template Decoded<deepbin::grasp_candidates_t> decodeMessage(const void*, std::size_t, const ValidationLimits&);
 template Decoded<deepbin::grasp_action_t> decodeMessage(const void*, std::size_t, const ValidationLimits&);
 template Decoded<deepbin::step_result_t> decodeMessage(const void*, std::size_t, const ValidationLimits&);
+template Decoded<deepbin::sim_info_t> decodeMessage(const void*, std::size_t, const ValidationLimits&);
 template std::vector<std::uint8_t> encodeMessage(const deepbin::pile_state_t&, const ValidationLimits&);
 template std::vector<std::uint8_t> encodeMessage(const deepbin::grasp_candidates_t&, const ValidationLimits&);
 template std::vector<std::uint8_t> encodeMessage(const deepbin::grasp_action_t&, const ValidationLimits&);
 template std::vector<std::uint8_t> encodeMessage(const deepbin::step_result_t&, const ValidationLimits&);
+template std::vector<std::uint8_t> encodeMessage(const deepbin::sim_info_t&, const ValidationLimits&);
 
 }  // namespace deepbin::transport

@@ -1,7 +1,7 @@
 // Every saved fuzz input (fuzz/corpus/<target>/seed_* and regressions/*) run through the same
 // checks as the fuzz targets, with the normal compiler: each must give a clean rejection or a
 // valid result, so that every crash the fuzzers found stays fixed.
-#include "fuzz/fuzz_checks.hpp"
+#include "fuzz/fuzz_targets.hpp"
 
 #include <gtest/gtest.h>
 

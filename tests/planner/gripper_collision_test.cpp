@@ -362,5 +362,22 @@ TEST(GripperCollisionChecker, AnswersDoNotDependOnTheOrderOfChecks) {
   EXPECT_GE(kinds.size(), 3u);
 }
 
+// Issue #27: one pile state with an item at x = 1e250 m (finite) crashed FCL's AABB tree
+// build. The checker refuses a position outside the crate's workspace before FCL sees it,
+// and a later state is checked as usual.
+TEST_F(GripperCheck, StatesOutsideTheWorkspaceAreRefusedBeforeFclSeesThem) {
+  const PileState far = pileOf({poseAt(kCube, {0.0, 0.0, 0.015}), poseAt(kFlat, {1e250, 0.0, 0.004})});
+  try {
+    checker_.setState(far);
+    FAIL() << "a state with an item at 1e250 m accepted";
+  } catch (const std::invalid_argument& e) {
+    EXPECT_NE(std::string(e.what()).find("items[1] (id 5)"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("outside the crate's workspace"), std::string::npos) << e.what();
+  }
+  EXPECT_THROW(checker_.check(0, PlacedGrasp{}), std::logic_error) << "a refused state must not be half-placed";
+  const PileState near = pileOf({poseAt(kCube, {0.0, 0.0, 0.015}), poseAt(kFlat, {0.05, 0.0, 0.004})});
+  EXPECT_EQ(check(near, Eigen::Vector3d::UnitX(), 0.03), GraspBlock::Free);
+}
+
 }  // namespace
 }  // namespace deepbin

@@ -136,6 +136,11 @@ TEST(PlannerServer, MalformedStatesAreRejectedWithAReasonAndNotAnswered) {
   nan_pose.items[1].position_m[2] = std::numeric_limits<double>::quiet_NaN();
   deepbin::pile_state_t unknown_item = good;
   unknown_item.items[0].item_id = 3;  // the catalog has ids 0 .. 2
+  // Issue #27: finite, so once accepted, and it crashed the planner in FCL (SIGSEGV).
+  deepbin::pile_state_t far_away = good;
+  far_away.items[1].position_m[0] = 1e250;
+  deepbin::pile_state_t beyond_the_crate = good;  // inside the largest crate's workspace, not this one's
+  beyond_the_crate.items[2].position_m[1] = 0.5;
   std::vector<std::uint8_t> wrong_version = rawEncode(good);
   wrong_version[7] ^= 0x01;  // the type fingerprint
   std::vector<std::uint8_t> truncated = rawEncode(good);
@@ -146,7 +151,9 @@ TEST(PlannerServer, MalformedStatesAreRejectedWithAReasonAndNotAnswered) {
     const char* reason_names;
   };
   const std::vector<Case> cases = {
-      {"NaN pose", rawEncode(nan_pose), "items[1].position_m[2] = nan is not finite"},
+      {"NaN pose", rawEncode(nan_pose), "items[1].position_m = (0.04, 0, nan) is not finite"},
+      {"item at 1e250 m", rawEncode(far_away), "items[1].position_m = (1e+250, 0, 0.0125) m is outside the workspace"},
+      {"item beyond the crate", rawEncode(beyond_the_crate), "items[2].position_m = (-0.03, 0.5, 0.01) m is outside"},
       {"unknown item", rawEncode(unknown_item), "items[0].item_id = 3"},
       {"wrong version", wrong_version, "fingerprint"},
       {"truncated", truncated, "pile_state_t"},
@@ -159,6 +166,9 @@ TEST(PlannerServer, MalformedStatesAreRejectedWithAReasonAndNotAnswered) {
   EXPECT_TRUE(h.replies.empty());
   EXPECT_EQ(h.server.planned(), 0u);
   EXPECT_EQ(h.server.rejections().count("malformed pile state rejected"), cases.size());
+  // ... and the planner is still there for the next good state.
+  EXPECT_EQ(h.send(rawEncode(good)).outcome, StateOutcome::Planned);
+  EXPECT_EQ(h.replies.size(), 1u);
 }
 
 TEST(PlannerServer, StatesOfAnotherWorkerOrCatalogAreNotAnswered) {

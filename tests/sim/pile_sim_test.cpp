@@ -175,6 +175,37 @@ TEST(PileSim, InvalidActionsAreRejectedWithAReasonAndChangeNothing) {
   EXPECT_FALSE(sim.done());
 }
 
+// Issue #27, defence in depth: what transport's validation refuses, the simulator refuses too
+// (in-process callers: Python, rollouts), and a placed pile must lie in the crate's workspace.
+TEST(PileSim, ActionsAndPlacedPilesOutsideTheWorkspaceAreRefused) {
+  const Catalog catalog = boxCatalog();
+  PileSim sim(catalog, SimConfig{});
+  sim.placeItems({pose(1, 0, 0, 0.0201)});
+  GraspAction push;
+  push.kind = GraspAction::Kind::Push;
+  push.item_id = 1;
+  push.x_m = 1e250;
+  push.depth_m = 0.01;
+  push.push_direction = Eigen::Vector3d::UnitX();
+  push.push_length_m = 0.05;
+  try {
+    sim.step(push);
+    FAIL() << "a push from 1e250 m accepted";
+  } catch (const InvalidAction& e) {
+    EXPECT_NE(std::string(e.what()).find("outside the crate's workspace"), std::string::npos) << e.what();
+  }
+  push.x_m = -0.06;  // the same push beside the item is executed
+  EXPECT_NO_THROW(sim.step(push));
+  EXPECT_EQ(sim.state().step_index, 1);
+
+  try {
+    sim.placeItems({pose(1, 0, 0, 1e250)});
+    FAIL() << "an item placed at 1e250 m accepted";
+  } catch (const std::invalid_argument& e) {
+    EXPECT_NE(std::string(e.what()).find("inside the crate's workspace"), std::string::npos) << e.what();
+  }
+}
+
 TEST(PileSim, ResetDropsTheItemsIntoTheCrateAndEachComesToRest) {
   const Catalog catalog = boxCatalog();
   SimConfig config;
@@ -322,6 +353,16 @@ TEST(SimConfig, OutOfRangeValuesAreNamed) {
   SimConfig tiny;
   tiny.items_per_episode = 20;
   EXPECT_THROW(PileSim(boxCatalog(), tiny), std::invalid_argument);
+  // What the simulator keeps must lie in the crate's workspace, and a step's reward in the
+  // range that messages carry.
+  SimConfig high;
+  high.gone_z_max_m = 0.61;
+  EXPECT_THROW(high.validate(), std::invalid_argument);
+  high.gone_z_max_m = 0.6;
+  EXPECT_NO_THROW(high.validate());
+  SimConfig rich;
+  rich.reward_fell_out = -1e6;
+  EXPECT_THROW(rich.validate(), std::invalid_argument);
 }
 
 }  // namespace

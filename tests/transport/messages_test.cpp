@@ -396,7 +396,7 @@ TEST(Validation, PileStateRejections) {
 
   m = good;
   m.items[1].position_m[2] = kNaN;
-  expectReason(validationError(m), "items[1].position_m[2] = nan is not finite");
+  expectReason(validationError(m), "items[1].position_m = (-0.03, 0.04, nan) is not finite");
 
   m = good;
   m.items[0].orientation_wxyz[3] = std::numeric_limits<double>::infinity();
@@ -412,6 +412,141 @@ TEST(Validation, PileStateRejections) {
   m = good;
   m.step_index = -4;
   expectReason(validationError(m), "pile_state_t.step_index = -4 is negative");
+}
+
+// Issue #27: a finite but absurd position (an item at x = 1e250 m crashed the planner in FCL)
+// is refused by every message type, against the crate's workspace when the process knows it.
+TEST(Validation, PositionsOutsideTheWorkspaceAreRejectedNamingTheFieldAndTheBox) {
+  const pile_state_t good = toMessage(twoItemPile(), 0, 1, 1);
+  pile_state_t m = good;
+  m.items[1].position_m[0] = 1e250;
+  expectReason(validationError(m), "pile_state_t.items[1].position_m = (1e+250, 0.04, 0.012) m is outside the workspace");
+  const std::vector<std::uint8_t> bytes = [&] {
+    std::vector<std::uint8_t> b(static_cast<std::size_t>(m.getEncodedSize()));
+    m.encode(b.data(), 0, static_cast<int>(b.size()));
+    return b;
+  }();
+  const Decoded<pile_state_t> decoded = decodeMessage<pile_state_t>(bytes.data(), bytes.size(), {12});
+  EXPECT_FALSE(decoded);
+  expectReason(decoded.error, "outside the workspace");
+
+  // The default crate's workspace: |x|, |y| <= 0.075 + 0.002 + 0.15, -0.152 <= z <= 0.6.
+  const ValidationLimits crate = limitsFor(12, CrateConfig{});
+  EXPECT_NEAR(crate.workspace.max().x(), 0.227, 1e-12);
+  EXPECT_NEAR(crate.workspace.min().z(), -0.152, 1e-12);
+  EXPECT_NEAR(crate.workspace.max().z(), 0.60, 1e-12);
+  m = good;
+  m.items[0].position_m[1] = 0.22;
+  EXPECT_EQ(validationError(m, crate), "");
+  m.items[0].position_m[1] = 0.23;
+  expectReason(validationError(m, crate), "items[0].position_m = (0.01, 0.23, 0.035) m is outside the workspace");
+  EXPECT_EQ(validationError(m), "") << "without a crate, the largest crate's workspace applies";
+  m.items[0].position_m[2] = 9.0;
+  expectReason(validationError(m), "outside the workspace");
+  // A larger crate has a larger workspace.
+  m.items[0].position_m[2] = 0.8;
+  EXPECT_EQ(validationError(m, limitsFor(12, CrateConfig{0.3, 0.002})), "");
+
+  GraspAction a;
+  a.item_id = 3;
+  a.p_grasp = 0.5;
+  grasp_action_t action = toMessage(a, {1, 0, 0, 0});
+  action.grasp.depth_m = -0.5;
+  expectReason(validationError(action, crate), "grasp_action_t.grasp.(x_m, y_m, depth_m) = (0, 0, -0.5) m is outside");
+  action.grasp.depth_m = 0.0;
+  action.grasp.theta_rad = 1e6;
+  expectReason(validationError(action, crate), "grasp_action_t.grasp.theta_rad = 1000000 is outside");
+
+  grasp_candidates_t candidates = toMessage(std::vector<PlannedGrasp>{{a, 2}}, {1, 0, 0, 0});
+  candidates.candidates[0].x_m = -1e250;
+  expectReason(validationError(candidates), "grasp_candidates_t.candidates[0].(x_m, y_m, depth_m) = (-1e+250, 0, 0) m");
+  candidates.candidates[0].x_m = 0.0;
+  candidates.candidates[0].grasp_index = 1 << 21;
+  expectReason(validationError(candidates), "grasp_index = 2097152 is outside [-1, 1048576]");
+}
+
+TEST(Validation, HeadersAndStepResultsAreBoundedAndIdsDistinct) {
+  pile_state_t state = toMessage(twoItemPile(), 0, 1, 1);
+  state.worker_id = kMaxWorkerId + 1;
+  expectReason(validationError(state), "pile_state_t.worker_id = 1048577 exceeds the limit 1048576");
+  state.worker_id = 0;
+  state.episode_id = kMaxEpisodeId + 1;
+  expectReason(validationError(state), "episode_id = 281474976710657 exceeds the limit");
+  state.episode_id = 0;
+  state.step_index = kMaxStepIndex + 1;
+  expectReason(validationError(state), "step_index = 1048577 exceeds the limit");
+  state.step_index = 0;
+  state.utime = std::numeric_limits<std::int64_t>::min();  // not bounded: old logs replay
+  EXPECT_EQ(validationError(state), "");
+
+  const step_result_t good = toMessage(someResult(), {1, 0, 0, 0}, 0.01);
+  step_result_t r = good;
+  r.reward = 1e9;
+  expectReason(validationError(r), "step_result_t.reward = 1000000000 is outside [-64000, 64000]");
+  r = good;
+  r.settle_sim_s = -1.0;
+  expectReason(validationError(r), "step_result_t.settle_sim_s = -1 is outside [0, 10000]");
+  r = good;
+  r.step_wall_s = 1e300;
+  expectReason(validationError(r), "step_result_t.step_wall_s = 1e+300 is outside");
+  r = good;
+  r.max_penetration_m = 50.0;
+  expectReason(validationError(r, limitsFor(-1, CrateConfig{})), "step_result_t.max_penetration_m = 50 is outside");
+  r = good;
+  r.fell_out_ids = {9, 9};
+  expectReason(validationError(r), "step_result_t.fell_out_ids[1] = 9 appears twice");
+  r = good;
+  r.fell_out_ids = {9, 4};
+  expectReason(validationError(r), "step_result_t.removed_ids[0] = 4 is in fell_out_ids too");
+}
+
+sim_info_t someSimInfo() {
+  sim_info_t info;
+  info.utime = 5;
+  info.worker_id = 1;
+  info.episode_id = 3;
+  info.step_index = 0;
+  info.base_seed = -7;  // the bits of a large unsigned seed
+  info.pile_seed = 99;
+  info.items_per_episode = 10;
+  info.catalog_hash = 1234;
+  info.catalog_dir = "../shared/meshes/random_objects";
+  return info;
+}
+
+TEST(Validation, SimInfoIsValidatedAndDecodedSafely) {
+  const sim_info_t good = someSimInfo();
+  EXPECT_EQ(validationError(good), "");
+  const sim_info_t back = reencode(good);
+  EXPECT_EQ(back.catalog_dir, good.catalog_dir);
+  EXPECT_EQ(back.pile_seed, good.pile_seed);
+
+  sim_info_t m = good;
+  m.items_per_episode = 0;
+  expectReason(validationError(m), "sim_info_t.items_per_episode = 0 is outside [1, 64]");
+  m.items_per_episode = 65;
+  expectReason(validationError(m), "items_per_episode = 65 is outside [1, 64]");
+  m = good;
+  m.step_index = 2;
+  expectReason(validationError(m), "sim_info_t.step_index = 2 must be 0");
+  m = good;
+  m.catalog_dir = "a\nb";
+  expectReason(validationError(m), "catalog_dir has a control byte 0x0a at offset 1");
+  m = good;
+  m.catalog_dir = std::string(kMaxCatalogDirBytes + 1, 'x');
+  expectReason(validationError(m), "catalog_dir is 4097 bytes long, over the limit 4096");
+  EXPECT_THROW(encodeMessage(m), MessageError);
+
+  // A string length the generated decoder would trust (0, negative, huge) is refused first.
+  std::vector<std::uint8_t> bytes = encodeMessage(good);
+  const std::size_t length_at = 8 + 8 + 4 + 8 + 4 + 8 + 8 + 4 + 8;
+  for (const std::uint32_t length : {0u, 0xffffffffu, 0x7fffffffu, 5000u}) {
+    std::vector<std::uint8_t> hostile = bytes;
+    for (int k = 0; k < 4; ++k) hostile[length_at + k] = static_cast<std::uint8_t>(length >> (24 - 8 * k));
+    const Decoded<sim_info_t> d = decodeMessage<sim_info_t>(hostile.data(), hostile.size());
+    EXPECT_FALSE(d) << length;
+    expectReason(d.error, "catalog_dir's length");
+  }
 }
 
 TEST(Validation, ActionRejections) {
