@@ -46,6 +46,8 @@ deepbin_test_suite(config deepbin_config)
 deepbin_test_suite(launcher deepbin_launcher_core deepbin_transport nlohmann_json::nlohmann_json)
 if(TARGET test_launcher)
   add_dependencies(test_launcher deepbin_launcher)
+  list(JOIN DEEPBIN_FUZZ_TARGETS " " fuzz_targets)
+  target_compile_definitions(test_launcher PRIVATE DEEPBIN_FUZZ_TARGETS="${fuzz_targets}")
 endif()
 # Saved fuzz inputs (fuzz/corpus/) through the fuzz targets' checks, and malformed inputs.
 deepbin_test_suite(fuzz_regressions ${DEEPBIN_FUZZ_LIBRARIES})

@@ -25,8 +25,13 @@ namespace th = deepbin::test_harness;
 namespace {
 
 const std::string kLauncher = th::kApps + "deepbin";
-const std::vector<std::string> kTargets{"pile_state", "grasp_candidates", "grasp_action", "step_result", "mesh_obj",
-                                        "mesh_stl", "mesh_ply", "urdf", "config"};
+// Every target the launcher knows (CMake's DEEPBIN_FUZZ_TARGETS, as it is given them).
+const std::vector<std::string> kTargets = [] {
+  std::istringstream words(DEEPBIN_FUZZ_TARGETS);
+  std::vector<std::string> names;
+  for (std::string w; words >> w;) names.push_back(w);
+  return names;
+}();
 
 fs::path scratch(const std::string& name) {
   const fs::path dir = deepbin::test::processScratchDir("deepbin_fuzz_command_test") / name;
@@ -135,8 +140,8 @@ TEST(FuzzCommand, UnknownTargetRefusedWithTheList) {
   const fs::path log = dir / "launcher.log";
   const pid_t launcher = th::spawn({kLauncher, "fuzz", "no_such_target", "--fuzz-build", (dir / "none").string()}, log.string());
   ASSERT_EQ(th::waitExitCodeFor(launcher, 60), 1) << th::readFile(log);
-  EXPECT_NE(th::readFile(log).find("fuzz: unknown target 'no_such_target' (targets: pile_state grasp_candidates "
-                                   "grasp_action step_result mesh_obj mesh_stl mesh_ply urdf config)"),
+  EXPECT_NE(th::readFile(log).find("fuzz: unknown target 'no_such_target' (targets: " + std::string(DEEPBIN_FUZZ_TARGETS) +
+                                   ")"),
             std::string::npos) << th::readFile(log);
 }
 
