@@ -189,19 +189,8 @@ void agentSeeds(const fs::path& dir) {
   save(dir, "agent_messages", "noisy", noisy);
 }
 
-}  // namespace
-
-int main(int argc, char** argv) {
-  if (argc != 2) {
-    std::cerr << "usage: fuzz_make_seed_corpus CORPUS_DIR\n";
-    return 2;
-  }
-  const fs::path dir = argv[1];
-  const transport::MessageHeader header{1700000000000000, 1, 5, 2};
-  simInfoSeeds(dir);
-  plannerSeeds(dir);
-  simActionSeeds(dir, header);
-  agentSeeds(dir);
+/// Valid pile states, candidates and actions.
+void messageSeeds(const fs::path& dir, const transport::MessageHeader& header) {
   saveMessage(dir, "pile_state", "empty", transport::toMessage(pile(0), 0, 42, 1));
   saveMessage(dir, "pile_state", "three_items", transport::toMessage(pile(3), 1, 0x1234567890abcdefULL, 2));
   saveMessage(dir, "pile_state", "ten_items", transport::toMessage(pile(10), 2, 7, 3));
@@ -257,6 +246,10 @@ int main(int argc, char** argv) {
   none.kind = GraspAction::Kind::NoCandidate;
   saveMessage(dir, "grasp_action", "no_candidate", transport::toMessage(none, header));
 
+}
+
+/// Valid step results: items fallen out, the crate emptied, a failed grasp, a push.
+void resultSeeds(const fs::path& dir, const transport::MessageHeader& header) {
   StepResult result;
   result.target_item_id = 4;
   result.grasp_succeeded = true;
@@ -282,6 +275,10 @@ int main(int argc, char** argv) {
   pushed.settle.sim_s = 0.9;
   saveMessage(dir, "step_result", "push", transport::toMessage(pushed, header, 0.03));
 
+}
+
+/// Small OBJ, STL and PLY meshes.
+void meshSeeds(const fs::path& dir) {
   const std::string cube = fuzz::cubeObj();
   save(dir, "mesh_obj", "cube.obj", cube);
   save(dir, "mesh_obj", "two_parts.obj",
@@ -322,6 +319,10 @@ int main(int argc, char** argv) {
        "0 0 0\n1 0 0\n1 1 0\n0 1 0\n0 0 1\n1 0 1\n1 1 1\n0 1 1\n"
        "4 0 3 2 1\n4 4 5 6 7\n4 0 1 5 4\n4 1 2 6 5\n4 2 3 7 6\n4 3 0 4 7\n");
 
+}
+
+/// URDFs beside a cube mesh, and config files.
+void urdfAndConfigSeeds(const fs::path& dir) {
   save(dir, "urdf", "full.urdf",
        "<?xml version='1.0'?>\n<robot name='cube'><link name='base'>\n"
        "<contact><lateral_friction value='0.7'/></contact>\n"
@@ -338,5 +339,24 @@ int main(int argc, char** argv) {
   save(dir, "config", "default.toml", example_text.str());
   save(dir, "config", "partial.toml", "[sim]\nerp = 0.3\n[sim.crate]\ninner_size_m = 0.2\n[planner]\nsampled_ranks = [1, 2]\n");
   save(dir, "config", "dump.toml", dumpRunConfig(RunConfig{}));
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  if (argc != 2) {
+    std::cerr << "usage: fuzz_make_seed_corpus CORPUS_DIR\n";
+    return 2;
+  }
+  const fs::path dir = argv[1];
+  const transport::MessageHeader header{1700000000000000, 1, 5, 2};
+  messageSeeds(dir, header);
+  resultSeeds(dir, header);
+  simInfoSeeds(dir);
+  plannerSeeds(dir);
+  simActionSeeds(dir, header);
+  agentSeeds(dir);
+  meshSeeds(dir);
+  urdfAndConfigSeeds(dir);
   return 0;
 }
