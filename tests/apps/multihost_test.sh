@@ -15,7 +15,9 @@ skip() { echo "SKIPPED: $*"; exit 77; }
 fail() { echo "FAILED: $*"; dump_logs; exit 1; }
 
 [ "$(id -u)" -eq 0 ] || skip "needs root to create network namespaces"
-command -v ip >/dev/null || skip "no 'ip' command (package iproute2)"
+# Debian's ip by absolute path (as the launcher resolves its tools), never the first one on PATH.
+[ -x /usr/bin/ip ] || skip "no /usr/bin/ip (Debian package iproute2)"
+ip() { /usr/bin/ip "$@"; }
 for app in deepbin_sim deepbin_planner deepbin_agent; do
   [ -x "$APPS/$app" ] || fail "$APPS/$app is not built"
 done

@@ -2,6 +2,9 @@
 // lcm-logger while deepbin_render (started with no DISPLAY) draws it live; the log played
 // by lcm-logplayer into a second renderer gives the same files; deepbin_sim --replay passes
 // on the log, catches one flipped pose double (episode, step, item, field) and a truncated log.
+// lcm-logger and lcm-logplayer are Debian's, resolved as the launcher does (never from PATH,
+// where PyPI's lcm puts wrappers of its own).
+#include "supervisor/tool_paths.hpp"
 #include "transport/messages.hpp"
 
 #include <gtest/gtest.h>
@@ -34,7 +37,15 @@ std::string isolatedUrl(int k) {
   return "udpm://239.255.76.67:" + std::to_string(20000 + (::getpid() * 8 + k) % 40000) + "?ttl=0";
 }
 
-/// Starts `argv` with stdout and stderr into `log_file` and no DISPLAY; returns its pid.
+/// The children started and not yet waited for: a test that stops half-way (a failed ASSERT)
+/// leaves none running (ReplayProcessTest::TearDown stops them).
+std::set<pid_t>& running() {
+  static std::set<pid_t> pids;
+  return pids;
+}
+
+/// Starts `argv` (argv[0] a path, never looked up on PATH) with stdout and stderr into
+/// `log_file` and no DISPLAY; returns its pid.
 pid_t spawn(const std::vector<std::string>& argv, const fs::path& log_file) {
   std::fflush(nullptr);
   const pid_t pid = ::fork();
@@ -49,9 +60,10 @@ pid_t spawn(const std::vector<std::string>& argv, const fs::path& log_file) {
     std::vector<char*> args;
     for (const auto& a : argv) args.push_back(const_cast<char*>(a.c_str()));
     args.push_back(nullptr);
-    ::execvp(args[0], args.data());
+    ::execv(args[0], args.data());
     ::_exit(127);
   }
+  if (pid > 0) running().insert(pid);
   return pid;
 }
 
@@ -60,11 +72,15 @@ int waitExit(pid_t pid, double timeout_s) {
   const auto deadline = std::chrono::steady_clock::now() + std::chrono::duration<double>(timeout_s);
   int status = 0;
   while (std::chrono::steady_clock::now() < deadline) {
-    if (::waitpid(pid, &status, WNOHANG) == pid) return WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
+    if (::waitpid(pid, &status, WNOHANG) == pid) {
+      running().erase(pid);
+      return WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
+    }
     std::this_thread::sleep_for(std::chrono::milliseconds(20));
   }
   ::kill(pid, SIGKILL);
   ::waitpid(pid, &status, 0);
+  running().erase(pid);
   return -1;
 }
 
@@ -100,6 +116,7 @@ class ReplayProcessTest : public ::testing::Test {
     fs::create_directories(dir_);
   }
   void TearDown() override {
+    for (const pid_t pid : std::set<pid_t>(running())) stop(pid);
     if (!HasFailure()) fs::remove_all(dir_);
   }
 
@@ -107,7 +124,8 @@ class ReplayProcessTest : public ::testing::Test {
   /// a renderer draws it live.
   void recordRun(const fs::path& live_out) {
     const std::string url = isolatedUrl(0);
-    const pid_t logger = spawn({"lcm-logger", "-q", "-f", "--lcm-url=" + url, (dir_ / "run.lcmlog").string()},
+    const pid_t logger = spawn({supervisor::resolveDebianTool("lcm-logger", "liblcm-bin"), "-q", "-f",
+                                "--lcm-url=" + url, (dir_ / "run.lcmlog").string()},
                                dir_ / "logger.log");
     pid_t render = -1;
     if (!live_out.empty()) {
@@ -166,7 +184,8 @@ TEST_F(ReplayProcessTest, LogPlayedIntoTheRendererGivesTheSameFilesAsTheLiveRun)
                               "--idle-exit-s", "30"},
                              dir_ / "render_replay.log");
   ASSERT_TRUE(waitForText(dir_ / "render_replay.log", "listening on", 30));
-  const pid_t player = spawn({"lcm-logplayer", "-s", "4", "--lcm-url=" + url, (dir_ / "run.lcmlog").string()},
+  const pid_t player = spawn({supervisor::resolveDebianTool("lcm-logplayer", "liblcm-bin"), "-s", "4",
+                              "--lcm-url=" + url, (dir_ / "run.lcmlog").string()},
                              dir_ / "player.log");
   ASSERT_EQ(waitExit(player, 60), 0) << readText(dir_ / "player.log");
   std::this_thread::sleep_for(std::chrono::milliseconds(300));
