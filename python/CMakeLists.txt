@@ -93,3 +93,6 @@ foreach(test_file ${py_tests})
 endforeach()
 # The longest first, so that ctest -j does not end on it alone (about 2.5 min: 200 episodes).
 set_tests_properties(python.test_parity PROPERTIES COST 10000)
+# Each with the suite's run marker and cleanup fixture (no process outlives the suite).
+include(${PROJECT_SOURCE_DIR}/tests/test_processes.cmake)
+deepbin_mark_tests_at_end()

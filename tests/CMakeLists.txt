@@ -1,5 +1,6 @@
 # One GoogleTest executable per library folder, tests/<lib>/*_test.cpp.
 include(GoogleTest)
+include(${CMAKE_CURRENT_SOURCE_DIR}/test_processes.cmake)
 set(DEEPBIN_SHARED_DIR ${PROJECT_SOURCE_DIR}/../shared CACHE PATH "shared/ test data (meshes)")
 function(deepbin_test_suite lib)
   file(GLOB sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/${lib}/*_test.cpp)
@@ -13,7 +14,7 @@ function(deepbin_test_suite lib)
     DEEPBIN_SHARED_DIR="${DEEPBIN_SHARED_DIR}"
     DEEPBIN_BUILD_DIR="${CMAKE_BINARY_DIR}"
     DEEPBIN_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
-  gtest_discover_tests(test_${lib} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600)
+  gtest_discover_tests(test_${lib} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600 ${DEEPBIN_TEST_PROCESS_PROPERTIES})
 endfunction()
 deepbin_test_suite(supervisor deepbin_supervisor)
 if(TARGET test_supervisor)
@@ -69,3 +70,10 @@ endif()
 deepbin_test_suite(sim_service deepbin_sim_service)
 deepbin_test_suite(planner_service deepbin_planner_service)
 deepbin_test_suite(log_replay deepbin_log_replay deepbin_sim_service deepbin_config)
+# The suite's cleanup fixture (test_processes.cmake): no process started by a test outlives the
+# suite; its own check first, on a stray process it starts.
+add_executable(deepbin_test_leftovers cleanup/leftover_processes.cpp)
+add_test(NAME suite.LeftoverCheckFindsAndStopsAStrayProcess COMMAND deepbin_test_leftovers --self-test)
+add_test(NAME suite.NoProcessOutlivesTheSuite COMMAND deepbin_test_leftovers ${CMAKE_BINARY_DIR})
+set_tests_properties(suite.NoProcessOutlivesTheSuite PROPERTIES FIXTURES_CLEANUP ${DEEPBIN_TEST_PROCESSES_FIXTURE} TIMEOUT 60)
+deepbin_mark_tests_at_end()
