@@ -15,9 +15,10 @@ skip() { echo "SKIPPED: $*"; exit 77; }
 fail() { echo "FAILED: $*"; dump_logs; exit 1; }
 
 [ "$(id -u)" -eq 0 ] || skip "needs root to create network namespaces"
-# Debian's ip by absolute path (as the launcher resolves its tools), never the first one on PATH.
-[ -x /usr/bin/ip ] || skip "no /usr/bin/ip (Debian package iproute2)"
-ip() { /usr/bin/ip "$@"; }
+# Debian's ip by absolute path (as the launcher resolves its tools), never the first one on PATH;
+# a variable, not a function: `"$IP" netns exec NS PROGRAM &` must stay one process (see below).
+IP=/usr/bin/ip
+[ -x "$IP" ] || skip "no $IP (Debian package iproute2)"
 for app in deepbin_sim deepbin_planner deepbin_agent; do
   [ -x "$APPS/$app" ] || fail "$APPS/$app is not built"
 done
@@ -37,7 +38,7 @@ cleanup() {
   sleep 0.3
   for pid in "${PIDS[@]}"; do kill -KILL "$pid" 2>/dev/null || true; wait "$pid" 2>/dev/null || true; done
   # Deleting a namespace deletes the veth ends and the bridge inside it.
-  for ns in "${CREATED_NS[@]}"; do ip netns del "$ns" 2>/dev/null || true; done
+  for ns in "${CREATED_NS[@]}"; do "$IP" netns del "$ns" 2>/dev/null || true; done
   rm -rf "$WORK"
 }
 trap cleanup EXIT
@@ -52,27 +53,27 @@ dump_logs() {
   done
 }
 
-ip netns add "$HUB" 2>/dev/null || skip "cannot create network namespaces ('ip netns add' failed)"
+"$IP" netns add "$HUB" 2>/dev/null || skip "cannot create network namespaces ('ip netns add' failed)"
 CREATED_NS+=("$HUB")
-ip -n "$HUB" link set lo up
-ip -n "$HUB" link add "$BRIDGE" type bridge || fail "cannot create a bridge"
-ip -n "$HUB" link set "$BRIDGE" up
+"$IP" -n "$HUB" link set lo up
+"$IP" -n "$HUB" link add "$BRIDGE" type bridge || fail "cannot create a bridge"
+"$IP" -n "$HUB" link set "$BRIDGE" up
 # Multicast flooded to every port (no IGMP snooping: no querier in this little network).
-echo 0 | ip netns exec "$HUB" tee "/sys/class/net/$BRIDGE/bridge/multicast_snooping" >/dev/null 2>&1 || true
+echo 0 | "$IP" netns exec "$HUB" tee "/sys/class/net/$BRIDGE/bridge/multicast_snooping" >/dev/null 2>&1 || true
 OCTET=$(( RANDOM % 200 + 20 ))  # the hosts' subnet 10.213.OCTET.0/24 (only inside these namespaces)
 for i in 0 1 2; do
   ns="${HOSTS[$i]}"
-  ip netns add "$ns" || fail "cannot create namespace $ns"
+  "$IP" netns add "$ns" || fail "cannot create namespace $ns"
   CREATED_NS+=("$ns")
-  ip -n "$ns" link set lo up
+  "$IP" -n "$ns" link set lo up
   # The host end (v<tag><i>h) in the host namespace, the bridge end (v<tag><i>b) in the hub.
-  ip -n "$HUB" link add "v$TAG${i}b" type veth peer name "v$TAG${i}h" || fail "cannot create a veth pair"
-  ip -n "$HUB" link set "v$TAG${i}h" netns "$ns"
-  ip -n "$HUB" link set "v$TAG${i}b" master "$BRIDGE" up
-  ip -n "$ns" addr add "10.213.$OCTET.$((i + 1))/24" dev "v$TAG${i}h" || fail "cannot address $ns"
-  ip -n "$ns" link set "v$TAG${i}h" up
+  "$IP" -n "$HUB" link add "v$TAG${i}b" type veth peer name "v$TAG${i}h" || fail "cannot create a veth pair"
+  "$IP" -n "$HUB" link set "v$TAG${i}h" netns "$ns"
+  "$IP" -n "$HUB" link set "v$TAG${i}b" master "$BRIDGE" up
+  "$IP" -n "$ns" addr add "10.213.$OCTET.$((i + 1))/24" dev "v$TAG${i}h" || fail "cannot address $ns"
+  "$IP" -n "$ns" link set "v$TAG${i}h" up
   # Multicast leaves only through the veth to the bridge; nothing else is routable.
-  ip -n "$ns" route add 224.0.0.0/4 dev "v$TAG${i}h" || fail "cannot add the multicast route in $ns"
+  "$IP" -n "$ns" route add 224.0.0.0/4 dev "v$TAG${i}h" || fail "cannot add the multicast route in $ns"
 done
 
 GROUP="239.255.$(( RANDOM % 200 + 20 )).$(( RANDOM % 250 + 1 ))"
@@ -86,7 +87,7 @@ echo "namespaces ${HOSTS[*]} on bridge $BRIDGE (in $HUB), LCM '$URL'"
 start_planner() {
   local i="$1" log="$WORK/planner$1.log"
   mkdir -p "$(dirname "$CACHE")"
-  ip netns exec "${HOSTS[$i]}" "$APPS/deepbin_planner" --lcm-url "$URL" --allow-off-host --worker-id "$i" \
+  "$IP" netns exec "${HOSTS[$i]}" "$APPS/deepbin_planner" --lcm-url "$URL" --allow-off-host --worker-id "$i" \
     --graspdb-cache "$CACHE" >"$log" 2>&1 &
   local pid=$! t
   PIDS+=("$pid")
@@ -100,14 +101,14 @@ start_planner() {
 start_planner 0   # builds the grasp database cache when missing
 start_planner 1
 
-ip netns exec "${HOSTS[0]}" "$APPS/deepbin_sim" --lcm-url "$URL" --allow-off-host --worker-id 0 --seed 5 --items 6 \
+"$IP" netns exec "${HOSTS[0]}" "$APPS/deepbin_sim" --lcm-url "$URL" --allow-off-host --worker-id 0 --seed 5 --items 6 \
   --action-timeout-s 0.3 >"$WORK/sim0.log" 2>&1 &
 SIM0=$!
 PIDS+=("$SIM0")
-ip netns exec "${HOSTS[1]}" "$APPS/deepbin_sim" --lcm-url "$URL" --allow-off-host --worker-id 1 --seed 5 --items 6 \
+"$IP" netns exec "${HOSTS[1]}" "$APPS/deepbin_sim" --lcm-url "$URL" --allow-off-host --worker-id 1 --seed 5 --items 6 \
   --action-timeout-s 0.3 >"$WORK/sim1.log" 2>&1 &
 PIDS+=($!)
-ip netns exec "${HOSTS[2]}" "$APPS/deepbin_agent" --lcm-url "$URL" --allow-off-host --policy dqn --train --workers 2 \
+"$IP" netns exec "${HOSTS[2]}" "$APPS/deepbin_agent" --lcm-url "$URL" --allow-off-host --policy dqn --train --workers 2 \
   --steps 1000000 --checkpoint-every 1000000 --seed 3 --timeout-s 0.5 --worker-timeout-s 2 \
   --health-log-every-s 0.5 --out "$WORK/agent_out" >"$WORK/agent.log" 2>&1 &
 AGENT=$!
@@ -146,7 +147,7 @@ wait_until 60 worker1_goes_on || fail "worker 1 stopped after host 1's worker wa
 echo "after killing host 1's simulator: worker 0 $(health_of 0), worker 1 $AFTER_LOSS -> $(steps_of 1) steps"
 # Host 1's simulator restarted (episode ids from the time, so they do not repeat): it rejoins.
 STEPS0="$(steps_of 0)"
-ip netns exec "${HOSTS[0]}" "$APPS/deepbin_sim" --lcm-url "$URL" --allow-off-host --worker-id 0 --seed 5 --items 6 \
+"$IP" netns exec "${HOSTS[0]}" "$APPS/deepbin_sim" --lcm-url "$URL" --allow-off-host --worker-id 0 --seed 5 --items 6 \
   --action-timeout-s 0.3 --first-episode "$(date +%s)" >"$WORK/sim0_restarted.log" 2>&1 &
 PIDS+=($!)
 worker0_rejoined() { [ "$(health_of 0)" = healthy ] && [ "$(steps_of 0)" -ge $((STEPS0 + 5)) ]; }
