@@ -12,9 +12,13 @@ overhears the real messages and publishes, on the run's own channels:
   behind a valid type fingerprint).
 
 In ``--mode exact`` (the default; the ctest test_hostile_traffic.py) nothing it sends that
-decodes carries a live header: crafted messages name unknown workers or steps older than the
-latest one seen on the bus, flipped copies that still decode with a live or future header of
-a real worker are withheld, and only exact copies of real messages keep their header. A run
+decodes carries a live header (a real worker's latest step or one it may reach: a later step
+of its episode or of the next, and on pile states any later episode, which is how a restarted
+simulator looks): crafted messages name unknown workers, steps older than the latest one seen
+on the bus, or (but on pile states) episodes far beyond it; half of them are plain (valid
+content, so that they get past validation to what a consumer does with their header), half
+extreme; flipped copies that still decode with a live header are withheld, and only exact
+copies of real messages keep their header. A run
 under it must end with the same numbers as a clean one. ``--mode junk`` flips bytes anywhere
 (also into live headers, which LCM cannot tell from real ones: docs/threat_model.md) and
 sends random bytes: a run must survive it, its numbers may change.
@@ -125,11 +129,14 @@ class Bus:
         except OSError:  # select() interrupted by SIGINT/SIGTERM: the caller sees its stop flag
             pass
 
-    def live(self, worker: int, key: tuple[int, int]) -> bool:
-        """Whether a message of `worker` with `key` could be taken for a real one: a real
-        worker, its latest key or a later one (a restarted simulator's new episode looks so)."""
+    def live(self, channel: str, worker: int, key: tuple[int, int]) -> bool:
+        """Whether a message of `worker` with `key` on `channel` could be taken for a real one:
+        a real worker's latest step or one it may reach: any later step of its episode or of the
+        next; on pile states any later episode too (a restarted simulator's new episode)."""
         latest = self.latest_key.get(worker)
-        return latest is not None and key >= latest
+        if latest is None or key < latest:
+            return False
+        return channel in ("DEEPBIN_PILE_STATE", "DEEPBIN_SIM_INFO") or key[0] <= latest[0] + 1
 
     def stale_key(self, worker: int) -> tuple[int, int] | None:
         """A step of `worker` strictly older than the latest seen, with a step index of at least
@@ -158,11 +165,17 @@ class Publisher:
         self._stop = False
 
     # --- headers ------------------------------------------------------------------------------
-    def header(self) -> tuple[int, int, int]:
-        """(worker, episode, step) that no real worker would take for a live step."""
+    def header(self, channel: str) -> tuple[int, int, int]:
+        """(worker, episode, step) that no real worker would take for a live step: an unknown
+        worker, or a real one at a step older than its latest, or (not on pile states, where a
+        new episode id is how a restarted simulator looks) at an episode it will not reach."""
         real = list(self.bus.latest_key)
         if real and self.rng.random() < 0.5:
             worker = self.rng.choice(real)
+            if channel not in ("DEEPBIN_PILE_STATE", "DEEPBIN_SIM_INFO") and self.rng.random() < 0.3:
+                latest_episode = self.bus.latest_key[worker][0]
+                episode = self.rng.choice([latest_episode + 1000, 10**12, INT64[1]])
+                return worker, episode, self.rng.choice([0, 1, self.rng.randrange(0, 100), INT32[1]])
             episode, step = self.bus.stale_key(worker)
             return worker, episode, step
         worker = self.rng.choice([self.rng.randrange(1000, 100000), -1, INT32[0], INT32[1], self.rng.randrange(7, 64)])
@@ -171,10 +184,19 @@ class Publisher:
         step = self.rng.choice([0, 1, self.rng.randrange(0, 100), INT32[1], -1, INT32[0]])
         return worker, episode, step
 
+    # Half the crafted messages are plain: plausible content (valid ids, unit quaternions, values
+    # in range) behind their non-live header, so that they pass validation and reach what each
+    # consumer does with a header (a key of another step, another worker); the others extreme.
+    plain = False
+
     def utime(self) -> int:
+        if self.plain:
+            return now_us()
         return self.rng.choice([now_us(), 0, -1, INT64[1], INT64[0], now_us() - 10**12])
 
     def value(self, normal: float, finite_only: bool = False) -> float:
+        if self.plain:
+            return normal
         r = self.rng.random()
         if r < 0.3:
             return normal
@@ -186,7 +208,7 @@ class Publisher:
         """An item coordinate: extreme ones only with the extreme states (those the planner hands
         FCL: positions far outside any crate, 1e250 m among them); without, within +-1 m or not
         finite (which validation rejects)."""
-        if self.extreme_state:
+        if self.extreme_state or self.plain:
             return self.value(normal)
         return self.rng.choice([normal, normal, self.rng.uniform(-1.0, 1.0), self.rng.choice(NON_FINITE)])
 
@@ -197,11 +219,13 @@ class Publisher:
         return self.rng.choice([0, -1, INT64[1], self.rng.randrange(*INT64)])
 
     def item_id(self) -> int:
+        if self.plain:
+            return self.rng.randrange(0, 10)
         return self.rng.choice([self.rng.randrange(0, 10), self.rng.randrange(0, 200), -1, 10**6, INT32[1], INT32[0]])
 
     def quaternion(self) -> list[float]:
         r = self.rng.random()
-        if r < 0.4:
+        if r < 0.4 or self.plain:
             q = [self.rng.gauss(0, 1) for _ in range(4)]
             n = math.sqrt(sum(x * x for x in q)) or 1.0
             return [x / n for x in q]
@@ -212,7 +236,7 @@ class Publisher:
     # --- crafted messages ---------------------------------------------------------------------
     def pile_state(self) -> pile_state_t:
         m = pile_state_t()
-        m.worker_id, m.episode_id, m.step_index = self.header()
+        m.worker_id, m.episode_id, m.step_index = self.header("DEEPBIN_PILE_STATE")
         m.utime, m.catalog_hash = self.utime(), self.catalog_hash()
         n = self.rng.choice([0, 1, 2, 10, 64])
         same_spot = self.rng.random() < 0.2  # every item at one point: all overlapping
@@ -247,19 +271,20 @@ class Publisher:
 
     def candidate(self) -> grasp_candidate_t:
         c = grasp_candidate_t()
-        c.kind = self.rng.choice([0, 1, -1, 2, 127, -128])
-        c.item_id, c.grasp_index = self.item_id(), self.rng.choice([-1, 0, 5, INT32[1], INT32[0]])
+        c.kind = 0 if self.plain else self.rng.choice([0, 1, -1, 2, 127, -128])
+        c.item_id = self.item_id()
+        c.grasp_index = self.rng.randrange(0, 5) if self.plain else self.rng.choice([-1, 0, 5, INT32[1], INT32[0]])
         c.x_m, c.y_m, c.theta_rad, c.depth_m = (self.value(0.0), self.value(0.0), self.value(0.5), self.value(0.05))
         c.p_grasp = self.value(0.5)
         c.orientation = self.quaternion()
         c.opening_m = self.value(0.03)
-        c.push_direction = [self.value(1.0), self.value(0.0), self.value(0.0)]
-        c.push_length_m = self.value(0.1)
+        c.push_direction = [self.value(0.0), self.value(0.0), self.value(0.0)]  # (a grasp's: 0 0 0)
+        c.push_length_m = self.value(0.0)
         return c
 
     def candidates(self) -> grasp_candidates_t:
         m = grasp_candidates_t()
-        m.worker_id, m.episode_id, m.step_index = self.header()
+        m.worker_id, m.episode_id, m.step_index = self.header("DEEPBIN_CANDIDATES")
         m.utime = self.utime()
         m.candidates = [self.candidate() for _ in range(self.rng.choice([0, 1, 3, 64]))]
         m.num_candidates = len(m.candidates)
@@ -267,17 +292,17 @@ class Publisher:
 
     def action(self) -> grasp_action_t:
         m = grasp_action_t()
-        m.worker_id, m.episode_id, m.step_index = self.header()
+        m.worker_id, m.episode_id, m.step_index = self.header("DEEPBIN_ACTION")
         m.utime = self.utime()
-        m.kind = self.rng.choice([0, 1, 2, 3, -1, 4, 127, -128])
+        m.kind = 0 if self.plain else self.rng.choice([0, 1, 2, 3, -1, 4, 127, -128])
         m.grasp = self.candidate()
         return m
 
     def step_result(self) -> step_result_t:
         m = step_result_t()
-        m.worker_id, m.episode_id, m.step_index = self.header()
+        m.worker_id, m.episode_id, m.step_index = self.header("DEEPBIN_STEP_RESULT")
         m.utime = self.utime()
-        m.action_kind = self.rng.choice([0, 1, 2, 3, -1, 127])
+        m.action_kind = 0 if self.plain else self.rng.choice([0, 1, 2, 3, -1, 127])
         m.target_item_id = self.item_id()
         m.grasp_succeeded = self.rng.random() < 0.5
         m.reward = self.value(1.0)
@@ -286,17 +311,17 @@ class Publisher:
         m.fell_out_ids = [self.item_id() for _ in range(self.rng.choice([0, 2]))]
         m.num_fell_out = len(m.fell_out_ids)
         m.episode_done = self.rng.random() < 0.5
-        m.termination = self.rng.choice([0, 1, 2, 3, 4, 5, 6, -1, 127])
+        m.termination = 0 if self.plain else self.rng.choice([0, 1, 2, 3, 4, 5, 6, -1, 127])
         m.settle_sim_s, m.max_penetration_m, m.step_wall_s = self.value(0.5), self.value(0.001), self.value(0.1)
         m.settle_cap_hit = self.rng.random() < 0.5
         return m
 
     def sim_info(self) -> sim_info_t:
         m = sim_info_t()
-        m.worker_id, m.episode_id, m.step_index = self.header()
+        m.worker_id, m.episode_id, m.step_index = self.header("DEEPBIN_SIM_INFO")
         m.utime = self.utime()
         m.base_seed, m.pile_seed = self.rng.randrange(*INT64), self.rng.randrange(*INT64)
-        m.items_per_episode = self.rng.choice([10, 0, -1, 65, INT32[1], INT32[0]])
+        m.items_per_episode = 10 if self.plain else self.rng.choice([10, 0, -1, 65, INT32[1], INT32[0]])
         m.catalog_hash = self.catalog_hash()
         m.catalog_dir = self.rng.choice(["", "/nonexistent/catalog", "../../../../etc", "x" * 4000, "\u00e9\u0000z",
                                          "/proc/self/mem"])
@@ -337,7 +362,7 @@ class Publisher:
         if not self.extreme_state and isinstance(m, pile_state_t) and any(
                 math.isfinite(c) and abs(c) > 1.0 for item in m.items for c in item.position_m):
             return True
-        return self.mode == "exact" and self.bus.live(m.worker_id, (m.episode_id, m.step_index))
+        return self.mode == "exact" and self.bus.live(channel, m.worker_id, (m.episode_id, m.step_index))
 
     # --- sending ------------------------------------------------------------------------------
     def publish(self, channel: str, data: bytes, kind: str) -> None:
@@ -358,7 +383,9 @@ class Publisher:
             craft = {"DEEPBIN_PILE_STATE": self.pile_state, "DEEPBIN_CANDIDATES": self.candidates,
                      "DEEPBIN_ACTION": self.action, "DEEPBIN_STEP_RESULT": self.step_result,
                      "DEEPBIN_SIM_INFO": self.sim_info}[channel]
+            self.plain = self.rng.random() < 0.5
             data = craft().encode()
+            self.plain = False
             if channel in COUNT_OFFSETS and self.rng.random() < 0.2:
                 data, kind = self.lying_count(channel, data), "crafted_lying_count"
             else:

@@ -12,7 +12,13 @@ must have seen and rejected the traffic.
 Until the planner bounds what it hands FCL (the other half of issue 27), this fails: the
 1e250 state (and a flipped exponent byte in a copied pile state, by chance) kills
 deepbin_planner with SIGSEGV. hostile_eval(..., extreme_state=False) leaves out both (the
-publisher's --no-extreme-state) to check the rest meanwhile; commit it with them."""
+publisher's --no-extreme-state) to check the rest meanwhile; commit it with them.
+It also finds, without them, that candidates for the live worker at far-future episode ids
+(valid otherwise) fill deepbin_agent's map of pending candidates (8 keys, the lowest evicted
+first: the live one), so the agent waits for candidates until its re-sends get through, and
+after 5 s of that a stale copy of an old episode start makes it "restart" the worker and discard
+the unfinished episode: other numbers (src/agent/agent_coordinator.cpp, onCandidates and
+checkEpisodeStart)."""
 
 from __future__ import annotations
 
