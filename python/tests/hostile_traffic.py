@@ -138,9 +138,9 @@ class Bus:
             return False
         return channel in ("DEEPBIN_PILE_STATE", "DEEPBIN_SIM_INFO") or key[0] <= latest[0] + 1
 
-    def stale_key(self, worker: int) -> tuple[int, int] | None:
+    def stale_key(self, worker: int) -> tuple[int, int]:
         """A step of `worker` strictly older than the latest seen, with a step index of at least
-        1 (an old episode start kept coming could pass for a restarted simulator), or None."""
+        1 (an old episode start kept coming could pass for a restarted simulator)."""
         episode, step = self.latest_key[worker]
         choices = []
         if step >= 2:

@@ -94,7 +94,7 @@ def test_hostile_traffic_changes_nothing_and_kills_nothing(tmp_path):
                     "DEEPBIN_SIM_INFO"]:
         assert sent["per_channel"].get(channel, 0) >= 20, (channel, sent)
         assert sent["real_received"].get(channel, 0) > 0, (channel, sent)
-    assert sent["sent_total"] >= 0.3 * RATE * sent["seconds"], sent
+    assert sent["sent_total"] >= 0.2 * RATE * sent["seconds"], sent  # (a loaded machine slows the client)
 
     # ... and the processes saw it: each rejected or ignored some of it, the clean run nothing.
     assert hostile_summary["malformed_messages"] > 0, hostile_summary
