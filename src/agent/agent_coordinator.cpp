@@ -12,6 +12,7 @@
 #include <climits>
 #include <ctime>
 #include <fstream>
+#include <iterator>
 #include <limits>
 #include <utility>
 
@@ -315,7 +316,10 @@ void AgentCoordinator::onCandidates(int worker_id, StepKey key, std::vector<Plan
   if (w.last_acted && key <= *w.last_acted) return;  // for a state already answered
   seen_any_candidates_ = true;
   w.candidates[key] = std::move(candidates);
-  while (w.candidates.size() > 8) w.candidates.erase(w.candidates.begin());  // oldest keys first
+  // Every key kept is above the last one acted on, and the state to be decided next has the
+  // lowest: drop the farthest ahead first, so that candidates for far-future steps (junk, or
+  // forged) cannot push out the live one.
+  while (w.candidates.size() > kCandidateSetsKept) w.candidates.erase(std::prev(w.candidates.end()));
   if (!w.pending) queueIfReady(w);
 }
 

@@ -100,6 +100,8 @@ class AgentCoordinator {
   const LearningCurve& curve() const { return curve_; }
   /// How many records records() holds at most: memory stays bounded over long runs.
   static constexpr std::size_t kKeptRecords = 256;
+  /// How many steps' candidates a worker's session holds at most (those not yet decided).
+  static constexpr std::size_t kCandidateSetsKept = 8;
 
  private:
   static std::chrono::duration<double> seconds(double s) { return std::chrono::duration<double>(s); }

@@ -505,5 +505,41 @@ TEST(AgentCoordinator, JunkWorkerIdsDoNotGrowTheSessionsWithoutBound) {
   EXPECT_EQ(h.coordinator.workers().count(1), 1u) << "an expected worker among the first ids is served";
 }
 
+// Issue #27: candidates for far-future steps of the live worker (junk or hostile, valid
+// otherwise) once pushed the live step's candidates out of the session's 8 kept sets, and
+// the agent waited for candidates that had arrived. The live set stays; the flood is dropped.
+TEST(AgentCoordinator, CandidatesForFarFutureStepsDoNotPushOutTheLiveOnes) {
+  AgentOptions options = multiWorkerOptions(0, 5);
+  std::vector<PendingAction> sent;
+  Clock::time_point now = Clock::time_point{} + 1000s;
+  AgentCoordinator coordinator(options, "memq://", makeNonLearningPolicy("greedy"),
+                               [&sent](int, const PendingAction& a) { sent.push_back(a); }, nullptr, 0, [&now] { return now; });
+  coordinator.start();
+  auto candidateOn = [](int item_id, double p) {
+    GraspAction g;
+    g.item_id = item_id;
+    g.p_grasp = p;
+    return std::vector<PlannedCandidate>{{g, 0}};
+  };
+  coordinator.onPileState(0, 0x1234, pileState(3, 0, 3));
+  coordinator.onCandidates(0, {3, 0}, candidateOn(2, 0.8));  // the live step's, then a flood
+  for (int k = 0; k < 100; ++k) coordinator.onCandidates(0, {3 + 1000 + k, 0}, candidateOn(1, 0.9));
+  for (int k = 0; k < 100; ++k) coordinator.onCandidates(0, {3, 5 + k}, candidateOn(0, 0.9));
+  EXPECT_LE(coordinator.workers().at(0).candidates.size(), AgentCoordinator::kCandidateSetsKept);
+  EXPECT_EQ(coordinator.tick(), std::nullopt);
+  ASSERT_EQ(sent.size(), 1u);
+  EXPECT_EQ(sent[0].key, (StepKey{3, 0}));
+  EXPECT_EQ(sent[0].action.item_id, 2) << "the live step's candidate, not a flooded one";
+  // A flood before the live candidates arrive leaves room for them too.
+  coordinator.onStepResult(0, {3, 0}, stepResult(GraspAction::Kind::Grasp, 1.0, false));
+  coordinator.onPileState(0, 0x1234, pileState(3, 1, 2));
+  for (int k = 0; k < 100; ++k) coordinator.onCandidates(0, {3, 50 + k}, candidateOn(0, 0.9));
+  coordinator.onCandidates(0, {3, 1}, candidateOn(1, 0.7));
+  EXPECT_EQ(coordinator.tick(), std::nullopt);
+  ASSERT_EQ(sent.size(), 2u);
+  EXPECT_EQ(sent[1].key, (StepKey{3, 1}));
+  EXPECT_EQ(sent[1].action.item_id, 1);
+}
+
 }  // namespace
 }  // namespace deepbin::agent
