@@ -109,89 +109,116 @@ void compareResults(const deepbin::step_result_t& logged, const deepbin::step_re
   check("termination", static_cast<int>(logged.termination), static_cast<int>(replayed.termination));
 }
 
+namespace {
+
+/// What a replay re-executed and compared (for its closing line).
+struct ReplayCounts {
+  std::int64_t episodes = 0, steps = 0, states_compared = 0, incomplete = 0;
+  int workers = 0;  // that had episodes to replay
+};
+
+/// The catalog of `worker_id`'s logged sim_info (or the override), loaded once per folder and
+/// checked against the log's hash.
+const deepbin::Catalog& catalogOf(int worker_id, const deepbin::sim_info_t& info,
+                                  const std::optional<std::string>& catalog_override, const deepbin::RunConfig& run_config,
+                                  std::map<std::string, deepbin::Catalog>& catalogs) {
+  const std::string catalog_dir = catalog_override ? *catalog_override : info.catalog_dir;
+  auto found = catalogs.find(catalog_dir);
+  if (found == catalogs.end()) {
+    deepbin::Catalog catalog = deepbin::loadRunCatalog(catalog_dir, run_config);  // as deepbin_sim does
+    found = catalogs.emplace(catalog_dir, std::move(catalog)).first;
+  }
+  const deepbin::Catalog& catalog = found->second;
+  if (catalog.hash() != static_cast<std::uint64_t>(info.catalog_hash)) {
+    throw std::runtime_error(fmt::format("worker {}: catalog '{}' has hash {:016x}, the log's is {:016x} (pass the "
+                                         "run's --catalog)", worker_id, catalog_dir.empty() ? "(built-in)" : catalog_dir,
+                                         catalog.hash(), static_cast<std::uint64_t>(info.catalog_hash)));
+  }
+  return catalog;
+}
+
+/// The first logged action of `key` that the simulator accepts (the one it executed then).
+deepbin::StepResult executeLoggedAction(deepbin::PileSim& sim, const LoggedWorker& logged, int worker_id, StepKey key,
+                                        const tx::ValidationLimits& limits) {
+  if (const auto a = logged.actions.find(key); a != logged.actions.end()) {
+    for (const auto& msg : a->second) {
+      try {
+        return sim.step(tx::fromMessage(msg, limits));
+      } catch (const std::exception&) {
+        continue;  // rejected by the simulator then, too
+      }
+    }
+  }
+  throw ReplayMismatch(fmt::format("worker {} episode {} step {}: the log has a step result but no action the "
+                                   "simulator accepts", worker_id, key.first, key.second));
+}
+
+/// Re-executes one logged episode step by step, comparing each state and result.
+void replayEpisode(deepbin::PileSim& sim, const LoggedWorker& logged, int worker_id, std::int64_t episode,
+                   const deepbin::Catalog& catalog, const tx::ValidationLimits& limits, ReplayCounts& counts) {
+  sim.reset(static_cast<std::uint64_t>(logged.info->pile_seed), episode);
+  ++counts.episodes;
+  for (int step = 0;; ++step) {
+    const StepKey key{episode, step};
+    if (const auto s = logged.states.find(key); s != logged.states.end()) {
+      comparePileStates(s->second, tx::toMessage(sim.state(), worker_id, catalog.hash(), 0));
+      ++counts.states_compared;
+    }
+    const auto r = logged.results.find(key);
+    if (r == logged.results.end()) {
+      ++counts.incomplete;  // the log ends inside this episode (or the result was lost)
+      return;
+    }
+    const deepbin::StepResult result = executeLoggedAction(sim, logged, worker_id, key, limits);
+    ++counts.steps;
+    compareResults(r->second, tx::toMessage(result, tx::MessageHeader{0, worker_id, episode, step}, 0.0));
+    if (result.done) return;
+  }
+}
+
+/// Re-executes the logged episodes of one worker (those with id `only_episode`, when given).
+void replayWorker(const std::string& path, int worker_id, const LoggedWorker& logged,
+                  const std::optional<std::string>& catalog_override, const deepbin::RunConfig& run_config,
+                  std::optional<std::int64_t> only_episode, std::map<std::string, deepbin::Catalog>& catalogs,
+                  ReplayCounts& counts) {
+  if (!logged.info) {
+    if (logged.states.empty()) return;  // only actions for a worker that never ran
+    throw std::runtime_error(fmt::format("log '{}' has pile states of worker {} but no {} message (recorded by a "
+                                         "deepbin_sim without replay support?)", path, worker_id, kSimInfoChannel));
+  }
+  const deepbin::Catalog& catalog = catalogOf(worker_id, *logged.info, catalog_override, run_config, catalogs);
+  deepbin::SimConfig config = run_config.sim;
+  config.items_per_episode = logged.info->items_per_episode;
+  deepbin::PileSim sim(catalog, config, run_config.gripper);
+  const tx::ValidationLimits limits = tx::limitsFor(static_cast<int>(catalog.items.size()), config.crate);
+  std::set<std::int64_t> episode_ids;
+  for (const auto& [key, state] : logged.states) {
+    if (!only_episode || key.first == *only_episode) episode_ids.insert(key.first);
+  }
+  if (!episode_ids.empty()) ++counts.workers;
+  for (const std::int64_t episode : episode_ids) replayEpisode(sim, logged, worker_id, episode, catalog, limits, counts);
+}
+
+}  // namespace
+
 int replayLog(const std::string& path, const std::optional<std::string>& catalog_override,
               const deepbin::RunConfig& run_config, std::optional<std::int64_t> only_episode) {
   const LoggedRun run = readLog(path);
   std::map<std::string, deepbin::Catalog> catalogs;  // by folder
-  std::int64_t episodes = 0, steps = 0, states_compared = 0, incomplete = 0;
-  int workers = 0;  // that had episodes to replay
+  ReplayCounts counts;
   try {
     for (const auto& [worker_id, logged] : run.workers) {
-      if (!logged.info) {
-        if (logged.states.empty()) continue;  // only actions for a worker that never ran
-        throw std::runtime_error(fmt::format("log '{}' has pile states of worker {} but no {} message (recorded by a "
-                                             "deepbin_sim without replay support?)", path, worker_id, kSimInfoChannel));
-      }
-      const deepbin::sim_info_t& info = *logged.info;
-      const std::string catalog_dir = catalog_override ? *catalog_override : info.catalog_dir;
-      auto cat_it = catalogs.find(catalog_dir);
-      if (cat_it == catalogs.end()) {
-        deepbin::Catalog catalog = deepbin::loadRunCatalog(catalog_dir, run_config);  // as deepbin_sim does
-        cat_it = catalogs.emplace(catalog_dir, std::move(catalog)).first;
-      }
-      const deepbin::Catalog& catalog = cat_it->second;
-      if (catalog.hash() != static_cast<std::uint64_t>(info.catalog_hash)) {
-        throw std::runtime_error(fmt::format("worker {}: catalog '{}' has hash {:016x}, the log's is {:016x} (pass the "
-                                             "run's --catalog)", worker_id, catalog_dir.empty() ? "(built-in)" : catalog_dir,
-                                             catalog.hash(), static_cast<std::uint64_t>(info.catalog_hash)));
-      }
-      deepbin::SimConfig config = run_config.sim;
-      config.items_per_episode = info.items_per_episode;
-      deepbin::PileSim sim(catalog, config, run_config.gripper);
-      const tx::ValidationLimits limits = tx::limitsFor(static_cast<int>(catalog.items.size()), config.crate);
-      std::set<std::int64_t> episode_ids;
-      for (const auto& [key, state] : logged.states) {
-        if (!only_episode || key.first == *only_episode) episode_ids.insert(key.first);
-      }
-      if (!episode_ids.empty()) ++workers;
-      for (const std::int64_t episode : episode_ids) {
-        sim.reset(static_cast<std::uint64_t>(info.pile_seed), episode);
-        ++episodes;
-        for (int step = 0;; ++step) {
-          const StepKey key{episode, step};
-          if (const auto s = logged.states.find(key); s != logged.states.end()) {
-            comparePileStates(s->second, tx::toMessage(sim.state(), worker_id, catalog.hash(), 0));
-            ++states_compared;
-          }
-          const auto r = logged.results.find(key);
-          if (r == logged.results.end()) {
-            ++incomplete;  // the log ends inside this episode (or the result was lost)
-            break;
-          }
-          // The first logged action the simulator could execute is the one it executed.
-          bool executed = false;
-          deepbin::StepResult result;
-          if (const auto a = logged.actions.find(key); a != logged.actions.end()) {
-            for (const auto& msg : a->second) {
-              try {
-                result = sim.step(tx::fromMessage(msg, limits));
-                executed = true;
-                break;
-              } catch (const std::exception&) {
-                continue;  // rejected by the simulator then, too
-              }
-            }
-          }
-          if (!executed) {
-            throw ReplayMismatch(fmt::format("worker {} episode {} step {}: the log has a step result but no action the "
-                                             "simulator accepts", worker_id, episode, step));
-          }
-          ++steps;
-          tx::MessageHeader header{0, worker_id, episode, step};
-          compareResults(r->second, tx::toMessage(result, header, 0.0));
-          if (result.done) break;
-        }
-      }
+      replayWorker(path, worker_id, logged, catalog_override, run_config, only_episode, catalogs, counts);
     }
   } catch (const ReplayMismatch& e) {
     spdlog::error("replay MISMATCH (first difference): {}", e.what());
     return 1;
   }
   if (run.truncated) {
-    spdlog::error("{}; everything before it matched ({} pile states compared)", run.truncation, states_compared);
+    spdlog::error("{}; everything before it matched ({} pile states compared)", run.truncation, counts.states_compared);
     return 1;
   }
-  if (workers == 0) {
+  if (counts.workers == 0) {
     if (only_episode) {
       spdlog::error("log '{}' ({} events) has no pile state of episode {}", path, run.events, *only_episode);
     } else {
@@ -201,9 +228,9 @@ int replayLog(const std::string& path, const std::optional<std::string>& catalog
   }
   spdlog::info("replay OK: {} worker(s), {} episodes{} ({} ending with the log), {} steps re-executed, {} pile states "
                "identical bit for bit, {} events in the log ({} undecodable)",
-               workers, episodes,
-               only_episode ? fmt::format(" with id {}", *only_episode) : "", incomplete, steps, states_compared,
-               run.events, run.undecodable);
+               counts.workers, counts.episodes,
+               only_episode ? fmt::format(" with id {}", *only_episode) : "", counts.incomplete, counts.steps,
+               counts.states_compared, run.events, run.undecodable);
   return 0;
 }
 
