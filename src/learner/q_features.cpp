@@ -111,7 +111,7 @@ Eigen::MatrixXf FeatureBatch::dense() const {
 
 FeatureBuilder::FeatureBuilder(const FeatureSpec& spec) : spec_(spec) { spec_.validate(); }
 
-int FeatureBuilder::addState(FeatureBatch& batch, const ItemPose* items, int item_count) {
+void FeatureBuilder::checkState(const FeatureBatch& batch, const ItemPose* items, int item_count) const {
   if (batch.state_dim != spec_.stateDim() || batch.action_dim != spec_.actionDim()) {
     throw std::invalid_argument(fmt::format("FeatureBuilder::addState: batch dims {}+{} differ from the spec's {}+{}",
                                             batch.state_dim, batch.action_dim, spec_.stateDim(), spec_.actionDim()));
@@ -130,10 +130,9 @@ int FeatureBuilder::addState(FeatureBatch& batch, const ItemPose* items, int ite
       throw std::invalid_argument(fmt::format("features: items[{}] (item {}) has a non-finite pose", i, p.item_id));
     }
   }
-  if (spec_.stateDim() == 0) {  // phi_local: the items enter through each action block only
-    batch.state_start.push_back(static_cast<int>(batch.state_index.size()));
-    return batch.states() - 1;
-  }
+}
+
+void FeatureBuilder::orderByHeight(const ItemPose* items, int item_count) {
   // The same order as std::stable_sort by this comparison (which would allocate a buffer on
   // every call) for the few items of a state.
   auto before = [&](int a, int b) {
@@ -182,6 +181,9 @@ int FeatureBuilder::addState(FeatureBatch& batch, const ItemPose* items, int ite
       order_[k] = i;
     }
   }
+}
+
+void FeatureBuilder::writeSlots(FeatureBatch& batch, const ItemPose* items, int item_count) const {
   const int slot_dim = spec_.slotDim();
   const double per_unit = 1.0 / spec_.length_unit_m;
   // Sized once, then written in place (no capacity check per non-zero).
@@ -209,6 +211,14 @@ int FeatureBuilder::addState(FeatureBatch& batch, const ItemPose* items, int ite
         value[8 * k + 1 + c] = static_cast<float>(values[c]);
       }
     }
+  }
+}
+
+int FeatureBuilder::addState(FeatureBatch& batch, const ItemPose* items, int item_count) {
+  checkState(batch, items, item_count);
+  if (spec_.stateDim() > 0) {  // (phi_local: the items enter through each action block only)
+    orderByHeight(items, item_count);
+    writeSlots(batch, items, item_count);
   }
   batch.state_start.push_back(static_cast<int>(batch.state_index.size()));
   return batch.states() - 1;

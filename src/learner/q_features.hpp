@@ -174,6 +174,13 @@ class FeatureBuilder {
   /// The first item with `item_id`; throws std::invalid_argument naming the id when absent.
   static const ItemPose& findItem(const ItemPose* items, int item_count, int item_id);
 
+  // addState's stages: the state checked (dims, items, ids, finite poses), the items ordered
+  // by decreasing height (ties: lower id, then lower index) into order_, and their slots'
+  // non-zeros appended to the batch in that order.
+  void checkState(const FeatureBatch& batch, const ItemPose* items, int item_count) const;
+  void orderByHeight(const ItemPose* items, int item_count);
+  void writeSlots(FeatureBatch& batch, const ItemPose* items, int item_count) const;
+
   FeatureSpec spec_;
   std::vector<int> order_;  // scratch: slot order
 };
