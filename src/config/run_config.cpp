@@ -4,6 +4,7 @@
 
 #include "config/learner_table.hpp"
 #include "config/toml_table.hpp"
+#include "config/toml_text.hpp"
 
 #include <fmt/format.h>
 
@@ -346,35 +347,15 @@ std::string writeAllTables(const RunConfig& config) {
   return out;
 }
 
-/// Refuses any byte >= 0x80. TOML needs no non-ASCII outside strings and comments, and
-/// toml++ 3.3 reaches __builtin_unreachable (undefined behaviour) when it asks whether some
-/// non-ASCII characters (e.g. U+00A1..U+0499) are whitespace, which it does inside values,
-/// arrays and multi-line strings too (found by fuzz_config).
-void requireAscii(std::string_view text, const std::string& source_name) {
-  std::size_t line = 1, column = 1;
-  for (const char c : text) {
-    const auto byte = static_cast<unsigned char>(c);
-    if (byte >= 0x80) {
-      throw ConfigError(fmt::format("{}:{}:{}: non-ASCII byte 0x{:02x}: config files must be plain ASCII "
-                                    "(comments and strings included)",
-                                    source_name, line, column, byte));
-    }
-    if (c == '\n') {
-      ++line;
-      column = 1;
-    } else {
-      ++column;
-    }
-  }
-}
-
 }  // namespace
 
 RunConfig parseRunConfig(std::string_view toml_text, const std::string& source_name) {
-  requireAscii(toml_text, source_name);
+  // Checked as UTF-8 and rewritten where toml++ 3.3 would reach undefined behaviour on some
+  // non-ASCII characters (found by fuzz_config); the same TOML document.
+  const std::string parser_text = config::utf8TomlForParser(toml_text, source_name);
   toml::table document;
   try {
-    document = toml::parse(toml_text, source_name);
+    document = toml::parse(parser_text, source_name);
   } catch (const toml::parse_error& error) {
     throw ConfigError(fmt::format("{}TOML syntax error: {}", config::locationPrefix(source_name, error.source().begin),
                                   error.description()));

@@ -53,10 +53,11 @@ struct RunConfig {
 /// Config files larger than this are refused before parsing.
 inline constexpr std::size_t kMaxConfigFileBytes = 1 << 20;
 
-/// Reads and validates a config file (each struct's validate() runs). Throws ConfigError
-/// for a missing/unreadable file, a non-ASCII byte anywhere (comments included), TOML syntax
-/// errors, unknown tables or keys, wrong value types, non-finite or unrepresentable numbers
-/// and values the structs' validate() refuses.
+/// Reads and validates a config file (UTF-8 TOML; each struct's validate() runs). Throws
+/// ConfigError for a missing/unreadable file, invalid UTF-8 (its line, column and byte offset),
+/// a non-ASCII character outside comments and strings, TOML syntax errors, unknown tables or
+/// keys, wrong value types, non-finite or unrepresentable numbers and values the structs'
+/// validate() refuses.
 RunConfig loadRunConfig(const std::filesystem::path& path);
 
 /// Same, for TOML text; `source_name` stands for the file name in error messages.

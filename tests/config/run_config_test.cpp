@@ -368,14 +368,15 @@ TEST(RunConfigErrors, SyntaxErrorsMissingAndHugeFiles) {
   EXPECT_CONTAINS(parseError("[sim\n"), "TOML syntax error");
   EXPECT_CONTAINS(parseError(std::string("[sim]\nerp = 0.\x01\n")), "TOML syntax error");
   EXPECT_EQ(parseError(std::string("[sim]\nerp = 0.\xff\n")),
-            "run.toml:2:9: non-ASCII byte 0xff: config files must be plain ASCII (comments and strings included)");
+            "run.toml:2:9: invalid UTF-8 (byte 0xff at byte offset 14): config files are UTF-8 TOML");
 
-  // Non-ASCII bytes are refused before toml++ sees them (fuzz_config regression: toml++ 3.3
-  // has undefined behaviour on some non-ASCII characters).
+  // Non-ASCII outside comments and strings is refused before toml++ sees it (fuzz_config
+  // regression: toml++ 3.3 has undefined behaviour on some non-ASCII characters). The rest of
+  // the UTF-8 handling: toml_text_test.cpp.
   EXPECT_EQ(parseError("[sim]\nerp = 0.6\n[sim.crate]\ni\xc7\x8d" "er_s]\n"),
-            "run.toml:4:2: non-ASCII byte 0xc7: config files must be plain ASCII (comments and strings included)");
-  EXPECT_EQ(parseError("# \xc2\xb5m\n"),
-            "run.toml:1:3: non-ASCII byte 0xc2: config files must be plain ASCII (comments and strings included)");
+            "run.toml:4:2: non-ASCII character U+01CD outside a comment or string (TOML keys and values other "
+            "than strings are plain ASCII)");
+  EXPECT_EQ(parseRunConfig("# \xc2\xb5m\n", "run.toml").sim.erp, RunConfig{}.sim.erp);
 
   const fs::path dir = fs::path(DEEPBIN_BUILD_DIR) / "test_scratch" / "config";
   fs::create_directories(dir);
