@@ -1,5 +1,5 @@
 // Debian tools by absolute path, checked to be real executables (see tool_paths.hpp).
-#include "supervisor/tool_paths.hpp"
+#include "files/tool_paths.hpp"
 
 #include <unistd.h>
 
@@ -8,7 +8,7 @@
 #include <fstream>
 #include <stdexcept>
 
-namespace deepbin::supervisor {
+namespace deepbin {
 
 std::string resolveDebianTool(const std::string& name, const std::string& debian_package) {
   const std::string path = "/usr/bin/" + name;
@@ -25,4 +25,4 @@ std::string resolveDebianTool(const std::string& name, const std::string& debian
   return path;
 }
 
-}  // namespace deepbin::supervisor
+}  // namespace deepbin

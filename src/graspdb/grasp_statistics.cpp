@@ -1,24 +1,55 @@
-// Grasp database figures, the FC / p_g histogram CSV and its gnuplot rendering.
+// Grasp database figures, the FC / p_g histogram CSV and its gnuplot rendering (Debian's
+// gnuplot by its path, started without a shell).
 #include "graspdb/grasp_statistics.hpp"
 
 #include "files/atomic_file.hpp"
+#include "files/tool_paths.hpp"
+
+#include <spawn.h>
+#include <sys/wait.h>
+#include <unistd.h>
 
 #include <algorithm>
-#include <cstdlib>
+#include <cerrno>
+#include <cstring>
 #include <fstream>
 #include <sstream>
 #include <stdexcept>
+#include <vector>
+
+extern char** environ;
 
 namespace deepbin {
 namespace {
 
-std::string shellQuoted(const std::string& text) {
-  std::string quoted = "'";
-  for (const char c : text) {
-    if (c == '\'') quoted += "'\\''";
-    else quoted += c;
+/// Runs `argv` (argv[0] an absolute path) to its end, its stderr into this process's stdout
+/// (as "2>&1" did); the exit code, or -1 with `why` when it could not be started or was killed.
+int runToEnd(std::vector<std::string> argv, std::string& why) {
+  std::vector<char*> args;
+  for (std::string& a : argv) args.push_back(a.data());
+  args.push_back(nullptr);
+  posix_spawn_file_actions_t actions;
+  posix_spawn_file_actions_init(&actions);
+  posix_spawn_file_actions_adddup2(&actions, STDOUT_FILENO, STDERR_FILENO);
+  pid_t pid = 0;
+  const int error = ::posix_spawn(&pid, args[0], &actions, nullptr, args.data(), environ);
+  posix_spawn_file_actions_destroy(&actions);
+  if (error != 0) {
+    why = argv[0] + " could not be started: " + std::strerror(error);
+    return -1;
   }
-  return quoted + "'";
+  int status = 0;
+  while (::waitpid(pid, &status, 0) < 0) {
+    if (errno != EINTR) {
+      why = argv[0] + ": waitpid failed: " + std::strerror(errno);
+      return -1;
+    }
+  }
+  if (!WIFEXITED(status)) {
+    why = argv[0] + " was killed by signal " + std::to_string(WTERMSIG(status));
+    return -1;
+  }
+  return WEXITSTATUS(status);
 }
 
 std::size_t binOf(double value, double upper, int bins) {
@@ -80,8 +111,11 @@ void writeHistogramCsv(const GraspHistogram& histogram, const std::filesystem::p
 
 bool plotHistogramPng(const std::filesystem::path& csv_path, const std::filesystem::path& png_path, double fc90,
                       std::string& why) {
-  if (std::system("command -v gnuplot > /dev/null 2>&1") != 0) {
-    why = "gnuplot is not installed (Debian package gnuplot-nox)";
+  std::string gnuplot;
+  try {
+    gnuplot = resolveDebianTool("gnuplot", "gnuplot-nox");
+  } catch (const std::runtime_error& error) {
+    why = error.what();  // "/usr/bin/gnuplot is missing or not executable (Debian package gnuplot-nox)"
     return false;
   }
   std::filesystem::path script_path = png_path;
@@ -108,9 +142,10 @@ bool plotHistogramPng(const std::filesystem::path& csv_path, const std::filesyst
       return false;
     }
   }
-  const std::string command = "gnuplot " + shellQuoted(script_path.string()) + " 2>&1";
-  if (std::system(command.c_str()) != 0 || !std::filesystem::exists(png_path)) {
-    why = "gnuplot failed on " + script_path.string();
+  std::string spawn_problem;
+  const int exit_code = runToEnd({gnuplot, script_path.string()}, spawn_problem);
+  if (exit_code != 0 || !std::filesystem::exists(png_path)) {
+    why = "gnuplot failed on " + script_path.string() + (spawn_problem.empty() ? "" : " (" + spawn_problem + ")");
     return false;
   }
   return true;

@@ -37,8 +37,9 @@ GraspHistogram graspHistogram(const GraspDatabase& database, int bins = 40);
 /// std::runtime_error naming the path when it cannot be written.
 void writeHistogramCsv(const GraspHistogram& histogram, const std::filesystem::path& csv_path);
 
-/// Plots the CSV to a PNG with gnuplot (pngcairo, else png). Returns false with `why` when
-/// gnuplot is not installed or fails; never throws for that.
+/// Plots the CSV to a PNG with gnuplot (Debian's /usr/bin/gnuplot, never the first on PATH;
+/// pngcairo, else png). Returns false with `why` when gnuplot is not installed or fails; never
+/// throws for that.
 bool plotHistogramPng(const std::filesystem::path& csv_path, const std::filesystem::path& png_path, double fc90,
                       std::string& why);
 

@@ -9,7 +9,7 @@
 #include "launcher/results.hpp"
 #include "supervisor/stop_signals.hpp"
 #include "supervisor/supervisor.hpp"
-#include "supervisor/tool_paths.hpp"
+#include "files/tool_paths.hpp"
 
 #include <fmt/format.h>
 #include <nlohmann/json.hpp>
@@ -113,7 +113,7 @@ void plotCurve(const LaunchContext& context, const fs::path& dir, const std::str
   ::close(fd);
   bool ok = false;
   try {
-    ok = written && runToEnd(context, "gnuplot", {sv::resolveDebianTool("gnuplot", "gnuplot-nox"), script_path},
+    ok = written && runToEnd(context, "gnuplot", {resolveDebianTool("gnuplot", "gnuplot-nox"), script_path},
                              (dir / "gnuplot.log").string()).success();
   } catch (const LaunchError&) {
     ::unlink(script_path);
@@ -352,7 +352,7 @@ int runCompare(const LaunchContext& context, const CompareOptions& o, bool quiet
   if (!status.success()) throw LaunchError("compare: deepbin_compare exited with " + status.describe());
   bool plotted = false;
   try {
-    plotted = runToEnd(context, "gnuplot", {sv::resolveDebianTool("gnuplot", "gnuplot-nox"), (out / "compare.gp").string()},
+    plotted = runToEnd(context, "gnuplot", {resolveDebianTool("gnuplot", "gnuplot-nox"), (out / "compare.gp").string()},
                        (out / "gnuplot.log").string()).success();
   } catch (const sv::StopRequested&) {
     throw;
@@ -400,7 +400,7 @@ int runReplay(const LaunchContext& context, const ReplayOptions& o) {
     supervisor.waitReady(renderer, 60.0);
     sv::ChildSpec player;
     player.name = "lcm-logplayer";
-    player.argv = {sv::resolveDebianTool("lcm-logplayer", "liblcm-bin"), "-s", o.speed, "--lcm-url=" + url,
+    player.argv = {resolveDebianTool("lcm-logplayer", "liblcm-bin"), "-s", o.speed, "--lcm-url=" + url,
                    (dir / "run.lcmlog").string()};
     player.log_path = (out / "lcm-logplayer.log").string();
     player.service = false;

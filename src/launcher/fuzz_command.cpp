@@ -7,7 +7,7 @@
 #include "launcher/commands.hpp"
 
 #include "launcher/progress_meter.hpp"
-#include "supervisor/tool_paths.hpp"
+#include "files/tool_paths.hpp"
 
 #include <fmt/format.h>
 #include <nlohmann/json.hpp>
@@ -117,7 +117,7 @@ int runFuzz(const LaunchContext& context, const FuzzOptions& o) {
       throw LaunchError(fmt::format("fuzz: {} is not built (./deepbin fuzz builds it)", (build / "fuzz" / ("fuzz_" + t)).string()));
     }
   }
-  const std::string nice = sv::resolveDebianTool("nice", "coreutils");
+  const std::string nice = resolveDebianTool("nice", "coreutils");
   const double seconds = std::stod(o.seconds);
   const double total_s = seconds * static_cast<double>(targets.size());
   ProgressMeter meter("fuzz", ::isatty(STDERR_FILENO) == 1);

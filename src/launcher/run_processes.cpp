@@ -7,7 +7,7 @@
 #include "supervisor/child_channel.hpp"
 #include "supervisor/exit_stats.hpp"
 #include "supervisor/stop_signals.hpp"
-#include "supervisor/tool_paths.hpp"
+#include "files/tool_paths.hpp"
 #include "transport/logger_probe.hpp"
 
 #include <fmt/format.h>
@@ -36,7 +36,7 @@ void RunProcesses::startLogger(const std::string& log_file, const fs::path& out)
   sv::ChildSpec spec;
   spec.name = "lcm-logger";
   // (Debian's lcm-logger 1.3.1 lists -l but accepts only the long form --lcm-url=.)
-  spec.argv = {sv::resolveDebianTool("lcm-logger", "liblcm-bin"), "-q", "-f", "--lcm-url=" + url_, log_file};
+  spec.argv = {resolveDebianTool("lcm-logger", "liblcm-bin"), "-q", "-f", "--lcm-url=" + url_, log_file};
   spec.log_path = (out / "lcm-logger.log").string();
   logger_ = supervisor_.start(spec);
   transport::waitUntilLoggerRecords(url_, log_file, kLoggerProbeTimeoutS, [this] {

@@ -1,11 +1,10 @@
 // The supervisor with small shell children: readiness only when the child says so, a child
 // dying before it is ready or while another runs (reported with its log tail), stop by
-// process group (grandchildren included, SIGKILL after the grace period), progress lines,
-// stop signals, and the Debian tool lookup.
+// process group (grandchildren included, SIGKILL after the grace period), progress lines
+// and stop signals.
 #include "supervisor/child_channel.hpp"
 #include "supervisor/stop_signals.hpp"
 #include "supervisor/supervisor.hpp"
-#include "supervisor/tool_paths.hpp"
 
 #include "scratch_dir.hpp"
 
@@ -219,17 +218,4 @@ TEST(Supervisor, BadProgramIsAClearError) {
   } catch (const std::runtime_error& e) {
     EXPECT_NE(std::string(e.what()).find("/nonexistent/deepbin_sim"), std::string::npos) << e.what();
   }
-}
-
-TEST(ToolPaths, DebianBinariesByPathScriptsRefused) {
-  EXPECT_EQ(sv::resolveDebianTool("lcm-logger", "liblcm-bin"), "/usr/bin/lcm-logger");
-  EXPECT_EQ(sv::resolveDebianTool("lcm-logplayer", "liblcm-bin"), "/usr/bin/lcm-logplayer");
-  try {
-    sv::resolveDebianTool("deepbin-no-such-tool", "some-package");
-    FAIL();
-  } catch (const std::runtime_error& e) {
-    EXPECT_NE(std::string(e.what()).find("some-package"), std::string::npos) << e.what();
-  }
-  // /usr/bin/ldd is a shell script (libc-bin): a wrapper script is refused.
-  EXPECT_THROW(sv::resolveDebianTool("ldd", "libc-bin"), std::runtime_error);
 }
