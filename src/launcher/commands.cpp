@@ -24,6 +24,7 @@
 #include <optional>
 #include <regex>
 #include <sstream>
+#include <string_view>
 #include <thread>
 
 namespace deepbin::launcher {
@@ -430,10 +431,30 @@ int runReplay(const LaunchContext& context, const ReplayOptions& o) {
   return 0;
 }
 
+std::string spyDisplayProblem(const char* display, const char* java_tool_options, const fs::path& java) {
+  if (display == nullptr || *display == '\0') return "DISPLAY is not set";
+  if (java_tool_options != nullptr && std::string_view(java_tool_options).find("java.awt.headless=true") !=
+                                          std::string_view::npos) {
+    return "Java is headless (JAVA_TOOL_OPTIONS holds -Djava.awt.headless=true)";
+  }
+  std::error_code error;
+  const fs::path java_home = fs::canonical(java, error).parent_path().parent_path();  // <home>/bin/java
+  if (!error && !fs::exists(java_home / "lib" / "libawt_xawt.so", error)) {
+    return "Java is headless (" + java_home.string() + " has no lib/libawt_xawt.so; Debian package default-jre)";
+  }
+  return "";
+}
+
 int runSpy(const LaunchContext& context, const SpyOptions& o) {
   const std::string url = chooseLcmUrl(o.lcm_url, UrlFallback::LcmDefault);
   const std::string java = "/usr/bin/java";
   if (::access(java.c_str(), X_OK) != 0) throw LaunchError(java + " is missing (Debian package default-jdk-headless)");
+  const std::string problem = spyDisplayProblem(std::getenv("DISPLAY"), std::getenv("JAVA_TOOL_OPTIONS"), java);
+  if (!problem.empty()) {
+    throw LaunchError("spy: lcm-spy opens a window, but " + problem + ": run spy with a display (a desktop " +
+                      "session, or ssh -X), or record the bus with 'lcm-logger --lcm-url=" + url +
+                      "' and look at a run with './deepbin replay'");
+  }
   const std::string classpath = "/usr/share/java/lcm.jar:/usr/share/java/jchart2d.jar:" +
                                 (context.build / "java" / "deepbin_lcmtypes.jar").string();
   log("lcm-spy on '" + url + "'");

@@ -8,6 +8,7 @@
 #include "launcher/launch_context.hpp"
 #include "supervisor/supervisor.hpp"
 
+#include <filesystem>
 #include <string>
 #include <vector>
 
@@ -139,7 +140,12 @@ int runBenchFlood(const LaunchContext& context, const BenchFloodOptions& options
 std::vector<std::string> fuzzTargets();
 /// Runs each target (see fuzz_command.cpp); prints one JSON object; 1 when any found something.
 int runFuzz(const LaunchContext& context, const FuzzOptions& options);
-/// Replaces this process with lcm-spy (java); returns only on error (throws).
+/// Replaces this process with lcm-spy (java); returns only on error (throws). Without a display
+/// it throws at once, with one line saying so and what to use instead.
 int runSpy(const LaunchContext& context, const SpyOptions& options);
+/// Why lcm-spy could not open its window ("" when it can): `display` ($DISPLAY) unset or empty,
+/// `java_tool_options` ($JAVA_TOOL_OPTIONS) asking for headless AWT, or the JRE of `java`
+/// (a path to its bin/java, links followed) without its X11 library, as Debian's -headless JREs.
+std::string spyDisplayProblem(const char* display, const char* java_tool_options, const std::filesystem::path& java);
 
 }  // namespace deepbin::launcher
