@@ -1,6 +1,6 @@
 // Importing items from mesh files (assimp: OBJ, STL, PLY, ...) and folders of them: which
-// files are items (URDFs, Gazebo model folders, meshes no URDF references), their names,
-// and a plain mesh's item (convex parts via qhull, mass from density).
+// files are items (URDFs, SDFs, Gazebo model folders, meshes no URDF or SDF references), their
+// names, and a plain mesh's item (convex parts via qhull, mass from density).
 #include "catalog/catalog.hpp"
 
 #include "catalog/mesh_loading.hpp"
@@ -148,12 +148,12 @@ struct Entry {
   enum class Kind { Mesh, Urdf, Sdf } kind = Kind::Mesh;
   fs::path file;           // the mesh, URDF or SDF
   std::optional<UrdfRobot> robot;
-  std::string read_error;  // a URDF that could not be read
+  std::string read_error;  // a URDF or SDF that could not be read
 };
 
 /// The files of a catalog folder (recursively), each list sorted.
 struct FolderFiles {
-  std::vector<fs::path> meshes, urdfs, model_configs;
+  std::vector<fs::path> meshes, urdfs, sdfs, model_configs;
 };
 
 FolderFiles listCatalogFolder(const fs::path& dir) {
@@ -165,27 +165,30 @@ FolderFiles listCatalogFolder(const fs::path& dir) {
     const std::string ext = lowercaseExtension(entry.path());
     if (detail::meshExtensions().count(ext)) files.meshes.push_back(entry.path());
     if (ext == ".urdf") files.urdfs.push_back(entry.path());
+    if (ext == ".sdf") files.sdfs.push_back(entry.path());
     if (entry.path().filename() == "model.config") files.model_configs.push_back(entry.path());
   }
-  if (files.meshes.empty() && files.urdfs.empty()) {
-    throw CatalogError("catalog folder " + dir.string() + " holds no mesh file (.obj, .stl, .ply, ...) and no URDF");
+  if (files.meshes.empty() && files.urdfs.empty() && files.sdfs.empty()) {
+    throw CatalogError("catalog folder " + dir.string() + " holds no mesh file (.obj, .stl, .ply, ...), no URDF and no SDF");
   }
   std::sort(files.meshes.begin(), files.meshes.end());
   std::sort(files.urdfs.begin(), files.urdfs.end());
+  std::sort(files.sdfs.begin(), files.sdfs.end());
   std::sort(files.model_configs.begin(), files.model_configs.end());
   return files;
 }
 
 /// What a catalog folder's files make items of, in name order: Gazebo model folders (their
-/// model.config's URDF or SDF), URDFs outside them, then the meshes no URDF claims (a
-/// geometry-less URDF beside a mesh of its stem gives that mesh's mass, friction, colour).
+/// model.config's URDF or SDF), URDFs and SDFs outside them, then the meshes no URDF or SDF
+/// claims (a geometry-less URDF beside a mesh of its stem gives that mesh's mass, friction,
+/// colour).
 class CatalogEntries {
  public:
   explicit CatalogEntries(const FolderFiles& files) : files_(files) {}
 
   std::vector<Entry> collect() {
     addModelsAndUrdfs();
-    readUrdfs();
+    readModelFiles();
     attachGeometrylessUrdfs();
     addUnclaimedMeshes();
     std::stable_sort(entries_.begin(), entries_.end(), [](const Entry& a, const Entry& b) { return a.sort_key < b.sort_key; });
@@ -209,23 +212,25 @@ class CatalogEntries {
       entry.kind = is_sdf ? Entry::Kind::Sdf : Entry::Kind::Urdf;
       entries_.push_back(std::move(entry));
     }
-    for (const auto& urdf : files_.urdfs) {
-      if (inModel(urdf)) continue;
-      Entry entry;
-      entry.sort_key = urdf;
-      entry.file = urdf;
-      entry.kind = Entry::Kind::Urdf;
-      entries_.push_back(std::move(entry));
+    for (const auto* list : {&files_.urdfs, &files_.sdfs}) {
+      for (const auto& file : *list) {
+        if (inModel(file)) continue;
+        Entry entry;
+        entry.sort_key = file;
+        entry.file = file;
+        entry.kind = list == &files_.sdfs ? Entry::Kind::Sdf : Entry::Kind::Urdf;
+        entries_.push_back(std::move(entry));
+      }
     }
   }
 
-  // Reads every URDF; the meshes they reference (or, when unreadable, name in their text) are
-  // not items of their own.
-  void readUrdfs() {
+  // Reads every URDF and SDF; the meshes they reference, as visual or collision (or, when
+  // unreadable, name in their text) are not items of their own.
+  void readModelFiles() {
     for (auto& entry : entries_) {
-      if (entry.kind != Entry::Kind::Urdf) continue;
+      if (entry.kind == Entry::Kind::Mesh) continue;
       try {
-        entry.robot = readUrdf(entry.file);
+        entry.robot = entry.kind == Entry::Kind::Sdf ? readSdf(entry.file) : readUrdf(entry.file);
         for (const auto& mesh : referencedMeshFiles(*entry.robot)) claimed_.insert(mesh);
       } catch (const CatalogError& error) {
         entry.read_error = error.what();
@@ -274,7 +279,7 @@ class CatalogEntries {
   const FolderFiles& files_;
   std::vector<Entry> entries_;
   std::vector<fs::path> model_folders_;  // everything below one is that model's
-  std::set<fs::path> claimed_;           // meshes a URDF references
+  std::set<fs::path> claimed_;           // meshes a URDF or SDF references
   std::map<fs::path, UrdfRobot> beside_;  // mesh file -> its geometry-less URDF
 };
 
@@ -295,11 +300,9 @@ std::string itemName(const Entry& entry, const fs::path& dir, const std::string&
 /// The item of `entry` into catalog.items, or its error into catalog.rejected.
 void importEntry(Entry& entry, const std::string& name, const ImportOptions& options, Catalog& catalog) {
   try {
-    if (entry.kind == Entry::Kind::Sdf) {
-      catalog.items.push_back(buildUrdfItem(readSdf(entry.file), name, options));
-    } else if (entry.kind == Entry::Kind::Urdf) {
+    if (entry.kind == Entry::Kind::Sdf || entry.kind == Entry::Kind::Urdf) {
       if (!entry.read_error.empty()) throw CatalogError(entry.read_error);
-      if (!entry.robot) entry.robot = readUrdf(entry.file);
+      if (!entry.robot) entry.robot = entry.kind == Entry::Kind::Sdf ? readSdf(entry.file) : readUrdf(entry.file);
       catalog.items.push_back(buildUrdfItem(*entry.robot, name, options));
     } else {
       validateOptions(entry.file, options);
