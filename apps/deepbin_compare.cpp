@@ -4,7 +4,8 @@
 // efficiency, fell out and pushes per episode, picks per hour in robot time), Welch t-tests
 // between every pair (one- and two-tailed), paired t-tests where two evaluations ran the
 // same piles (same seed, catalog and config but [learner] and [metrics]: episodes matched by
-// worker and episode id from episode_workers.csv), the check of the paper's baseline
+// worker and episode id from episodes.csv's seed and worker_id columns, or for files without
+// them from episode_workers.csv), the check of the paper's baseline
 // ordering, and writes compare.md, compare.json and a gnuplot bar chart
 // script (compare.gp + compare.dat; `gnuplot compare.gp` renders compare.png, like Fig. 6).
 #include "learner/episode_stats.hpp"
@@ -192,7 +193,8 @@ bool parseField(const std::string& field, T& value) {
 
 /// episode_workers.csv (row,worker_id,episode_id,steps,return) -> (worker, episode) -> return.
 /// Its rows are the same episodes in the same order as episodes.csv (`returns`): checked, so
-/// the paired test never uses other numbers than the table.
+/// the paired test never uses other numbers than the table. For episodes.csv files without
+/// the seed and worker_id columns (or with them empty).
 std::map<std::pair<int, std::int64_t>, double> readWorkerEpisodes(const fs::path& csv_path,
                                                                   const std::vector<double>& returns) {
   std::istringstream csv(readText(csv_path));
@@ -233,6 +235,65 @@ std::map<std::pair<int, std::int64_t>, double> readWorkerEpisodes(const fs::path
   return out;
 }
 
+/// The piles of episodes.csv's rows from its own key columns: the run's seed and (worker,
+/// episode) -> discounted return. None when the header lacks seed or worker_id or a row leaves
+/// one empty (files from before these columns, or from a writer that did not know them).
+struct PileKeys {
+  std::uint64_t seed = 0;
+  std::map<std::pair<int, std::int64_t>, double> by_episode;
+};
+std::optional<PileKeys> readPileKeys(const fs::path& csv_path) {
+  std::istringstream csv(readText(csv_path));
+  std::string line;
+  std::getline(csv, line);
+  const auto split = [](const std::string& text) {
+    std::vector<std::string> cells;
+    std::size_t start = 0;
+    for (std::size_t comma; (comma = text.find(',', start)) != std::string::npos; start = comma + 1) {
+      cells.push_back(text.substr(start, comma - start));
+    }
+    cells.push_back(text.substr(start));
+    return cells;
+  };
+  const std::vector<std::string> header = split(line);
+  const auto indexOf = [&](const char* name) {
+    return static_cast<std::size_t>(std::find(header.begin(), header.end(), name) - header.begin());
+  };
+  const std::size_t seed_at = indexOf("seed"), worker_at = indexOf("worker_id"), episode_at = indexOf("episode_id"),
+                    return_at = indexOf("discounted_return");
+  if (std::max({seed_at, worker_at, episode_at, return_at}) >= header.size()) return std::nullopt;
+  PileKeys keys;
+  std::optional<std::uint64_t> seed;
+  for (int line_number = 2; std::getline(csv, line); ++line_number) {
+    if (line.empty()) continue;
+    const std::vector<std::string> cells = split(line);
+    if (cells.size() != header.size() || cells[seed_at].empty() || cells[worker_at].empty()) return std::nullopt;
+    std::uint64_t row_seed = 0;
+    int worker = 0;
+    std::int64_t episode = 0;
+    double value = 0.0;
+    if (!parseField(cells[seed_at], row_seed) || !parseField(cells[worker_at], worker) ||
+        !parseField(cells[episode_at], episode) || !parseField(cells[return_at], value)) {
+      throw std::runtime_error(fmt::format("'{}' line {}: seed '{}', worker_id '{}', episode_id '{}' or "
+                                           "discounted_return '{}' is not a number",
+                                           csv_path.string(), line_number, cells[seed_at], cells[worker_at],
+                                           cells[episode_at], cells[return_at]));
+    }
+    if (seed && *seed != row_seed) {
+      throw std::runtime_error(fmt::format("'{}' line {}: seed {} differs from the seed {} of the rows before",
+                                           csv_path.string(), line_number, row_seed, *seed));
+    }
+    seed = row_seed;
+    if (!keys.by_episode.emplace(std::make_pair(worker, episode), value).second) {
+      throw std::runtime_error(fmt::format("'{}' line {}: worker {} episode {} appears twice", csv_path.string(),
+                                           line_number, worker, episode));
+    }
+  }
+  if (!seed) return std::nullopt;
+  keys.seed = *seed;
+  return keys;
+}
+
 Evaluation loadEvaluation(const fs::path& dir) {
   Evaluation e;
   e.dir = dir;
@@ -252,9 +313,19 @@ Evaluation loadEvaluation(const fs::path& dir) {
   const std::map<std::string, std::vector<double>> columns = readEpisodeColumns(dir / "episodes.csv");
   e.returns = columns.at("discounted_return");
   if (columns.count("clearance") && !e.returns.empty()) e.clearing = clearingMetrics(columns);
-  if (summary.contains("seed") && summary["seed"].is_number_integer() && summary.contains("catalog_hash") &&
-      summary["catalog_hash"].is_string() && fs::is_regular_file(dir / "config.toml") &&
-      fs::is_regular_file(dir / "episode_workers.csv")) {
+  const bool has_seed = summary.contains("seed") && summary["seed"].is_number_integer();
+  const bool has_piles = summary.contains("catalog_hash") && summary["catalog_hash"].is_string() &&
+                         fs::is_regular_file(dir / "config.toml");
+  std::optional<PileKeys> keys = readPileKeys(dir / "episodes.csv");
+  if (keys && has_seed && summary["seed"].is_number_unsigned() && summary["seed"].get<std::uint64_t>() != keys->seed) {
+    throw std::runtime_error(fmt::format("'{}': seed {} differs from the seed {} of episodes.csv", summary_path.string(),
+                                         summary["seed"].get<std::uint64_t>(), keys->seed));
+  }
+  if (keys && has_piles) {
+    e.by_episode = std::move(keys->by_episode);
+    e.pile_identity = fmt::format("seed {} catalog {}\n{}", keys->seed, summary["catalog_hash"].get<std::string>(),
+                                  configWithoutLearner(readText(dir / "config.toml")));
+  } else if (has_seed && has_piles && fs::is_regular_file(dir / "episode_workers.csv")) {
     e.by_episode = readWorkerEpisodes(dir / "episode_workers.csv", e.returns);
     e.pile_identity = fmt::format("seed {} catalog {}\n{}", summary["seed"].get<std::int64_t>(),
                                   summary["catalog_hash"].get<std::string>(),

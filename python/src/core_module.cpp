@@ -80,6 +80,9 @@ std::vector<py::ssize_t> shape(std::initializer_list<int> dims) {
 
 py::dict recordToDict(const EpisodeRecord& r) {
   py::dict d;
+  // The keys of the pile as in episodes.csv: None when unknown (no simulator worker in-process).
+  d["seed"] = r.seed ? py::object(py::int_(*r.seed)) : py::object(py::none());
+  d["worker_id"] = r.worker_id ? py::object(py::int_(*r.worker_id)) : py::object(py::none());
   d["episode_id"] = r.episode_id;
   d["steps"] = r.steps;
   d["discounted_return"] = r.discounted_return;

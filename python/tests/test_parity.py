@@ -67,4 +67,7 @@ def test_episodes_match_bench_episodes_bit_for_bit(name, bench_episodes):
         assert info["fell_out_total"] == int(row["fell_out"]), where
         assert info["clearance"] == float(row["clearance"]), where
         assert info["episode_record"]["discounted_return"] == float(row["discounted_return"]), where
+        # The pile's keys: in-process episodes have no simulator worker, their seed is the pile seed.
+        assert int(row["seed"]) == SEED and row["worker_id"] == "", where
+        assert info["episode_record"]["seed"] == SEED and info["episode_record"]["worker_id"] is None, where
     env.close()

@@ -150,16 +150,17 @@ void writeSummaryJson(const std::filesystem::path& path, const EvaluationSummary
 const std::string& episodesCsvHeader() {
   static const std::string header =
       "episode_id,steps,discounted_return,undiscounted_return,removed,fell_out,grasp_attempts,termination,"
-      "items_at_start,grasp_successes,pushes,actions,clearance,robot_time_s,picks_per_hour,wall_s\n";
+      "items_at_start,grasp_successes,pushes,actions,clearance,robot_time_s,picks_per_hour,seed,worker_id,wall_s\n";
   return header;
 }
 
 std::string episodesCsvRow(const EpisodeRecord& e) {
+  const auto cell = [](const auto& key) { return key ? fmt::format("{}", *key) : std::string(); };
   // {} of a double is its shortest round-trip decimal: the parser gets the same bits back.
-  return fmt::format("{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}\n", e.episode_id, e.steps, e.discounted_return,
-                     e.undiscounted_return, e.removed, e.fell_out, e.grasp_attempts, toString(e.termination),
-                     e.items_at_start, e.grasp_successes, e.pushes, e.actions, e.clearance, e.robot_time_s,
-                     e.picksPerHour(), e.wall_s);
+  return fmt::format("{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}\n", e.episode_id, e.steps,
+                     e.discounted_return, e.undiscounted_return, e.removed, e.fell_out, e.grasp_attempts,
+                     toString(e.termination), e.items_at_start, e.grasp_successes, e.pushes, e.actions, e.clearance,
+                     e.robot_time_s, e.picksPerHour(), cell(e.seed), cell(e.worker_id), e.wall_s);
 }
 
 namespace {
@@ -196,9 +197,11 @@ EpisodeRecord parseEpisodesCsvRow(const std::string& line) {
     if (comma == std::string::npos) break;
     start = comma + 1;
   }
-  constexpr std::size_t kColumns = 16;
-  if (cells.size() != kColumns) {
-    throw std::invalid_argument(fmt::format("episodes.csv row '{}': {} fields, expected {}", text, cells.size(), kColumns));
+  constexpr std::size_t kColumns = 18, kColumnsWithoutPileKeys = 16;
+  if (cells.size() != kColumns && cells.size() != kColumnsWithoutPileKeys) {
+    throw std::invalid_argument(fmt::format("episodes.csv row '{}': {} fields, expected {} (or {} without seed and "
+                                            "worker_id)",
+                                            text, cells.size(), kColumns, kColumnsWithoutPileKeys));
   }
   EpisodeRecord e;
   e.episode_id = parseCsvField<std::int64_t>(cells[0], "episode_id");
@@ -216,7 +219,11 @@ EpisodeRecord parseEpisodesCsvRow(const std::string& line) {
   e.clearance = parseCsvField<double>(cells[12], "clearance");
   e.robot_time_s = parseCsvField<double>(cells[13], "robot_time_s");
   // cells[14], picks_per_hour, is derived from removed and robot_time_s.
-  e.wall_s = parseCsvField<double>(cells[15], "wall_s");
+  if (cells.size() == kColumns) {
+    if (!cells[15].empty()) e.seed = parseCsvField<std::uint64_t>(cells[15], "seed");
+    if (!cells[16].empty()) e.worker_id = parseCsvField<int>(cells[16], "worker_id");
+  }
+  e.wall_s = parseCsvField<double>(cells.back(), "wall_s");
   return e;
 }
 

@@ -12,6 +12,7 @@
 #include <fstream>
 #include <map>
 #include <memory>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -60,6 +61,12 @@ struct PairedTTest {
 PairedTTest pairedTTest(const std::vector<double>& a, const std::vector<double>& b);
 
 struct EpisodeRecord {
+  // The keys that name the pile: PileSim::reset(pile seed, episode_id), the pile seed being
+  // workerPileSeed(seed, worker_id) for a simulator worker of a run of `seed`, and `seed` itself
+  // when there is no worker (in-process rollouts). Empty when the writer did not know them
+  // (files from before these columns, a pile placed by hand).
+  std::optional<std::uint64_t> seed;
+  std::optional<int> worker_id;
   std::int64_t episode_id = 0;
   int steps = 0;
   double discounted_return = 0.0;    // gamma = 0.9 unless said otherwise
@@ -166,14 +173,16 @@ class EpisodeTotals {
 /// The header line of episodes.csv (with its newline) and one row of it (with its newline).
 /// Columns: episode_id, steps, discounted_return, undiscounted_return, removed, fell_out,
 /// grasp_attempts, termination (the first eight of before, in their places), items_at_start,
-/// grasp_successes, pushes, actions, clearance, robot_time_s, picks_per_hour, and wall_s last
-/// as before: the one column that differs between two runs of the same episodes, so readers
-/// that compare rows without their last column keep working.
+/// grasp_successes, pushes, actions, clearance, robot_time_s, picks_per_hour, seed, worker_id
+/// (with episode_id the keys of the pile; an empty cell when unknown), and wall_s last as
+/// before: the one column that differs between two runs of the same episodes, so readers that
+/// compare rows without their last column keep working.
 const std::string& episodesCsvHeader();
 std::string episodesCsvRow(const EpisodeRecord& e);
 /// One data line of episodes.csv (with or without its newline) back into a record (picks_per_hour
-/// is derived, not stored). Throws std::invalid_argument naming the column for a short line, a
-/// field that is not a number or an unknown termination.
+/// is derived, not stored); a line of the 16 columns before seed and worker_id gives a record
+/// without them. Throws std::invalid_argument naming the column for a line of another length,
+/// a field that is not a number or an unknown termination.
 EpisodeRecord parseEpisodesCsvRow(const std::string& line);
 
 /// A CSV file written row by row as the rows happen, into a temporary beside `path`

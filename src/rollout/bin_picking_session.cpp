@@ -27,7 +27,9 @@ BinPickingSession::BinPickingSession(const RolloutSetup& setup)
 
 const PileState& BinPickingSession::reset(std::uint64_t seed, std::int64_t episode_id, CandidateSource source) {
   started_ = false;  // a reset that throws leaves no episode running
+  pile_seed_.reset();
   sim_.reset(seed, episode_id);
+  pile_seed_ = seed;
   start(source);
   return sim_.state();
 }
@@ -35,6 +37,7 @@ const PileState& BinPickingSession::reset(std::uint64_t seed, std::int64_t episo
 const PileState& BinPickingSession::placePile(const std::vector<ItemPose>& items, std::int64_t episode_id,
                                               CandidateSource source) {
   started_ = false;
+  pile_seed_.reset();
   sim_.placeItems(items, episode_id);
   start(source);
   return sim_.state();
@@ -91,7 +94,9 @@ const StepResult& BinPickingSession::step(int index) {
 
 EpisodeRecord BinPickingSession::record(double wall_s) const {
   if (!accumulator_) throw std::logic_error("BinPickingSession::record: no episode was started");
-  return accumulator_->record(wall_s);
+  EpisodeRecord record = accumulator_->record(wall_s);
+  record.seed = pile_seed_;  // in-process: no simulator worker, the seed is the pile seed
+  return record;
 }
 
 }  // namespace deepbin

@@ -74,6 +74,7 @@ class BinPickingSession {
   CandidateSource source_ = CandidateSource::Planner;
   bool started_ = false;
   int items_at_start_ = 0;
+  std::optional<std::uint64_t> pile_seed_;  // reset's seed (none for a pile placed by hand)
   std::vector<Candidate> candidates_;
   std::vector<int> candidates_per_step_;
   std::optional<EpisodeAccumulator> accumulator_;

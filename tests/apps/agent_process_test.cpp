@@ -79,7 +79,7 @@ TEST(AgentProcess, OracleEpisodesAgainstARealSimulator) {
     std::vector<std::string> cells;
     std::stringstream ls(line);
     for (std::string cell; std::getline(ls, cell, ',');) cells.push_back(cell);
-    ASSERT_EQ(cells.size(), 16u) << line;
+    ASSERT_EQ(cells.size(), 18u) << line;  // seed and worker_id before wall_s
     if (first_id < 0) first_id = std::stol(cells[0]);
     EXPECT_EQ(std::stol(cells[0]), first_id + rows);
     sum_return += std::stod(cells[2]);

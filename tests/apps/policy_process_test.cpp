@@ -188,6 +188,71 @@ TEST(CompareProcess, PairedTestOverTheSamePilesOnly) {
   EXPECT_NE(log.find("episode_workers.csv' line 2: return 0.5 differs from episodes.csv"), std::string::npos) << log;
 }
 
+// episodes.csv's own seed and worker_id columns pair two evaluations without episode_workers.csv;
+// the rows are matched by (worker, episode), not by their order; the file's seed must be the
+// summary's, and an evaluation whose rows leave the keys empty falls back to the worker file.
+TEST(CompareProcess, PairsByTheWorkerColumnOfEpisodesCsv) {
+  ASSERT_TRUE(fs::exists(kApps + "deepbin_compare"));
+  TempDir dir;
+  const std::string header =
+      "episode_id,steps,discounted_return,undiscounted_return,removed,fell_out,grasp_attempts,termination,"
+      "items_at_start,grasp_successes,pushes,actions,clearance,robot_time_s,picks_per_hour,seed,worker_id,wall_s\n";
+  // episodes: (worker, episode, return); seed_cell "" leaves the keys empty.
+  const auto evaluation = [&](const std::string& name, const std::string& policy, int summary_seed,
+                              const std::string& seed_cell, const std::vector<std::tuple<int, int, double>>& episodes) {
+    std::string csv = header, workers = "row,worker_id,episode_id,steps,return\n";
+    double sum = 0.0;
+    for (std::size_t i = 0; i < episodes.size(); ++i) {
+      const auto [worker, episode, r] = episodes[i];
+      csv += std::to_string(episode) + ",1," + std::to_string(r) + ",0,1,0,1,crate_empty,1,1,0,1,1,8,450," +
+             seed_cell + "," + (seed_cell.empty() ? "" : std::to_string(worker)) + ",0.1\n";
+      workers += std::to_string(i) + "," + std::to_string(worker) + "," + std::to_string(episode) + ",1," +
+                 std::to_string(r) + "\n";
+      sum += r;
+    }
+    writeFile(dir.path / name / "episodes.csv", csv);
+    if (seed_cell.empty()) writeFile(dir.path / name / "episode_workers.csv", workers);
+    writeFile(dir.path / name / "config.toml", "[sim]\nitems_per_episode = 10\n");
+    writeFile(dir.path / name / "summary.json",
+              "{\"policy\": \"" + policy + "\", \"mean_return\": " + std::to_string(sum / episodes.size()) +
+                  ", \"seed\": " + std::to_string(summary_seed) + ", \"catalog_hash\": \"00000000000000aa\"}\n");
+  };
+  // Worker 1's episode 0 and worker 0's episode 1 swap places between a and b: pairing by row
+  // order would give differences 1, 5, 3 (mean 3), by key 1, 2, 3 (mean 2).
+  evaluation("a", "dqn", 9, "9", {{0, 0, 1.0}, {0, 1, 5.0}, {1, 0, 10.0}});
+  evaluation("b", "greedy", 9, "9", {{0, 0, 0.0}, {1, 0, 7.0}, {0, 1, 3.0}, {1, 1, 100.0}});
+  evaluation("c", "random", 9, "", {{0, 0, 0.0}, {0, 1, 4.0}, {1, 0, 8.0}});  // keys from episode_workers.csv
+  const fs::path out = dir.path / "cmp";
+  const pid_t p = spawn({kApps + "deepbin_compare", (dir.path / "a").string(), (dir.path / "b").string(),
+                         (dir.path / "c").string(), "--out", out.string()},
+                        (dir.path / "compare.log").string());
+  ASSERT_EQ(waitExitCode(p), 0) << readFile(dir.path / "compare.log");
+  const nlohmann::json j = nlohmann::json::parse(readFile(out / "compare.json"));
+  int checked = 0;
+  for (const nlohmann::json& pair : j["pairs"]) {
+    const std::string a = pair["a"], b = pair["b"];
+    ASSERT_FALSE(pair["paired"].is_null()) << "all three ran the piles of seed 9: " << pair.dump();
+    if ((a == "greedy" && b == "dqn") || (a == "dqn" && b == "greedy")) {
+      EXPECT_EQ(pair["paired"]["n"], 3);
+      EXPECT_NEAR(pair["paired"]["mean_difference"].get<double>(), (a == "dqn" ? 1.0 : -1.0) * 2.0, 1e-9);
+      ++checked;
+    }
+    if ((a == "random" && b == "dqn") || (a == "dqn" && b == "random")) {
+      EXPECT_NEAR(pair["paired"]["mean_difference"].get<double>(), (a == "dqn" ? 1.0 : -1.0) * 4.0 / 3.0, 1e-9);
+      ++checked;
+    }
+  }
+  EXPECT_EQ(checked, 2);
+  // A file whose seed column is not its summary's seed is refused, naming both.
+  evaluation("d", "lowest", 8, "9", {{0, 0, 1.0}, {0, 1, 2.0}});
+  const pid_t q = spawn({kApps + "deepbin_compare", (dir.path / "a").string(), (dir.path / "d").string(), "--out",
+                         out.string()},
+                        (dir.path / "compare2.log").string());
+  EXPECT_NE(waitExitCode(q), 0);
+  const std::string log = readFile(dir.path / "compare2.log");
+  EXPECT_NE(log.find("seed 8 differs from the seed 9 of episodes.csv"), std::string::npos) << log;
+}
+
 // The bin-clearing columns of episodes.csv: clearance mean with its Student-t interval, ratios of
 // sums for grasp success, action efficiency and picks per hour; a folder with the old columns
 // only is still compared (its cells "–"), and a summary that disagrees with its rows is refused.

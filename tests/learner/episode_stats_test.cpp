@@ -286,10 +286,11 @@ TEST(Writers, JsonAndCsvAreWrittenAtomicallyWithAllFields) {
   // (readers that compare rows without their last column, the wall time, keep working).
   EXPECT_EQ(csv.rfind("episode_id,steps,discounted_return,undiscounted_return,removed,fell_out,grasp_attempts,"
                       "termination,items_at_start,grasp_successes,pushes,actions,clearance,robot_time_s,"
-                      "picks_per_hour,wall_s\n",
+                      "picks_per_hour,seed,worker_id,wall_s\n",
                       0),
             0u);
   EXPECT_NE(csv.find("\n1,0,-0.5,"), std::string::npos) << csv;
+  EXPECT_NE(csv.find(",,,0\n"), std::string::npos) << csv;  // seed and worker unknown: empty cells
   // Nothing left behind but the two files.
   EXPECT_EQ(std::distance(std::filesystem::directory_iterator(dir), std::filesystem::directory_iterator()), 2);
   EXPECT_THROW(writeEpisodesCsv(dir / "no_such_dir" / "x.csv", episodes), std::runtime_error);
@@ -451,10 +452,12 @@ TEST(EpisodesCsv, RowsParseBackToTheSameRecord) {
     EXPECT_EQ(r.actions, e.actions);
     EXPECT_EQ(r.clearance, e.clearance);
     EXPECT_EQ(r.robot_time_s, e.robot_time_s);
+    EXPECT_EQ(r.seed, e.seed);
+    EXPECT_EQ(r.worker_id, e.worker_id);
     EXPECT_EQ(episodesCsvRow(r), row);
   }
   const std::string row = episodesCsvRow(constructedEpisode(5));
-  EXPECT_NE(row.find(",10,2,1,4,0.2,18.75,384,0.5\n"), std::string::npos) << row;  // the hand-computed figures
+  EXPECT_NE(row.find(",10,2,1,4,0.2,18.75,384,,,0.5\n"), std::string::npos) << row;  // the hand-computed figures
   try {
     parseEpisodesCsvRow("1,2,0.5,0.5,1,0,1,crate_empty,10,1,0,x,0.1,8,450,0.1");
     ADD_FAILURE() << "a row with a non-number was accepted";
@@ -462,7 +465,39 @@ TEST(EpisodesCsv, RowsParseBackToTheSameRecord) {
     EXPECT_NE(std::string(e.what()).find("actions = 'x'"), std::string::npos) << e.what();
   }
   EXPECT_THROW(parseEpisodesCsvRow("1,2,0.5,0.5,1,0,1,crate_empty,0.1"), std::invalid_argument);  // old, short row
+  EXPECT_THROW(parseEpisodesCsvRow("1,2,0.5,0.5,1,0,1,crate_empty,10,1,0,1,0.1,8,450,7,0.1"), std::invalid_argument);
+  try {
+    parseEpisodesCsvRow("1,2,0.5,0.5,1,0,1,crate_empty,10,1,0,1,0.1,8,450,-7,2,0.1");
+    ADD_FAILURE() << "a negative seed was accepted";
+  } catch (const std::invalid_argument& e) {
+    EXPECT_NE(std::string(e.what()).find("seed = '-7'"), std::string::npos) << e.what();
+  }
   EXPECT_THROW(parseEpisodesCsvRow("1,2,0.5,0.5,1,0,1,crate_full,10,1,0,1,0.1,8,450,0.1"), std::invalid_argument);
+}
+
+TEST(EpisodesCsv, PileKeysRoundTripAndOldRowsStillParse) {
+  EpisodeRecord e = constructedEpisode(5);
+  e.seed = 18446744073709551615ULL;  // any 64-bit seed
+  e.worker_id = 3;
+  const std::string row = episodesCsvRow(e);
+  EXPECT_NE(row.find(",384,18446744073709551615,3,0.5\n"), std::string::npos) << row;
+  const EpisodeRecord back = parseEpisodesCsvRow(row);
+  EXPECT_EQ(back.seed, e.seed);
+  EXPECT_EQ(back.worker_id, 3);
+  EXPECT_EQ(back.episode_id, 5);
+  // A pile seed without a worker (in-process episodes).
+  e.worker_id.reset();
+  e.seed = 7;
+  const EpisodeRecord no_worker = parseEpisodesCsvRow(episodesCsvRow(e));
+  EXPECT_EQ(no_worker.seed, std::optional<std::uint64_t>(7));
+  EXPECT_FALSE(no_worker.worker_id.has_value());
+  // A row of the 16 columns from before seed and worker_id: the record without them.
+  const EpisodeRecord old = parseEpisodesCsvRow("4,2,0.5,0.5,1,0,1,crate_empty,10,1,0,1,0.1,8,450,0.25\n");
+  EXPECT_EQ(old.episode_id, 4);
+  EXPECT_EQ(old.robot_time_s, 8.0);
+  EXPECT_EQ(old.wall_s, 0.25);
+  EXPECT_FALSE(old.seed.has_value());
+  EXPECT_FALSE(old.worker_id.has_value());
 }
 
 TEST(StreamedCsvFile, AppearsWholeOnCommitWithTheContentOfTheAtomicWriter) {
