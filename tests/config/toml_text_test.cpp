@@ -73,6 +73,11 @@ TEST(ConfigUtf8, NonAsciiStringsReachTheKeysChecksWithTheirValue) {
   EXPECT_CONTAINS(parseError("[learner]\nloss = \"\"\"é\\\n   ï\"\"\"\n"), "éï");
   const std::string key = parseError("[learner]\n\"lössé\" = 1\n");
   EXPECT_CONTAINS(key, "run.toml:2:1: [learner] lössé = 1: unknown key");
+  // A long value is shortened in the message at a character's boundary, never inside one.
+  const std::string long_value = parseError("[learner]\nloss = \"" + std::string(49, 'a') + "éééééééééé\"\n");
+  EXPECT_CONTAINS(long_value, "loss = 'aaaa");
+  EXPECT_CONTAINS(long_value, "ééé...:");
+  EXPECT_NO_THROW(config::utf8TomlForParser("# " + long_value + "\n", "message"));  // valid UTF-8
   // An escaped non-ASCII character is no TOML escape.
   EXPECT_EQ(parseError("[learner]\nloss = \"\"\"a\\é\"\"\"\n"),
             "run.toml:2:13: TOML syntax error: unknown escape sequence '\\é' in a string");
