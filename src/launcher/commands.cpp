@@ -9,7 +9,7 @@
 #include "launcher/results.hpp"
 #include "supervisor/stop_signals.hpp"
 #include "supervisor/supervisor.hpp"
-#include "supervisor/tool_paths.hpp"
+#include "files/tool_paths.hpp"
 
 #include <fmt/format.h>
 #include <nlohmann/json.hpp>
@@ -24,6 +24,7 @@
 #include <optional>
 #include <regex>
 #include <sstream>
+#include <string_view>
 #include <thread>
 
 namespace deepbin::launcher {
@@ -113,7 +114,7 @@ void plotCurve(const LaunchContext& context, const fs::path& dir, const std::str
   ::close(fd);
   bool ok = false;
   try {
-    ok = written && runToEnd(context, "gnuplot", {sv::resolveDebianTool("gnuplot", "gnuplot-nox"), script_path},
+    ok = written && runToEnd(context, "gnuplot", {resolveDebianTool("gnuplot", "gnuplot-nox"), script_path},
                              (dir / "gnuplot.log").string()).success();
   } catch (const LaunchError&) {
     ::unlink(script_path);
@@ -352,7 +353,7 @@ int runCompare(const LaunchContext& context, const CompareOptions& o, bool quiet
   if (!status.success()) throw LaunchError("compare: deepbin_compare exited with " + status.describe());
   bool plotted = false;
   try {
-    plotted = runToEnd(context, "gnuplot", {sv::resolveDebianTool("gnuplot", "gnuplot-nox"), (out / "compare.gp").string()},
+    plotted = runToEnd(context, "gnuplot", {resolveDebianTool("gnuplot", "gnuplot-nox"), (out / "compare.gp").string()},
                        (out / "gnuplot.log").string()).success();
   } catch (const sv::StopRequested&) {
     throw;
@@ -400,7 +401,7 @@ int runReplay(const LaunchContext& context, const ReplayOptions& o) {
     supervisor.waitReady(renderer, 60.0);
     sv::ChildSpec player;
     player.name = "lcm-logplayer";
-    player.argv = {sv::resolveDebianTool("lcm-logplayer", "liblcm-bin"), "-s", o.speed, "--lcm-url=" + url,
+    player.argv = {resolveDebianTool("lcm-logplayer", "liblcm-bin"), "-s", o.speed, "--lcm-url=" + url,
                    (dir / "run.lcmlog").string()};
     player.log_path = (out / "lcm-logplayer.log").string();
     player.service = false;
@@ -430,10 +431,30 @@ int runReplay(const LaunchContext& context, const ReplayOptions& o) {
   return 0;
 }
 
+std::string spyDisplayProblem(const char* display, const char* java_tool_options, const fs::path& java) {
+  if (display == nullptr || *display == '\0') return "DISPLAY is not set";
+  if (java_tool_options != nullptr && std::string_view(java_tool_options).find("java.awt.headless=true") !=
+                                          std::string_view::npos) {
+    return "Java is headless (JAVA_TOOL_OPTIONS holds -Djava.awt.headless=true)";
+  }
+  std::error_code error;
+  const fs::path java_home = fs::canonical(java, error).parent_path().parent_path();  // <home>/bin/java
+  if (!error && !fs::exists(java_home / "lib" / "libawt_xawt.so", error)) {
+    return "Java is headless (" + java_home.string() + " has no lib/libawt_xawt.so; Debian package default-jre)";
+  }
+  return "";
+}
+
 int runSpy(const LaunchContext& context, const SpyOptions& o) {
   const std::string url = chooseLcmUrl(o.lcm_url, UrlFallback::LcmDefault);
   const std::string java = "/usr/bin/java";
   if (::access(java.c_str(), X_OK) != 0) throw LaunchError(java + " is missing (Debian package default-jdk-headless)");
+  const std::string problem = spyDisplayProblem(std::getenv("DISPLAY"), std::getenv("JAVA_TOOL_OPTIONS"), java);
+  if (!problem.empty()) {
+    throw LaunchError("spy: lcm-spy opens a window, but " + problem + ": run spy with a display (a desktop " +
+                      "session, or ssh -X), or record the bus with 'lcm-logger --lcm-url=" + url +
+                      "' and look at a run with './deepbin replay'");
+  }
   const std::string classpath = "/usr/share/java/lcm.jar:/usr/share/java/jchart2d.jar:" +
                                 (context.build / "java" / "deepbin_lcmtypes.jar").string();
   log("lcm-spy on '" + url + "'");
