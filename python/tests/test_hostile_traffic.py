@@ -9,16 +9,14 @@ wall time), every process alive to the end (the launcher reports none killed or 
 each wrote its exit stats, which a process killed by a signal does not), and the processes
 must have seen and rejected the traffic.
 
-Until the planner bounds what it hands FCL (the other half of issue 27), this fails: the
-1e250 state (and a flipped exponent byte in a copied pile state, by chance) kills
-deepbin_planner with SIGSEGV. hostile_eval(..., extreme_state=False) leaves out both (the
-publisher's --no-extreme-state) to check the rest meanwhile; commit it with them.
-It also finds, without them, that candidates for the live worker at far-future episode ids
-(valid otherwise) fill deepbin_agent's map of pending candidates (8 keys, the lowest evicted
-first: the live one), so the agent waits for candidates until its re-sends get through, and
-after 5 s of that a stale copy of an old episode start makes it "restart" the worker and discard
-the unfinished episode: other numbers (src/agent/agent_coordinator.cpp, onCandidates and
-checkEpisodeStart)."""
+Both kinds of failure it found are fixed and stay covered here: the 1e250 state (and a
+flipped exponent byte in a copied pile state, by chance) killed deepbin_planner with SIGSEGV
+in FCL until validation bounded positions to the crate's workspace and the collision checker
+refused unbounded boxes; and candidates for the live worker at far-future episode ids (valid
+otherwise) pushed the live step's candidates out of deepbin_agent's 8 kept sets (the lowest
+was evicted first), so the agent waited, "restarted" the worker and discarded its episode:
+other numbers (now the farthest-ahead sets are dropped first). hostile_eval(...,
+extreme_state=False) (the publisher's --no-extreme-state) leaves the extreme states out."""
 
 from __future__ import annotations
 

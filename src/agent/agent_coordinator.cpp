@@ -199,6 +199,7 @@ void AgentCoordinator::restartSession(WorkerSession& w, const char* why) {
   w.waiting_since.reset();
   w.last_acted.reset();
   w.stale_since.reset();
+  w.unconfirmed_jump.reset();
   w.expected_next = {-1, -1};
 }
 
@@ -236,6 +237,24 @@ bool AgentCoordinator::startRecording(WorkerSession& w, int worker_id, StepKey k
                  options_.worker_timeout_s);
   }
   return true;
+}
+
+/// After acting on (e, s), the simulator's next state is (e, s + 1) or, the episode over, the
+/// next one's start (e + 1, 0). A state that skips ahead of that is taken when it comes again:
+/// a simulator re-publishes its state until it gets an action (a restarted one, a later
+/// --first-episode), while a corrupted or stray copy of a message comes once. (Acting on such
+/// a copy sent the simulator an action for a step it never reached, and the live states that
+/// followed looked older than it: the worker stalled.)
+bool AgentCoordinator::confirmJump(WorkerSession& w, StepKey key) {
+  const StepKey& acted = *w.last_acted;
+  if (key == StepKey{acted.first, acted.second + 1} || key == StepKey{acted.first + 1, 0}) return true;
+  if (w.unconfirmed_jump == key) {
+    w.unconfirmed_jump.reset();
+    return true;
+  }
+  w.unconfirmed_jump = key;
+  ++jumps_held_;
+  return false;
 }
 
 bool AgentCoordinator::checkEpisodeStart(WorkerSession& w, StepKey key, Clock::time_point now) {
@@ -277,6 +296,8 @@ void AgentCoordinator::onPileState(int worker_id, std::uint64_t catalog_hash, Pi
   if (!startRecording(w, worker_id, key, joinable)) return;
   ++w.states;
   const auto now = now_();
+  if (w.last_acted && key > *w.last_acted && !confirmJump(w, key)) return;
+  if (w.last_acted && key >= *w.last_acted) w.stale_since.reset();  // the live simulator speaks
   if (key.second == 0 && w.last_acted && !checkEpisodeStart(w, key, now)) return;
   if (w.last_acted && key <= *w.last_acted) {
     // A re-published state: our action (or its result) was lost.
@@ -501,7 +522,9 @@ void AgentCoordinator::onStepResult(int worker_id, StepKey key, const StepResult
           if (w.quota_cap) ++*w.quota_cap;  // (a spare episode, not its own share)
         }
         ++w.recorded;
-        const EpisodeRecord record = w.episode->record(wall_s);
+        EpisodeRecord record = w.episode->record(wall_s);
+        record.seed = options_.seed;  // (the run's seed and the worker: the keys of its pile, with the episode id)
+        record.worker_id = w.worker_id;
         // Streamed to the files and the running summary, only the latest few kept in memory.
         episode_workers_csv_->append(
             workerEpisodeRow(static_cast<std::size_t>(totals_.episodes()), w.worker_id, record));
@@ -666,6 +689,7 @@ void AgentCoordinator::writeOutputs(double wall_s, double process_wall_s) {
   j["workers_expected"] = multiWorker() ? options_.workers : 1;
   j["steps_total"] = steps_seen_;        // every completed step, also of unfinished or unrecorded episodes
   j["malformed_messages"] = malformed_messages_;  // rejected by the decoder/validator, never acted on
+  j["states_skipping_ahead_held"] = jumps_held_;  // taken only when re-published (confirmJump)
   nlohmann::json terminations = nlohmann::json::object();  // recorded episodes by how they ended
   for (const auto& [name, count] : totals_.terminations()) terminations[name] = count;
   j["terminations"] = terminations;
@@ -698,11 +722,12 @@ void AgentCoordinator::writeOutputs(double wall_s, double process_wall_s) {
   writeFileAtomically(summary_path, j.dump(2) + '\n');
   logHealth();
   spdlog::info("{} episodes of '{}': mean return {:.3f} +- {:.3f} (95%), {:.2f} episodes/s, {} resends, "
-               "{} no-candidate steps, {} states re-published while waiting for candidates; {} forward passes, "
+               "{} no-candidate steps, {} states re-published while waiting for candidates, {} states skipping ahead "
+               "held until re-published; {} forward passes, "
                "{} decisions batched (largest batch {}); wrote {}",
                summary.episodes, options_.policy, summary.mean_return, summary.ci95,
                wall_s > 0 ? summary.episodes / wall_s : 0.0, resends_, no_candidate_steps_, states_while_waiting_,
-               policy_->forwardPasses(), policy_->batchedDecisions(), policy_->largestBatch(), summary_path.string());
+               jumps_held_, policy_->forwardPasses(), policy_->batchedDecisions(), policy_->largestBatch(), summary_path.string());
   spdlog::info("busy: busy_s={:.3f} wall_s={:.3f} busy_fraction={:.3f} cpu_s={:.3f} steps={}", busy_s_,
                process_wall_s, process_wall_s > 0 ? busy_s_ / process_wall_s : 0.0,
                static_cast<double>(std::clock()) / CLOCKS_PER_SEC, steps_seen_);

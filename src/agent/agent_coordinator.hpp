@@ -118,6 +118,9 @@ class AgentCoordinator {
   /// An episode start from a worker we acted for: restarts the session when the simulator
   /// started over; false when the state is a stale copy to ignore (for now).
   bool checkEpisodeStart(WorkerSession& w, StepKey key, Clock::time_point now);
+  /// False (the state is held) the first time a state skips ahead of the step after the one
+  /// acted on and of the next episode's start; true for those, and for a held key that comes again.
+  bool confirmJump(WorkerSession& w, StepKey key);
   void markLost(WorkerSession& w, Clock::time_point now);
   void restartSession(WorkerSession& w, const char* why);
   void queueIfReady(WorkerSession& w);
@@ -177,6 +180,7 @@ class AgentCoordinator {
   double busy_s_ = 0.0;              // time in handlers, decisions and learning [s]
   std::uint64_t malformed_messages_ = 0;  // states, candidates, results that failed decoding or validation
   std::uint64_t warnings_ = 0, resends_ = 0, steps_seen_ = 0, no_candidate_steps_ = 0, states_while_waiting_ = 0;
+  std::uint64_t jumps_held_ = 0;  // states skipping ahead of the protocol, held until they came again
   std::uint64_t attempts_seen_ = 0;
   std::uint64_t physics_failure_transitions_dropped_ = 0;  // training: steps the simulator blew up in
   bool replay_full_logged_ = false;

@@ -48,6 +48,7 @@ struct WorkerSession {
   std::optional<PendingAction> pending;
   Clock::time_point pending_sent_at{}, pending_first_sent_at{}, episode_started_at{}, last_seen{}, first_seen{};
   std::optional<Clock::time_point> stale_since;  // step-0 states older than what we acted on keep coming
+  std::optional<StepKey> unconfirmed_jump;        // a state that skipped ahead, seen once (confirmJump)
   bool queued = false;                            // in the agent's ready list
   // Episode and learning.
   std::optional<EpisodeAccumulator> episode;

@@ -93,6 +93,7 @@ AgentOptions multiWorkerOptions(int workers, int episodes) {
 
 TEST(AgentCoordinator, DuplicateAndStaleMessagesAreNotActedOnTwice) {
   AgentOptions options = multiWorkerOptions(0, 5);  // one worker: --worker-id 0
+  options.seed = 42;
   OracleHarness h(options);
   h.state(0, 7, 0);
   ASSERT_EQ(h.sent.size(), 1u);
@@ -112,6 +113,10 @@ TEST(AgentCoordinator, DuplicateAndStaleMessagesAreNotActedOnTwice) {
   h.result(0, 7, 1, 1.0, true);
   ASSERT_EQ(h.coordinator.records().size(), 1u);
   EXPECT_EQ(h.coordinator.records()[0].steps, 2);
+  // The keys of its pile (episodes.csv's seed, worker_id and episode_id columns).
+  EXPECT_EQ(h.coordinator.records()[0].seed, std::optional<std::uint64_t>(options.seed));
+  EXPECT_EQ(h.coordinator.records()[0].worker_id, std::optional<int>(0));
+  EXPECT_EQ(h.coordinator.records()[0].episode_id, 7);
   EXPECT_DOUBLE_EQ(h.coordinator.records()[0].discounted_return, 1.0 + 0.5 * 1.0);
   h.state(0, 7, 1, 2);  // a late copy of an answered state
   EXPECT_EQ(h.sent.size(), 2u);
@@ -539,6 +544,36 @@ TEST(AgentCoordinator, CandidatesForFarFutureStepsDoNotPushOutTheLiveOnes) {
   ASSERT_EQ(sent.size(), 2u);
   EXPECT_EQ(sent[1].key, (StepKey{3, 1}));
   EXPECT_EQ(sent[1].action.item_id, 1);
+}
+
+// Issue #27: a junk copy of a state (a flipped bit in its episode or step id, valid otherwise)
+// that skips ahead of the protocol once made the agent act on a step the simulator never
+// reached; the live states after it looked older, and the worker stalled. Such a state is now
+// taken only when it comes again, as a simulator's re-published state does.
+TEST(AgentCoordinator, AStateSkippingAheadIsTakenOnlyWhenItComesAgain) {
+  OracleHarness h(multiWorkerOptions(0, 5));
+  h.state(0, 3, 0);
+  ASSERT_EQ(h.sent.size(), 1u);
+  h.result(0, 3, 0, 1.0, false);
+  h.state(0, 3, 7);  // once: junk
+  h.state(0, 11, 0);
+  EXPECT_EQ(h.sent.size(), 1u) << "acted on a state that skipped ahead, seen once";
+  h.state(0, 3, 1, 2);  // the live next step
+  ASSERT_EQ(h.sent.size(), 2u);
+  EXPECT_EQ(h.sent[1].key, (StepKey{3, 1}));
+  h.result(0, 3, 1, 1.0, true);
+  EXPECT_EQ(h.coordinator.records().size(), 1u);
+  // A simulator that moved on for real (a later --first-episode) re-publishes its state.
+  h.state(0, 20, 0);
+  EXPECT_EQ(h.sent.size(), 2u);
+  h.state(0, 20, 0);
+  ASSERT_EQ(h.sent.size(), 3u);
+  EXPECT_EQ(h.sent[2].key, (StepKey{20, 0}));
+  // The next episode's start after one ends is the protocol's next state: no wait.
+  h.result(0, 20, 0, 1.0, true);
+  h.state(0, 21, 0);
+  ASSERT_EQ(h.sent.size(), 4u);
+  EXPECT_EQ(h.sent[3].key, (StepKey{21, 0}));
 }
 
 }  // namespace

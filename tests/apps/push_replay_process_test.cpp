@@ -3,7 +3,7 @@
 // deepbin_sim --replay with the run's config, and its log holds both kinds of action.
 #include "process_harness.hpp"
 
-#include "supervisor/tool_paths.hpp"
+#include "files/tool_paths.hpp"
 #include "transport/messages.hpp"
 
 #include <gtest/gtest.h>
@@ -34,7 +34,7 @@ TEST(PushReplay, ARunWithTiltedGraspsAndPushesReplaysBitForBit) {
 
   const std::string url = isolatedUrl(5);
   const fs::path log = dir / "run.lcmlog";
-  const pid_t logger = spawn({supervisor::resolveDebianTool("lcm-logger", "liblcm-bin"), "-q", "-f", "--lcm-url=" + url,
+  const pid_t logger = spawn({deepbin::resolveDebianTool("lcm-logger", "liblcm-bin"), "-q", "-f", "--lcm-url=" + url,
                               log.string()},
                              (dir / "logger.log").string());
   const pid_t planner = spawn({kApps + "deepbin_planner", "--lcm-url", url, "--threads", "1", "--graspdb-cache", cache,

@@ -4,7 +4,7 @@
 // on the log, catches one flipped pose double (episode, step, item, field) and a truncated log.
 // lcm-logger and lcm-logplayer are Debian's, resolved as the launcher does (never from PATH,
 // where PyPI's lcm puts wrappers of its own).
-#include "supervisor/tool_paths.hpp"
+#include "files/tool_paths.hpp"
 #include "transport/messages.hpp"
 
 #include <gtest/gtest.h>
@@ -124,7 +124,7 @@ class ReplayProcessTest : public ::testing::Test {
   /// a renderer draws it live.
   void recordRun(const fs::path& live_out) {
     const std::string url = isolatedUrl(0);
-    const pid_t logger = spawn({supervisor::resolveDebianTool("lcm-logger", "liblcm-bin"), "-q", "-f",
+    const pid_t logger = spawn({deepbin::resolveDebianTool("lcm-logger", "liblcm-bin"), "-q", "-f",
                                 "--lcm-url=" + url, (dir_ / "run.lcmlog").string()},
                                dir_ / "logger.log");
     pid_t render = -1;
@@ -184,7 +184,7 @@ TEST_F(ReplayProcessTest, LogPlayedIntoTheRendererGivesTheSameFilesAsTheLiveRun)
                               "--idle-exit-s", "30"},
                              dir_ / "render_replay.log");
   ASSERT_TRUE(waitForText(dir_ / "render_replay.log", "listening on", 30));
-  const pid_t player = spawn({supervisor::resolveDebianTool("lcm-logplayer", "liblcm-bin"), "-s", "4",
+  const pid_t player = spawn({deepbin::resolveDebianTool("lcm-logplayer", "liblcm-bin"), "-s", "4",
                               "--lcm-url=" + url, (dir_ / "run.lcmlog").string()},
                              dir_ / "player.log");
   ASSERT_EQ(waitExit(player, 60), 0) << readText(dir_ / "player.log");
