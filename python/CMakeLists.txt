@@ -32,7 +32,8 @@ GRASPDB_DIR = r\"${DEEPBIN_GRASPDB_DIR}\"
 ")
 
 # Pure-Python files, the build info and the shipped configs, staged beside the module.
-file(GLOB_RECURSE py_sources CONFIGURE_DEPENDS RELATIVE ${CMAKE_CURRENT_SOURCE_DIR} ${CMAKE_CURRENT_SOURCE_DIR}/deepbin/*.py)
+file(GLOB_RECURSE py_sources CONFIGURE_DEPENDS RELATIVE ${CMAKE_CURRENT_SOURCE_DIR} ${CMAKE_CURRENT_SOURCE_DIR}/deepbin/*.py
+     ${CMAKE_CURRENT_SOURCE_DIR}/deepbin/*.pyi ${CMAKE_CURRENT_SOURCE_DIR}/deepbin/py.typed)
 file(GLOB config_files CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/configs/*.toml)
 set(staged ${DEEPBIN_PY_STAGE}/deepbin/_build_info.py)
 add_custom_command(OUTPUT ${DEEPBIN_PY_STAGE}/deepbin/_build_info.py
