@@ -44,7 +44,7 @@ endif()
 deepbin_test_suite(config deepbin_config)
 # The launcher: cache paths, bench stats, results, progress, and build/apps/deepbin run as a
 # process (eval, fuzz with a fake fuzz build).
-deepbin_test_suite(launcher deepbin_launcher_core deepbin_transport nlohmann_json::nlohmann_json)
+deepbin_test_suite(launcher deepbin_launcher_core deepbin_config deepbin_transport nlohmann_json::nlohmann_json)
 if(TARGET test_launcher)
   add_dependencies(test_launcher deepbin_launcher)
   list(JOIN DEEPBIN_FUZZ_TARGETS " " fuzz_targets)

@@ -5,7 +5,7 @@
 // held throughout, since ODE's random generator and per-thread data are process-global.
 #include "config/run_catalog.hpp"
 #include "config/run_config.hpp"
-#include "graspdb/cache_name.hpp"
+#include "config/config_identity.hpp"
 #include "graspdb/grasp_database.hpp"
 #include "learner/episode_stats.hpp"
 #include "render/pile_scene.hpp"
@@ -415,10 +415,15 @@ PYBIND11_MODULE(_core, m) {
   m.attr("ITEM_POSE_FIELDS") = deepbin::python::kItemPoseFields;
   m.def("set_log_level", [](const std::string& level) { spdlog::set_level(spdlog::level::from_str(level)); },
         py::arg("level"), "spdlog level of the C++ side: trace, debug, info, warn, err, critical, off");
-  m.def("graspdb_cache_file_name", &deepbin::graspdbCacheFileName, py::arg("catalog"), py::arg("config"),
-        py::arg("default_config"),
-        "The grasp database cache file's name (graspdb/cache_name.hpp) for a catalog folder ('': built-in) and a "
-        "config file ('': every default); default_config: configs/default.toml");
+  m.def(
+      "graspdb_cache_file_name",
+      [](const std::string& catalog, const std::string& config, const std::string& /*default_config*/) {
+        return deepbin::graspdbCacheFileName(catalog, config);
+      },
+      py::arg("catalog"), py::arg("config"), py::arg("default_config") = "",
+      "The grasp database cache file's name (config/config_identity.hpp) for a catalog folder ('': built-in) and a "
+      "config file ('': every default); default_config is accepted and unused (the defaults are the C++ structs', "
+      "which configs/default.toml equals)");
   m.def(
       "project_to_pixel",
       [](const py::dict& camera, int width, int height, const py::sequence& point) {

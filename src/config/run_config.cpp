@@ -2,12 +2,14 @@
 // top-level load (syntax errors located, unknown tables refused) and the full dump.
 #include "config/run_config.hpp"
 
+#include "config/config_override.hpp"
 #include "config/learner_table.hpp"
 #include "config/toml_table.hpp"
 
 #include <fmt/format.h>
 
 #include <fstream>
+#include <functional>
 #include <sstream>
 
 namespace deepbin {
@@ -329,9 +331,10 @@ void readAllTables(TableReader& root, RunConfig& config) {
   { TableReader t = topTable(root, "learner"); readLearner(t, config.learner); }
   { TableReader t = topTable(root, "metrics"); readMetrics(t, config.metrics); }
 }
-std::string writeAllTables(const RunConfig& config) {
+std::string writeAllTables(const RunConfig& config, const std::function<bool(std::string_view)>& keep) {
   std::string out;
   const auto table = [&](const char* name, const auto& write, const auto& value) {
+    if (keep && !keep(name)) return;
     TableWriter t(name);
     write(t, value);
     out += (out.empty() ? "" : "\n") + t.text();
@@ -370,7 +373,8 @@ void requireAscii(std::string_view text, const std::string& source_name) {
 
 }  // namespace
 
-RunConfig parseRunConfig(std::string_view toml_text, const std::string& source_name) {
+RunConfig parseRunConfig(std::string_view toml_text, const std::string& source_name,
+                         const std::vector<std::string>& overrides) {
   requireAscii(toml_text, source_name);
   toml::table document;
   try {
@@ -379,14 +383,20 @@ RunConfig parseRunConfig(std::string_view toml_text, const std::string& source_n
     throw ConfigError(fmt::format("{}TOML syntax error: {}", config::locationPrefix(source_name, error.source().begin),
                                   error.description()));
   }
+  for (const std::string& assignment : overrides) config::applyOverride(document, assignment);
   RunConfig config;
-  TableReader root(&document, "", source_name);  // top-level keys: the tables
-  readAllTables(root, config);
-  root.finish();
+  try {
+    TableReader root(&document, "", source_name);  // top-level keys: the tables
+    readAllTables(root, config);
+    root.finish();
+  } catch (const ConfigError& error) {
+    if (overrides.empty()) throw;
+    throw ConfigError(fmt::format("{} (with --set {})", error.what(), fmt::join(overrides, " --set ")));
+  }
   return config;
 }
 
-RunConfig loadRunConfig(const std::filesystem::path& path) {
+RunConfig loadRunConfig(const std::filesystem::path& path, const std::vector<std::string>& overrides) {
   const std::string name = path.string();
   std::error_code error;
   if (!std::filesystem::is_regular_file(path, error)) throw ConfigError(name + ": config file does not exist");
@@ -400,9 +410,13 @@ RunConfig loadRunConfig(const std::filesystem::path& path) {
   std::ostringstream text;
   text << in.rdbuf();
   if (!in.good() && !in.eof()) throw ConfigError(name + ": cannot read the config file");
-  return parseRunConfig(text.str(), name);
+  return parseRunConfig(text.str(), name, overrides);
 }
 
-std::string dumpRunConfig(const RunConfig& config) { return writeAllTables(config); }
+std::string dumpRunConfig(const RunConfig& config) { return writeAllTables(config, nullptr); }
+
+std::string dumpRunConfigTables(const RunConfig& config, const std::function<bool(std::string_view)>& keep) {
+  return writeAllTables(config, keep);
+}
 
 }  // namespace deepbin

@@ -12,9 +12,11 @@
 
 #include <cstddef>
 #include <filesystem>
+#include <functional>
 #include <stdexcept>
 #include <string>
 #include <string_view>
+#include <vector>
 
 namespace deepbin {
 
@@ -57,14 +59,24 @@ inline constexpr std::size_t kMaxConfigFileBytes = 1 << 20;
 /// for a missing/unreadable file, a non-ASCII byte anywhere (comments included), TOML syntax
 /// errors, unknown tables or keys, wrong value types, non-finite or unrepresentable numbers
 /// and values the structs' validate() refuses.
-RunConfig loadRunConfig(const std::filesystem::path& path);
+/// `overrides`: "section.key=value" assignments (the command lines' --set, value in TOML
+/// syntax, e.g. "sim.crate.inner_size_m=0.2", "planner.check.mode=\"seed_code\""), applied in order
+/// to the parsed document before any table is read (config/config_override.hpp), so they are
+/// validated exactly as the file's keys are; an error then names the overrides too.
+RunConfig loadRunConfig(const std::filesystem::path& path, const std::vector<std::string>& overrides = {});
 
 /// Same, for TOML text; `source_name` stands for the file name in error messages.
-RunConfig parseRunConfig(std::string_view toml_text, const std::string& source_name);
+RunConfig parseRunConfig(std::string_view toml_text, const std::string& source_name,
+                         const std::vector<std::string>& overrides = {});
 
 /// The complete config as TOML: every table and every key with its value (no comments),
 /// such that parseRunConfig(dumpRunConfig(c)) == c exactly (shortest round-trip decimals).
 /// Throws ConfigError for a value TOML cannot hold (an unsigned seed >= 2^63).
 std::string dumpRunConfig(const RunConfig& config);
+
+/// The same dump restricted to the top-level tables `keep` accepts ("sim", "gripper",
+/// "grasps", "planner", "catalog", "learner", "metrics"; a table's sub-tables come with it):
+/// the canonical text behind the config identities (config/config_identity.hpp).
+std::string dumpRunConfigTables(const RunConfig& config, const std::function<bool(std::string_view table)>& keep);
 
 }  // namespace deepbin

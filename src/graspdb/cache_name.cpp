@@ -3,8 +3,6 @@
 
 #include <array>
 #include <filesystem>
-#include <fstream>
-#include <regex>
 #include <stdexcept>
 
 namespace deepbin {
@@ -20,24 +18,6 @@ std::array<std::uint32_t, 256> crcTable() {
   return table;
 }
 
-bool isSpace(char c) { return c == ' ' || c == '\t' || c == '\n' || c == '\r' || c == '\v' || c == '\f'; }
-
-/// Runs of whitespace replaced by one space.
-std::string collapseSpaces(const std::string& text) {
-  std::string out;
-  bool in_space = false;
-  for (char c : text) {
-    if (isSpace(c)) {
-      if (!in_space) out += ' ';
-      in_space = true;
-    } else {
-      out += c;
-      in_space = false;
-    }
-  }
-  return out;
-}
-
 }  // namespace
 
 std::uint32_t posixCksum(const std::string& data) {
@@ -50,39 +30,8 @@ std::uint32_t posixCksum(const std::string& data) {
   return ~crc;
 }
 
-std::string graspTables(const std::string& config_path) {
-  std::ifstream in(config_path);
-  if (!in) throw std::runtime_error("cannot read config file '" + config_path + "'");
-  static const std::regex wanted(R"(^\[(gripper|grasps|grasps\.quality|catalog)\]$)");
-  std::string table, line, out;
-  while (std::getline(in, line)) {
-    std::size_t first = 0;
-    while (first < line.size() && isSpace(line[first])) ++first;
-    if (first < line.size() && line[first] == '[') {  // a table header: comment and every blank dropped
-      const std::string header = line.substr(0, line.find('#'));
-      table.clear();
-      for (char c : header) {
-        if (!isSpace(c)) table += c;
-      }
-      continue;
-    }
-    if (!std::regex_match(table, wanted)) continue;
-    if (first == line.size() || line[first] == '#') continue;  // blank or comment line
-    std::string kept = line;
-    const std::size_t hash = kept.find('#');
-    if (hash != std::string::npos) {  // the comment and the blanks before it
-      std::size_t end = hash;
-      while (end > 0 && isSpace(kept[end - 1])) --end;
-      kept.erase(end);
-    }
-    if (!out.empty()) out += '\n';
-    out += collapseSpaces(kept);
-  }
-  return out;
-}
-
-std::string graspdbCacheFileName(const std::string& catalog_dir, const std::string& config_path,
-                                 const std::string& default_config_path) {
+std::string graspdbCacheName(const std::string& catalog_dir, const std::string& tables_identity,
+                             const std::string& default_tables_identity) {
   std::string name = "builtin";
   if (!catalog_dir.empty()) {
     std::error_code error;
@@ -93,11 +42,7 @@ std::string graspdbCacheFileName(const std::string& catalog_dir, const std::stri
     base = std::filesystem::path(base).filename().string();
     name = base + "-" + std::to_string(posixCksum(real.string() + "\n"));  // (realpath's output, newline included)
   }
-  if (!config_path.empty()) {
-    const std::string tables = graspTables(config_path);
-    const std::string defaults = graspTables(default_config_path);
-    if (!tables.empty() && tables != defaults) name += "-config" + std::to_string(posixCksum(tables));
-  }
+  if (tables_identity != default_tables_identity) name += "-config" + std::to_string(posixCksum(tables_identity));
   return name + ".bin";
 }
 

@@ -1,10 +1,11 @@
-// The grasp database cache file's name for a catalog and a run config, the one definition the
-// launcher (build/apps/deepbin, `deepbin graspdb-path` for the script) and the Python package
-// (deepbin._core) use: "builtin.bin", or "<catalog folder name>-<cksum of its real path>.bin",
-// plus "-config<cksum>" when the config's [gripper], [grasps], [grasps.quality] or [catalog]
-// lines differ from the default config's (a config that changes only the sim, planner or learner
-// shares the default's file). The names are those the earlier bash script gave, so existing
-// caches are reused. Only a name: loading checks the file's own hash and rebuilds a stale one.
+// The grasp database cache file's name from a catalog folder and the identity of the config
+// tables the database depends on: "builtin.bin", or "<catalog folder name>-<cksum of its real
+// path>.bin", plus "-config<cksum of the identity>" when that identity differs from the
+// default config's. The identities are canonical text computed from the parsed config by
+// config/config_identity.hpp (config depends on graspdb, so they cannot be computed here);
+// its graspdbCacheFileName is what the launcher (`deepbin graspdb-path`, used by the script)
+// and the Python package (deepbin._core) call. Only a name: loading checks the file's own hash
+// and rebuilds a stale one.
 #pragma once
 
 #include <cstdint>
@@ -15,15 +16,10 @@ namespace deepbin {
 /// POSIX cksum's CRC of `data` (what `printf %s DATA | cksum` prints first).
 std::uint32_t posixCksum(const std::string& data);
 
-/// The key = value lines of the tables the grasp database depends on, comments dropped and
-/// blanks collapsed, joined by newlines (no final one); throws std::runtime_error naming the
-/// file when it cannot be read.
-std::string graspTables(const std::string& config_path);
-
-/// The cache file's name for `catalog_dir` (empty: the built-in catalog) and `config_path`
-/// (empty: every default), `default_config_path` being configs/default.toml. Throws
-/// std::runtime_error naming the folder or file that cannot be read.
-std::string graspdbCacheFileName(const std::string& catalog_dir, const std::string& config_path,
-                                 const std::string& default_config_path);
+/// The cache file's name for `catalog_dir` (empty: the built-in catalog), `tables_identity`
+/// being the run config's and `default_tables_identity` the default config's. Throws
+/// std::runtime_error naming a catalog folder that cannot be resolved.
+std::string graspdbCacheName(const std::string& catalog_dir, const std::string& tables_identity,
+                             const std::string& default_tables_identity);
 
 }  // namespace deepbin

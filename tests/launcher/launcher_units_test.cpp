@@ -1,8 +1,8 @@
 // The launcher's pieces without processes: grasp database cache paths (build/graspdb/ and
-// graspdb's name), the benchmarks' figures from a child's exit stats file, summary.json read as
-// a typed struct with errors naming file and field, the progress text, private URLs, the main
-// job's criterion read from compare.json (either order of a pair).
-#include "graspdb/cache_name.hpp"
+// the config identity's name), the benchmarks' figures from a child's exit stats file,
+// summary.json read as a typed struct with errors naming file and field, the progress text,
+// private URLs, the main job's criterion read from compare.json (either order of a pair).
+#include "config/config_identity.hpp"
 #include "launcher/bench_stats.hpp"
 #include "launcher/graspdb_cache.hpp"
 #include "launcher/lcm_choice.hpp"
@@ -43,13 +43,19 @@ dl::LaunchContext context() {
 
 }  // namespace
 
-TEST(GraspdbCache, InTheBuildsGraspdbFolderNamedByGraspdb) {
+TEST(GraspdbCache, InTheBuildsGraspdbFolderNamedByTheConfigIdentity) {
   writeText(scratch("g1.toml"), "[gripper]\nmax_opening_m = 0.04\n");
-  const std::string default_config = std::string(DEEPBIN_SOURCE_DIR) + "/configs/default.toml";
   EXPECT_EQ(dl::graspdbCachePath(context(), "", ""), "/build/graspdb/builtin.bin");
   EXPECT_EQ(dl::graspdbCachePath(context(), "", scratch("g1.toml").string()),
-            "/build/graspdb/" + deepbin::graspdbCacheFileName("", scratch("g1.toml").string(), default_config));
+            "/build/graspdb/" + deepbin::graspdbCacheFileName("", scratch("g1.toml").string()));
+  EXPECT_EQ(dl::graspdbCachePath(context(), "", "", {"gripper.max_opening_m=0.04"}),
+            dl::graspdbCachePath(context(), "", scratch("g1.toml").string()))
+      << "--set gives the name the same file gives";
+  EXPECT_EQ(dl::graspdbCachePath(context(), "", scratch("g1.toml").string(), {"sim.erp=0.3"}),
+            dl::graspdbCachePath(context(), "", scratch("g1.toml").string()))
+      << "an override outside the grasp tables keeps the name";
   EXPECT_THROW(dl::graspdbCachePath(context(), "", scratch("missing.toml").string()), dl::LaunchError);
+  EXPECT_THROW(dl::graspdbCachePath(context(), "", "", {"gripper.nope=1"}), dl::LaunchError);
 }
 
 TEST(BenchStats, FiguresFromTheStatsFileBesideTheLog) {
