@@ -7,6 +7,7 @@
 // worker and episode id from episode_workers.csv), the check of the paper's baseline
 // ordering, and writes compare.md, compare.json and a gnuplot bar chart
 // script (compare.gp + compare.dat; `gnuplot compare.gp` renders compare.png, like Fig. 6).
+#include "config/config_identity.hpp"
 #include "learner/episode_stats.hpp"
 
 #include <CLI/CLI.hpp>
@@ -164,20 +165,17 @@ ClearingMetrics clearingMetrics(const std::map<std::string, std::vector<double>>
   return m;
 }
 
-/// The run config without its [learner] and [metrics] tables (which cannot change a pile or a
-/// candidate: the learner's settings and the robot time model).
-std::string configWithoutLearner(const std::string& text) {
-  std::istringstream in(text);
-  std::string out, line;
-  bool skipped = false;
-  while (std::getline(in, line)) {
-    const std::size_t first = line.find_first_not_of(" \t");
-    if (first != std::string::npos && line[first] == '[') {
-      skipped = line.compare(first, 9, "[learner]") == 0 || line.compare(first, 9, "[metrics]") == 0;
-    }
-    if (!skipped) out += line + "\n";
+/// The MDP identity of a run folder's config.toml (config/config_identity.hpp: every table but
+/// [learner] and [metrics], from the parsed values); empty when it cannot be read as a config,
+/// so that the folder is not paired with another.
+std::string mdpIdentityOfFile(const fs::path& config_path) {
+  try {
+    return deepbin::mdpIdentity(deepbin::loadRunConfig(config_path));
+  } catch (const deepbin::ConfigError& e) {
+    std::fprintf(stderr, "deepbin_compare: warning: %s: not paired with other folders (%s)\n",
+                 config_path.string().c_str(), e.what());
+    return "";
   }
-  return out;
 }
 
 /// One field of a CSV line as an integer or a finite double, the whole field consumed.
@@ -255,10 +253,12 @@ Evaluation loadEvaluation(const fs::path& dir) {
   if (summary.contains("seed") && summary["seed"].is_number_integer() && summary.contains("catalog_hash") &&
       summary["catalog_hash"].is_string() && fs::is_regular_file(dir / "config.toml") &&
       fs::is_regular_file(dir / "episode_workers.csv")) {
-    e.by_episode = readWorkerEpisodes(dir / "episode_workers.csv", e.returns);
-    e.pile_identity = fmt::format("seed {} catalog {}\n{}", summary["seed"].get<std::int64_t>(),
-                                  summary["catalog_hash"].get<std::string>(),
-                                  configWithoutLearner(readText(dir / "config.toml")));
+    const std::string mdp = mdpIdentityOfFile(dir / "config.toml");
+    if (!mdp.empty()) {
+      e.by_episode = readWorkerEpisodes(dir / "episode_workers.csv", e.returns);
+      e.pile_identity = fmt::format("seed {} catalog {}\n{}", summary["seed"].get<std::int64_t>(),
+                                    summary["catalog_hash"].get<std::string>(), mdp);
+    }
   }
   if (e.returns.size() < 2) {
     throw std::runtime_error(fmt::format("'{}': {} episodes, a comparison needs >= 2", (dir / "episodes.csv").string(),
