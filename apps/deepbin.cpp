@@ -15,11 +15,22 @@
 #include <optional>
 #include <string>
 #include <utility>
+#include <vector>
 
 namespace {
 
 namespace dl = deepbin::launcher;
 namespace sv = deepbin::supervisor;
+
+/// --set section.key=value, repeatable, one assignment per --set.
+void addSet(CLI::App& app, std::vector<std::string>& sets) {
+  app.add_option("--set", sets, "override a config key, validated as the file's (repeatable; the value in TOML: "
+                 "--set sim.crate.inner_size_m=0.2 --set planner.check.mode='\"seed_code\"')")
+      ->expected(1)
+      ->allow_extra_args(false)  // one assignment per --set: a positional after it stays positional
+      ->multi_option_policy(CLI::MultiOptionPolicy::TakeAll)
+      ->type_name("SECTION.KEY=VALUE");
+}
 
 void addEval(CLI::App& app, dl::EvalOptions& o) {
   app.add_option("--policy", o.policy, dl::kPolicies);
@@ -34,6 +45,7 @@ void addEval(CLI::App& app, dl::EvalOptions& o) {
   app.add_option("--out", o.out, "output folder: summary.json, episodes.csv, run.lcmlog, logs");
   app.add_flag("--snapshots", o.snapshots, "render every removal live (deepbin_render beside the simulators) into DIR/snapshots");
   app.add_option("--snapshot-episode", o.snapshot_episode, "with --snapshots: only this episode id");
+  addSet(app, o.sets);
 }
 
 void addTrain(CLI::App& app, dl::TrainOptions& o) {
@@ -53,6 +65,7 @@ void addTrain(CLI::App& app, dl::TrainOptions& o) {
   app.add_option("--lr-decay-steps", o.lr_decay_steps, "steps over which the learning rate decays (40000)");
   app.add_option("--ensemble", o.ensemble, "networks acting on their mean q (1)");
   app.add_flag("--snapshots", o.snapshots, "the final evaluation renders every removal live into DIR/eval/snapshots");
+  addSet(app, o.sets);
 }
 
 /// The subcommand given.
@@ -72,6 +85,7 @@ struct LauncherCommandLine {
   dl::BenchFloodOptions flood;
   dl::FuzzOptions fuzz;
   std::string graspdb_catalog, graspdb_config;
+  std::vector<std::string> graspdb_sets;
 };
 
 CLI::App* addRun(CLI::App& app, dl::RunOptions& run) {
@@ -84,6 +98,7 @@ CLI::App* addRun(CLI::App& app, dl::RunOptions& run) {
   run_cmd->add_option("--trainings", run.trainings, "networks trained one after another, seeds seed+1 ... (1; 3: "
                       "the criterion's three training seeds, about 25 min)");
   run_cmd->add_option("--config", run.config, "run config file (TOML)");
+  addSet(*run_cmd, run.sets);
   return run_cmd;
 }
 
@@ -91,6 +106,7 @@ CLI::App* addCompare(CLI::App& app, dl::CompareOptions& compare) {
   CLI::App* compare_cmd = app.add_subcommand("compare", "Table-2-style table, Welch t-tests, compare.md/.json/.png");
   compare_cmd->add_option("dirs", compare.dirs, "evaluation folders");
   compare_cmd->add_option("--out", compare.out, "output folder (default: the first folder's parent)");
+  addSet(*compare_cmd, compare.sets);
   return compare_cmd;
 }
 
@@ -102,6 +118,7 @@ CLI::App* addReplay(CLI::App& app, dl::ReplayOptions& replay) {
   replay_cmd->add_option("--catalog", replay.catalog, "folder of meshes (default: the run's)");
   replay_cmd->add_option("--view", replay.view, "oblique|top");
   replay_cmd->add_option("--speed", replay.speed, "playback speed (1)");
+  addSet(*replay_cmd, replay.sets);  // on top of the run's config.toml
   return replay_cmd;
 }
 
@@ -116,17 +133,20 @@ std::array<CLI::App*, 3> addBench(CLI::App& app, LauncherCommandLine& cmd) {
   scale_cmd->add_option("--seconds", scale.seconds, "recording per worker count (30)");
   scale_cmd->add_option("--workers", scale.workers, "worker counts (\"1 2 4\")");
   scale_cmd->add_option("--keep", scale.keep, "keep the logs in this folder");
+  addSet(*scale_cmd, scale.sets);
   CLI::App* soak_cmd = bench_cmd->add_subcommand("soak", "minutes of training: RSS per process, growth per hour (JSON)");
   soak_cmd->add_option("--minutes", soak.minutes, "of training (3)");
   soak_cmd->add_option("--replay-capacity", soak.replay_capacity, "transitions (2000: full early)");
   soak_cmd->add_option("--checkpoint-every", soak.checkpoint_every, "steps (2000)");
   soak_cmd->add_option("--sample-s", soak.sample_s, "RSS sampling period (5)");
   soak_cmd->add_option("--keep", soak.keep, "keep the logs in this folder");
+  addSet(*soak_cmd, soak.sets);
   CLI::App* flood_cmd = bench_cmd->add_subcommand("flood", "steps/s clean and under a junk flood (JSON)");
   flood_cmd->add_option("--factor", flood.factor, "junk at this many times the clean message rate (10)");
   flood_cmd->add_option("--episodes", flood.episodes, "of the oracle evaluation (60)");
   flood_cmd->add_option("--seconds", flood.seconds, "of the training (20)");
   flood_cmd->add_option("--keep", flood.keep, "keep the logs in this folder");
+  addSet(*flood_cmd, flood.sets);
   return {scale_cmd, soak_cmd, flood_cmd};
 }
 
@@ -163,6 +183,7 @@ std::optional<int> parseCommandLine(int argc, char** argv, LauncherCommandLine& 
   CLI::App* graspdb_cmd = app.add_subcommand("graspdb-path", "prints the grasp database cache file of a catalog and config");
   graspdb_cmd->add_option("--catalog", cmd.graspdb_catalog, "folder of meshes (default: the built-in catalog)");
   graspdb_cmd->add_option("--config", cmd.graspdb_config, "run config file (TOML; default: every default)");
+  addSet(*graspdb_cmd, cmd.graspdb_sets);
   CLI11_PARSE(app, argc, argv);
   const std::pair<CLI::App*, Command> commands[] = {
       {run_cmd, Command::Run},          {eval_cmd, Command::Eval},        {train_cmd, Command::Train},
@@ -192,7 +213,7 @@ int runCommand(const dl::LaunchContext& context, const LauncherCommandLine& cmd)
     case Command::BenchFlood: return dl::runBenchFlood(context, cmd.flood);
     case Command::Fuzz: return dl::runFuzz(context, cmd.fuzz);
     case Command::GraspdbPath:
-      std::cout << dl::graspdbCachePath(context, cmd.graspdb_catalog, cmd.graspdb_config) << std::endl;
+      std::cout << dl::graspdbCachePath(context, cmd.graspdb_catalog, cmd.graspdb_config, cmd.graspdb_sets) << std::endl;
       return 0;
     case Command::None: break;
   }

@@ -7,6 +7,7 @@
 #include "launcher/commands.hpp"
 
 #include "launcher/bench_stats.hpp"
+#include "launcher/effective_config.hpp"
 #include "launcher/lcm_choice.hpp"
 #include "launcher/run_processes.hpp"
 
@@ -101,7 +102,9 @@ int runBenchScale(const LaunchContext& context, const BenchScaleOptions& o) {
     }
   }
   if (counts.empty()) throw LaunchError("bench scale: --workers '" + o.workers + "' names no worker count");
+  checkEffectiveConfig("", o.sets);  // (before a folder is made)
   const fs::path base = benchFolder(o.keep, "scale");
+  const std::string config = writeEffectiveConfig(base / "config.toml", "", o.sets);  // (--set), every child's
   const std::string load_before = loadAverage();
   Json json = Json::object();
   std::optional<double> rate_1, rate_2;
@@ -112,10 +115,11 @@ int runBenchScale(const LaunchContext& context, const BenchScaleOptions& o) {
     const std::string url = privateLcmUrl();
     {
       RunProcesses run(context, url);
-      run.startWorkers(n, true, "", "", out, {"--lcm-url", url, "--seed", "11"});
+      run.startWorkers(n, true, "", config, out, {"--lcm-url", url, "--seed", "11", "--config", config});
       std::vector<std::string> agent_args{"--lcm-url", url, "--policy", "dqn", "--train", "--features", "simple",
                                           "--model", "mlp", "--steps", "100000000", "--checkpoint-every", "100000000",
-                                          "--seed", "11", "--max-wall-s", o.seconds, "--out", (out / "agent").string()};
+                                          "--seed", "11", "--max-wall-s", o.seconds, "--out", (out / "agent").string(),
+                                          "--config", config};
       if (n > 1) agent_args.insert(agent_args.end(), {"--workers", std::to_string(n)});
       const sv::ExitStatus status = run.runAgent(agent_args, (out / "agent.log").string(), false, "");
       if (!status.success()) {
@@ -209,15 +213,16 @@ std::vector<RssSample> runSoakProcesses(const LaunchContext& context, const Benc
   const std::string url = privateLcmUrl();
   const double sample_s = std::stod(o.sample_s);
   std::vector<RssSample> samples;
+  const std::string config = writeEffectiveConfig(base / "config.toml", "", o.sets);  // (--set), every child's
   RunProcesses run(context, url);
-  const sv::Supervisor::Id planner = run.startPlanner("", "", (base / "planner.log").string(), -1);
-  run.startWorkers(1, false, "", "", base, {"--lcm-url", url, "--seed", "11"});
+  const sv::Supervisor::Id planner = run.startPlanner("", config, (base / "planner.log").string(), -1);
+  run.startWorkers(1, false, "", config, base, {"--lcm-url", url, "--seed", "11", "--config", config});
   const sv::Supervisor::Id sim = run.sims().front();
   const sv::Supervisor::Id agent =
       run.startAgent({"--lcm-url", url, "--policy", "dqn", "--train", "--features", "simple", "--model", "mlp", "--steps",
                       "1000000000", "--checkpoint-every", o.checkpoint_every, "--replay-capacity", o.replay_capacity,
                       "--seed", "11", "--max-wall-s", std::to_string(std::stoll(o.minutes) * 60),
-                      "--first-candidates-timeout-s", "120", "--out", (base / "agent").string()},
+                      "--first-candidates-timeout-s", "120", "--out", (base / "agent").string(), "--config", config},
                      (base / "agent.log").string(), false);
   log(fmt::format("bench soak: {} min (logs: {}), RSS every {} s", o.minutes, base.string(), o.sample_s));
   std::ofstream rss(base / "rss.txt");
@@ -350,6 +355,7 @@ int runBenchSoak(const LaunchContext& context, const BenchSoakOptions& o) {
   for (const std::string& v : {o.minutes, o.replay_capacity, o.checkpoint_every, o.sample_s}) {
     if (!std::regex_match(v, std::regex("[1-9][0-9]*"))) throw LaunchError("bench soak: '" + v + "' is not a positive integer");
   }
+  checkEffectiveConfig("", o.sets);  // (before a folder is made)
   const fs::path base = benchFolder(o.keep, "soak");
   const std::string load_before = loadAverage();
   const std::vector<RssSample> samples = runSoakProcesses(context, o, base);
@@ -488,7 +494,9 @@ int runBenchFlood(const LaunchContext& context, const BenchFloodOptions& o) {
     throw LaunchError("bench flood: --episodes '" + o.episodes + "' is not a positive integer");
   }
   if (!std::regex_match(o.seconds, std::regex("[1-9][0-9]*"))) throw LaunchError("bench flood: --seconds '" + o.seconds + "' is not a positive integer");
+  checkEffectiveConfig("", o.sets);  // (before a folder is made)
   const fs::path base = benchFolder(o.keep, "flood");
+  const std::string config = writeEffectiveConfig(base / "config.toml", "", o.sets);  // (--set), every child's
   const std::string load_before = loadAverage();
   const std::vector<std::string> channels{"DEEPBIN_PILE_STATE", "DEEPBIN_CANDIDATES", "DEEPBIN_ACTION", "DEEPBIN_STEP_RESULT"};
   const double factor = std::stod(o.factor);
@@ -508,15 +516,15 @@ int runBenchFlood(const LaunchContext& context, const BenchFloodOptions& o) {
       std::int64_t drops0 = 0;
       {
         RunProcesses run(context, url);
-        if (kind == "train") run.startPlanner("", "", (out / "planner.log").string(), -1);
-        run.startWorkers(1, false, "", "", out, {"--lcm-url", url, "--seed", "11", "--items", "4"});
+        if (kind == "train") run.startPlanner("", config, (out / "planner.log").string(), -1);
+        run.startWorkers(1, false, "", config, out, {"--lcm-url", url, "--seed", "11", "--items", "4", "--config", config});
         if (mode == "flooded") {
           rate = std::max(100.0, std::round(clean_rate.value_or(0.0) * factor));
           flood = std::make_unique<JunkPublisher>(url, rate, channels);
         }
         drops0 = udpReceiveBufferErrors();
         std::vector<std::string> args{"--lcm-url", url, "--seed", "11", "--out", (out / "agent").string(),
-                                      "--first-state-timeout-s", "60"};
+                                      "--first-state-timeout-s", "60", "--config", config};
         if (kind == "eval") {
           args.insert(args.end(), {"--policy", "highest", "--episodes", o.episodes});
         } else {

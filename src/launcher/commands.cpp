@@ -2,6 +2,7 @@
 // in order, and what is written where.
 #include "launcher/commands.hpp"
 
+#include "launcher/effective_config.hpp"
 #include "launcher/graspdb_cache.hpp"
 #include "launcher/lcm_choice.hpp"
 #include "launcher/progress_meter.hpp"
@@ -70,17 +71,19 @@ sv::ExitStatus runToEnd(const LaunchContext& context, const std::string& name, c
 namespace {
 
 
-/// Writes the effective run config (the config file, or the defaults, and the sim options)
-/// as out/config.toml with deepbin_sim --dump-config.
-void writeRunConfig(const LaunchContext& context, const fs::path& out, const std::string& config,
-                    std::vector<std::string> sim_args) {
+/// Writes the effective run config (the config file, or the defaults, with the --set
+/// overrides, then the sim options such as --items by deepbin_sim --dump-config) as
+/// out/config.toml; returns its path, the --config of every child of the command.
+std::string writeRunConfig(const LaunchContext& context, const fs::path& out, const std::string& config,
+                           const std::vector<std::string>& sets, std::vector<std::string> sim_args) {
+  const std::string path = writeEffectiveConfig(out / "config.toml", config, sets);
   std::vector<std::string> argv{context.app("deepbin_sim")};
   argv.insert(argv.end(), sim_args.begin(), sim_args.end());
-  if (!config.empty()) argv.insert(argv.end(), {"--config", config});
-  argv.insert(argv.end(), {"--dump-config", (out / "config.toml").string()});
+  argv.insert(argv.end(), {"--config", path, "--dump-config", path});
   if (!runToEnd(context, "deepbin_sim --dump-config", argv, "").success()) {
     throw LaunchError("bad config file '" + config + "' (see above)");
   }
+  return path;
 }
 
 int workerCount(const std::string& workers) { return workers.empty() ? availableCores() : std::stoi(workers); }
@@ -201,11 +204,10 @@ int runEval(const LaunchContext& context, const EvalOptions& o, bool print_summa
   std::vector<std::string> sim_args{"--lcm-url", url, "--seed", o.seed};
   if (!o.catalog.empty()) sim_args.insert(sim_args.end(), {"--catalog", o.catalog});
   if (!o.items.empty()) sim_args.insert(sim_args.end(), {"--items", o.items});
-  writeRunConfig(context, out, o.config, sim_args);
-  if (!o.config.empty()) sim_args.insert(sim_args.end(), {"--config", o.config});
+  const std::string config = writeRunConfig(context, out, o.config, o.sets, sim_args);
+  sim_args.insert(sim_args.end(), {"--config", config});
   std::vector<std::string> agent_args{"--lcm-url", url, "--policy", o.policy, "--episodes", o.episodes,
-                                      "--seed", o.seed, "--out", o.out};
-  if (!o.config.empty()) agent_args.insert(agent_args.end(), {"--config", o.config});
+                                      "--seed", o.seed, "--out", o.out, "--config", config};
   if (workers > 1) agent_args.insert(agent_args.end(), {"--workers", std::to_string(workers)});
   if (!o.checkpoint.empty()) agent_args.insert(agent_args.end(), {"--checkpoint", o.checkpoint});
   if (!o.catalog.empty()) agent_args.insert(agent_args.end(), {"--catalog", o.catalog});  // (dqn: size and hash)
@@ -218,7 +220,7 @@ int runEval(const LaunchContext& context, const EvalOptions& o, bool print_summa
   if (o.snapshots) renderer = startLiveRenderer(context, run, out, o.catalog, o.snapshot_episode);
   // The oracles need no candidates; every other policy chooses among the planner's.
   const bool with_planner = o.policy != "lowest" && o.policy != "highest";
-  run.startWorkers(workers, with_planner, o.catalog, o.config, out, sim_args);
+  run.startWorkers(workers, with_planner, o.catalog, config, out, sim_args);
   const sv::ExitStatus status = run.runAgent(agent_args, (out / "agent.log").string(), false, "eval " + o.policy);
   if (!run.loggerRunning()) log("warning: lcm-logger stopped early (see " + (out / "lcm-logger.log").string() + ")");
   if (!status.success()) {
@@ -289,11 +291,9 @@ int runTrain(const LaunchContext& context, const TrainOptions& o) {
     sim_args.insert(sim_args.end(), {"--catalog", o.catalog});
     agent_args.insert(agent_args.end(), {"--catalog", o.catalog});
   }
-  writeRunConfig(context, out, o.config, sim_args);
-  if (!o.config.empty()) {
-    sim_args.insert(sim_args.end(), {"--config", o.config});
-    agent_args.insert(agent_args.end(), {"--config", o.config});
-  }
+  const std::string config = writeRunConfig(context, out, o.config, o.sets, sim_args);
+  sim_args.insert(sim_args.end(), {"--config", config});
+  agent_args.insert(agent_args.end(), {"--config", config});
   if (o.resume) agent_args.push_back("--resume");
   if (workers > 1) agent_args.insert(agent_args.end(), {"--workers", std::to_string(workers)});
   if (!o.epsilon_decay_steps.empty()) agent_args.insert(agent_args.end(), {"--epsilon-decay-steps", o.epsilon_decay_steps});
@@ -305,7 +305,7 @@ int runTrain(const LaunchContext& context, const TrainOptions& o) {
   {
     RunProcesses run(context, url);
     run.startLogger((out / "run.lcmlog").string(), out);
-    run.startWorkers(workers, true, o.catalog, o.config, out, sim_args);
+    run.startWorkers(workers, true, o.catalog, config, out, sim_args);
     const sv::ExitStatus status =
         run.runAgent(agent_args, (out / "agent.log").string(), true, "train " + o.features + "/" + o.model);
     if (!status.success()) {
@@ -331,12 +331,17 @@ int runTrain(const LaunchContext& context, const TrainOptions& o) {
   eval.out = (out / "eval").string();
   eval.catalog = o.catalog;
   eval.config = o.config;
+  eval.sets = o.sets;
   eval.snapshots = o.snapshots;
   return runEval(context, eval);
 }
 
 int runCompare(const LaunchContext& context, const CompareOptions& o, bool quiet) {
   if (o.dirs.empty()) throw LaunchError("compare: give at least one evaluation folder (usage: deepbin compare DIR... [--out DIR])");
+  if (!o.sets.empty()) {
+    throw LaunchError("compare: --set " + o.sets.front() + ": compare starts no process that reads a config; it "
+                      "compares the folders as their own config.toml ran them (give --set to eval, train or run)");
+  }
   for (const std::string& dir : o.dirs) {
     if (!isFile((fs::path(dir) / "summary.json").string()) || !isFile((fs::path(dir) / "episodes.csv").string())) {
       throw LaunchError("compare: '" + dir + "' has no summary.json and episodes.csv");
@@ -381,8 +386,14 @@ int runReplay(const LaunchContext& context, const ReplayOptions& o) {
   fs::remove_all(out);
   fs::create_directories(out);
   // The run's effective config (written by eval/train), so catalog filter and crate are the run's.
+  // With --set: that config with the overrides, in the snapshots folder (the run's own stays).
   std::vector<std::string> config_args;
-  if (fs::exists(dir / "config.toml")) config_args = {"--config", (dir / "config.toml").string()};
+  const std::string run_config = fs::exists(dir / "config.toml") ? (dir / "config.toml").string() : "";
+  if (!o.sets.empty()) {
+    config_args = {"--config", writeEffectiveConfig(out / "config.toml", run_config, o.sets)};
+  } else if (!run_config.empty()) {
+    config_args = {"--config", run_config};
+  }
   std::vector<std::string> render_args{context.app("deepbin_render"), "--lcm-url", url, "--out", out.string(), "--view",
                                        o.view, "--queue", "100000", "--idle-exit-s", "60"};
   if (!o.catalog.empty()) render_args.insert(render_args.end(), {"--catalog", o.catalog});

@@ -28,6 +28,7 @@ struct EvalOptions {
   std::string out;
   bool snapshots = false;  // deepbin_render live beside the simulators: DIR/snapshots/
   std::string snapshot_episode;  // with snapshots: only this episode id (empty: every episode)
+  std::vector<std::string> sets;  // --set section.key=value (config overrides, in order)
 };
 
 struct TrainOptions {
@@ -47,11 +48,13 @@ struct TrainOptions {
   std::string lr_decay_steps;
   std::string ensemble;
   bool snapshots = false;  // for the final evaluation (EvalOptions::snapshots)
+  std::vector<std::string> sets;  // --set section.key=value (config overrides, in order)
 };
 
 struct CompareOptions {
   std::vector<std::string> dirs;
   std::string out;  // empty: the first folder's parent (as deepbin_compare)
+  std::vector<std::string> sets;  // --set section.key=value (config overrides, in order)
 };
 
 struct ReplayOptions {
@@ -60,6 +63,7 @@ struct ReplayOptions {
   std::string catalog;
   std::string view = "oblique";
   std::string speed = "1";
+  std::vector<std::string> sets;  // --set section.key=value (config overrides, in order)
 };
 
 struct SpyOptions {
@@ -71,6 +75,7 @@ struct BenchScaleOptions {
   std::string seconds = "30";    // of recording per worker count
   std::string workers = "1 2 4";  // the worker counts, blank-separated
   std::string keep;               // keep the logs here (default: a temporary folder, removed)
+  std::vector<std::string> sets;  // --set section.key=value (config overrides, in order)
 };
 
 /// bench soak: memory over minutes of training.
@@ -80,6 +85,7 @@ struct BenchSoakOptions {
   std::string checkpoint_every = "2000";
   std::string sample_s = "5";            // RSS sampling period
   std::string keep;
+  std::vector<std::string> sets;  // --set section.key=value (config overrides, in order)
 };
 
 /// bench flood: steps/s clean and under a junk flood.
@@ -88,6 +94,7 @@ struct BenchFloodOptions {
   std::string episodes = "60";  // of the oracle evaluation
   std::string seconds = "20";   // of the training
   std::string keep;
+  std::vector<std::string> sets;  // --set section.key=value (config overrides, in order)
 };
 
 /// fuzz: the libFuzzer targets of the fuzz build, S seconds each.
@@ -107,6 +114,7 @@ struct RunOptions {
   std::string train_steps;  // empty: 30000 (--quick: 800)
   std::string trainings;    // empty: 1; K: K networks, training seeds seed + 1 ... seed + K
   std::string config;
+  std::vector<std::string> sets;  // --set section.key=value (config overrides, in order)
 };
 
 /// Runs one program to its end, supervised (its own group, stopped on a signal): stdout and

@@ -6,6 +6,7 @@
 // in one command.
 #include "launcher/commands.hpp"
 
+#include "launcher/effective_config.hpp"
 #include "launcher/graspdb_cache.hpp"
 #include "launcher/lcm_choice.hpp"
 #include "launcher/progress_meter.hpp"
@@ -61,7 +62,7 @@ void runExtras(const LaunchContext& context, const fs::path& run_dir, const std:
   const std::string cache = graspdbCachePath(context, "", config);
   fs::create_directories(run_dir / "graspdb");
   std::vector<std::string> argv{context.app("deepbin_graspdb"), "--cache", cache, "--json"};
-  if (!config.empty()) argv.insert(argv.end(), {"--config", config});
+  argv.insert(argv.end(), {"--config", config});
   if (runToEnd(context, "deepbin_graspdb", argv, (run_dir / "graspdb" / "graspdb.log").string(),
                (run_dir / "graspdb" / "summary.json").string()).success()) {
     const std::string stem = cache.substr(0, cache.size() - 4);  // without ".bin"
@@ -82,6 +83,12 @@ void runExtras(const LaunchContext& context, const fs::path& run_dir, const std:
   }
 }
 
+/// What the report names as the config's source: the file (empty: every default) and the --set overrides.
+std::string configSource(const RunOptions& o) {
+  if (o.sets.empty()) return o.config;
+  return fmt::format("{} with --set {}", o.config.empty() ? "the defaults" : o.config, fmt::join(o.sets, " --set "));
+}
+
 }  // namespace
 
 int runMain(const LaunchContext& context, const RunOptions& o) {
@@ -98,22 +105,17 @@ int runMain(const LaunchContext& context, const RunOptions& o) {
     throw LaunchError("run: --trainings '" + trainings_text + "' is not one of 1-5");
   }
   if (!o.config.empty() && !fs::is_regular_file(o.config)) throw LaunchError("run: --config '" + o.config + "' is not a file");
+  checkEffectiveConfig(o.config, o.sets);  // (before runs/<time>/ is made)
   // A short run cannot afford Table 1's 20 000-step ε schedule: ε reaches 0.1 at 3/4 of it.
   const std::int64_t steps = std::stoll(train_steps);
   const std::string eps_decay = std::to_string(steps * 3 / 4), lr_decay = train_steps;
   const auto started = Clock::now();
   const fs::path run_dir = context.root / "runs" / utcStamp();
   fs::create_directories(run_dir);
-  {
-    std::vector<std::string> argv{context.app("deepbin_sim")};
-    if (!o.config.empty()) argv.insert(argv.end(), {"--config", o.config});
-    argv.insert(argv.end(), {"--dump-config", (run_dir / "config.toml").string()});
-    if (!runToEnd(context, "deepbin_sim --dump-config", argv, "").success()) {
-      throw LaunchError("bad config file '" + o.config + "' (see above)");
-    }
-  }
+  // The effective config (file + --set), the --config of every training and evaluation.
+  const std::string config = writeEffectiveConfig(run_dir / "config.toml", o.config, o.sets);
   const std::string graspdb_state =
-      fs::exists(graspdbCachePath(context, "", o.config)) ? "cached (reused)" : "built on this run";
+      fs::exists(graspdbCachePath(context, "", config)) ? "cached (reused)" : "built on this run";
 
   // Trainings in the background (one at a time), evaluations in the foreground; each on a
   // private LCM URL of its own (also with LCM_DEFAULT_URL set: they must not share one bus, both
@@ -137,7 +139,7 @@ int runMain(const LaunchContext& context, const RunOptions& o) {
                   "--seed", std::to_string(t.seed), "--out", t.dir.string(), "--eval-episodes", "0",
                   "--epsilon-decay-steps", eps_decay, "--lr-decay-steps", lr_decay, "--ensemble",
                   std::to_string(kRunEnsemble), "--lcm-url", privateLcmUrl()};
-    if (!o.config.empty()) train.argv.insert(train.argv.end(), {"--config", o.config});
+    train.argv.insert(train.argv.end(), {"--config", config});
     train.log_path = (run_dir / (t.name + "_train.out")).string();
     train.service = false;
     train.progress_pipe = true;  // its agent's progress, passed on by the training's launcher
@@ -152,7 +154,7 @@ int runMain(const LaunchContext& context, const RunOptions& o) {
     eval.checkpoint = checkpoint;
     eval.episodes = isWeakBaseline(policy) ? std::to_string(std::min(std::stol(episodes), kWeakBaselineEpisodes)) : episodes;
     eval.seed = o.seed;
-    eval.config = o.config;
+    eval.config = config;
     eval.out = (run_dir / name).string();
     eval.lcm_url = privateLcmUrl();
     // One policy's evaluation is rendered live (its first episode), as the report shows it.
@@ -201,8 +203,8 @@ int runMain(const LaunchContext& context, const RunOptions& o) {
   compare.dirs = eval_dirs;
   compare.out = run_dir.string();
   runCompare(context, compare, true);
-  runExtras(context, run_dir, o.config);
-  ReportInput report{run_dir,   episodes,     o.seed, train_steps, o.config, graspdb_state, trainings, kRunEnsemble,
+  runExtras(context, run_dir, config);
+  ReportInput report{run_dir, episodes, o.seed, train_steps, configSource(o), graspdb_state, trainings, kRunEnsemble,
                      kWeakBaselineEpisodes, secondsSince(started), times};
   writeReport(context, report);
   log(fmt::format("run finished in {} s; report: {}", secondsSince(started), (run_dir / "report.md").string()));

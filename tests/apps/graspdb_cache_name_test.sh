@@ -3,7 +3,8 @@
 # C++ launcher, the one definition) gives the default cache for configs that change only what
 # the database does not depend on (sim, planner, learner), its own file to a config that changes
 # [gripper], [grasps] or [catalog] (the same one for the same tables, different ones for
-# different changes), a mesh folder's name to a catalog, an error naming a missing config; and
+# different changes; names from the parsed values, so --set gives what the same file gives and an
+# unknown --set key is refused), a mesh folder's name to a catalog, an error naming a missing config; and
 # the script's graspdb_cache_path (used by bench episodes) prints exactly what the launcher does.
 # Usage: graspdb_cache_name_test.sh DEEPBIN_SCRIPT LAUNCHER (build/apps/deepbin)
 set -uo pipefail
@@ -55,6 +56,14 @@ expect "the same config again" "$(cache "" "$WORK/g1.toml")" "$g1"
 expect "the same gripper change, other comments and learner" "$(cache "" "$WORK/g1b.toml")" "$g1"
 expect_differ "another gripper change, another cache" "$(cache "" "$WORK/g2.toml")" "$g1"
 expect_differ "a grasp quality change has its own cache" "$(cache "" "$WORK/q.toml")" "$default_cache"
+expect "--set of the same gripper change" "$("$LAUNCHER" graspdb-path --set gripper.max_opening_m=0.04)" "$g1"
+expect "--set outside the grasp tables" "$("$LAUNCHER" graspdb-path --config "$WORK/g1.toml" --set sim.erp=0.3 --set learner.batch_size=8)" "$g1"
+if error="$("$LAUNCHER" graspdb-path --set gripper.max_opening=0.04 2>&1)"; then
+  echo "FAILED: an unknown --set key gave a path: $error"; failures=$((failures + 1))
+else
+  case "$error" in *"unknown key (known keys: "*max_opening_m*) echo "ok: an unknown --set key is refused with the known keys" ;;
+    *) echo "FAILED: unknown --set key error '$error'"; failures=$((failures + 1)) ;; esac
+fi
 mkdir -p "$WORK/meshes"
 folder="$(cache "$WORK/meshes" "$WORK/learner.toml")"
 case "$folder" in

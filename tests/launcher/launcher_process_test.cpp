@@ -1,7 +1,8 @@
 // build/apps/deepbin run as a process: a run's LCM log holds every message of the run (the
 // first sim_info_t, a state per step); a child dying at start or mid-run is reported at once
 // with its log tail and the launcher exits non-zero; SIGTERM and SIGKILL of the launcher
-// leave no process behind; two launchers side by side never share a bus.
+// leave no process behind; two launchers side by side never share a bus; --set overrides reach
+// every child and the run folder's config.toml.
 #include "apps/process_harness.hpp"
 #include "transport/messages.hpp"
 
@@ -206,6 +207,34 @@ TEST_F(LauncherProcess, RunLogHoldsEveryMessageOfTheRun) {
   EXPECT_TRUE(info_episodes.count(0)) << "episode 0's sim_info_t is missing: the logger started late";
   EXPECT_EQ(static_cast<int>(states.size()), total_steps) << "one pile state per step of the recorded episodes";
   EXPECT_TRUE(states.count({0, 0})) << "the very first state";
+}
+
+// --set reaches every child through the run folder's config.toml (the effective config, the
+// --config of each child), and a bad override is refused before any child starts.
+TEST_F(LauncherProcess, SetOverridesReachEveryChildThroughTheRunFoldersConfig) {
+  const fs::path out = scratch("set");
+  const pid_t launcher = startLauncher({"eval", "--policy", "highest", "--episodes", "2", "--seed", "5", "--workers", "1",
+                                        "--lcm-url", th::isolatedUrl(6), "--out", out.string(), "--set",
+                                        "sim.items_per_episode=3", "--set", "metrics.sense_plan_s=7.5"},
+                                       out.string() + ".log");
+  ASSERT_EQ(th::waitExitCodeFor(launcher, 300), 0) << th::readFile(out.string() + ".log");
+  const std::string config = th::readFile((out / "config.toml").string());
+  EXPECT_NE(config.find("items_per_episode = 3\n"), std::string::npos) << config;
+  EXPECT_NE(config.find("sense_plan_s = 7.5\n"), std::string::npos) << config;
+  const std::string sim_log = th::readFile((out / "sim.log").string());
+  EXPECT_NE(sim_log.find(", 3 per episode,"), std::string::npos) << "the simulator ran the override: " << sim_log;
+  // The agent's robot time model (summary.json) is the override's.
+  const nlohmann::json summary = readJson(out / "summary.json");
+  EXPECT_EQ(summary.at("robot_time_model").at("sense_plan_s").get<double>(), 7.5) << summary.dump();
+
+  const fs::path bad = scratch("set_bad");
+  const pid_t refused = startLauncher({"eval", "--policy", "highest", "--episodes", "2", "--seed", "5", "--workers", "1",
+                                       "--lcm-url", th::isolatedUrl(6), "--out", bad.string(), "--set", "sim.crate.inner=0.2"},
+                                      bad.string() + ".log");
+  EXPECT_EQ(th::waitExitCodeFor(refused, 60), 1);
+  const std::string error = th::readFile(bad.string() + ".log");
+  EXPECT_NE(error.find("unknown key (known keys: inner_size_m, wall_m)"), std::string::npos) << error;
+  EXPECT_FALSE(fs::exists(bad / "sim.log")) << "no child started";
 }
 
 TEST_F(LauncherProcess, ChildDyingAtStartIsReported) {

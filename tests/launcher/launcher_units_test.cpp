@@ -1,9 +1,11 @@
 // The launcher's pieces without processes: grasp database cache paths (build/graspdb/ and
-// the config identity's name), the benchmarks' figures from a child's exit stats file,
-// summary.json read as a typed struct with errors naming file and field, the progress text,
-// private URLs, the main job's criterion read from compare.json (either order of a pair).
+// the config identity's name), the effective config (file + --set) written as a full dump, the
+// benchmarks' figures from a child's exit stats file, summary.json read as a typed struct with
+// errors naming file and field, the progress text, private URLs, the main job's criterion read
+// from compare.json (either order of a pair).
 #include "config/config_identity.hpp"
 #include "launcher/bench_stats.hpp"
+#include "launcher/effective_config.hpp"
 #include "launcher/graspdb_cache.hpp"
 #include "launcher/lcm_choice.hpp"
 #include "launcher/progress_meter.hpp"
@@ -17,6 +19,7 @@
 
 #include <filesystem>
 #include <fstream>
+#include <iterator>
 #include <set>
 #include <string>
 #include <vector>
@@ -32,6 +35,11 @@ fs::path scratch(const std::string& name) {
 }
 
 void writeText(const fs::path& path, const std::string& text) { std::ofstream(path, std::ios::binary) << text; }
+
+std::string readAll(const fs::path& path) {
+  std::ifstream in(path, std::ios::binary);
+  return std::string(std::istreambuf_iterator<char>(in), {});
+}
 
 dl::LaunchContext context() {
   dl::LaunchContext c;
@@ -56,6 +64,25 @@ TEST(GraspdbCache, InTheBuildsGraspdbFolderNamedByTheConfigIdentity) {
       << "an override outside the grasp tables keeps the name";
   EXPECT_THROW(dl::graspdbCachePath(context(), "", scratch("missing.toml").string()), dl::LaunchError);
   EXPECT_THROW(dl::graspdbCachePath(context(), "", "", {"gripper.nope=1"}), dl::LaunchError);
+}
+
+TEST(EffectiveConfig, FilePlusOverridesWrittenAsTheFullDump) {
+  writeText(scratch("base.toml"), "[sim]\nerp = 0.3\n");
+  const fs::path out = scratch("run") / "config.toml";
+  EXPECT_EQ(dl::writeEffectiveConfig(out, scratch("base.toml").string(), {"sim.crate.inner_size_m=0.2"}), out.string());
+  const deepbin::RunConfig written = deepbin::loadRunConfig(out);
+  EXPECT_EQ(written.sim.erp, 0.3);
+  EXPECT_EQ(written.sim.crate.inner_size_m, 0.2);
+  EXPECT_EQ(deepbin::dumpRunConfig(written), readAll(out)) << "the canonical dump";
+  try {
+    dl::writeEffectiveConfig(scratch("bad") / "config.toml", "", {"sim.crate.inner=0.2"});
+    ADD_FAILURE() << "no error";
+  } catch (const dl::LaunchError& e) {
+    EXPECT_NE(std::string(e.what()).find("unknown key (known keys: inner_size_m, wall_m)"), std::string::npos) << e.what();
+  }
+  EXPECT_FALSE(fs::exists(scratch("bad") / "config.toml"));
+  EXPECT_THROW(dl::checkEffectiveConfig("", {"sim.erp=true"}), dl::LaunchError);
+  EXPECT_NO_THROW(dl::checkEffectiveConfig("", {"sim.erp=0.5"}));
 }
 
 TEST(BenchStats, FiguresFromTheStatsFileBesideTheLog) {
