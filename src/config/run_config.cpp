@@ -2,6 +2,7 @@
 // top-level load (syntax errors located, unknown tables refused) and the full dump.
 #include "config/run_config.hpp"
 
+#include "config/config_override.hpp"
 #include "config/learner_table.hpp"
 #include "config/toml_table.hpp"
 #include "config/toml_text.hpp"
@@ -9,6 +10,7 @@
 #include <fmt/format.h>
 
 #include <fstream>
+#include <functional>
 #include <sstream>
 
 namespace deepbin {
@@ -330,9 +332,10 @@ void readAllTables(TableReader& root, RunConfig& config) {
   { TableReader t = topTable(root, "learner"); readLearner(t, config.learner); }
   { TableReader t = topTable(root, "metrics"); readMetrics(t, config.metrics); }
 }
-std::string writeAllTables(const RunConfig& config) {
+std::string writeAllTables(const RunConfig& config, const std::function<bool(std::string_view)>& keep) {
   std::string out;
   const auto table = [&](const char* name, const auto& write, const auto& value) {
+    if (keep && !keep(name)) return;
     TableWriter t(name);
     write(t, value);
     out += (out.empty() ? "" : "\n") + t.text();
@@ -349,7 +352,8 @@ std::string writeAllTables(const RunConfig& config) {
 
 }  // namespace
 
-RunConfig parseRunConfig(std::string_view toml_text, const std::string& source_name) {
+RunConfig parseRunConfig(std::string_view toml_text, const std::string& source_name,
+                         const std::vector<std::string>& overrides) {
   // Checked as UTF-8 and rewritten where toml++ 3.3 would reach undefined behaviour on some
   // non-ASCII characters (found by fuzz_config); the same TOML document.
   const std::string parser_text = config::utf8TomlForParser(toml_text, source_name);
@@ -360,14 +364,20 @@ RunConfig parseRunConfig(std::string_view toml_text, const std::string& source_n
     throw ConfigError(fmt::format("{}TOML syntax error: {}", config::locationPrefix(source_name, error.source().begin),
                                   error.description()));
   }
+  for (const std::string& assignment : overrides) config::applyOverride(document, assignment);
   RunConfig config;
-  TableReader root(&document, "", source_name);  // top-level keys: the tables
-  readAllTables(root, config);
-  root.finish();
+  try {
+    TableReader root(&document, "", source_name);  // top-level keys: the tables
+    readAllTables(root, config);
+    root.finish();
+  } catch (const ConfigError& error) {
+    if (overrides.empty()) throw;
+    throw ConfigError(fmt::format("{} (with --set {})", error.what(), fmt::join(overrides, " --set ")));
+  }
   return config;
 }
 
-RunConfig loadRunConfig(const std::filesystem::path& path) {
+RunConfig loadRunConfig(const std::filesystem::path& path, const std::vector<std::string>& overrides) {
   const std::string name = path.string();
   std::error_code error;
   if (!std::filesystem::is_regular_file(path, error)) throw ConfigError(name + ": config file does not exist");
@@ -381,9 +391,13 @@ RunConfig loadRunConfig(const std::filesystem::path& path) {
   std::ostringstream text;
   text << in.rdbuf();
   if (!in.good() && !in.eof()) throw ConfigError(name + ": cannot read the config file");
-  return parseRunConfig(text.str(), name);
+  return parseRunConfig(text.str(), name, overrides);
 }
 
-std::string dumpRunConfig(const RunConfig& config) { return writeAllTables(config); }
+std::string dumpRunConfig(const RunConfig& config) { return writeAllTables(config, nullptr); }
+
+std::string dumpRunConfigTables(const RunConfig& config, const std::function<bool(std::string_view)>& keep) {
+  return writeAllTables(config, keep);
+}
 
 }  // namespace deepbin
