@@ -7,7 +7,7 @@
 // worker and episode id from episode_workers.csv), the check of the paper's baseline
 // ordering, and writes compare.md, compare.json and a gnuplot bar chart
 // script (compare.gp + compare.dat; `gnuplot compare.gp` renders compare.png, like Fig. 6).
-#include "learner/episode_stats.hpp"
+#include "evaluation/episode_stats.hpp"
 
 #include <CLI/CLI.hpp>
 #include <fmt/format.h>

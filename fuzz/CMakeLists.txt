@@ -6,7 +6,7 @@ if(NOT CMAKE_CXX_COMPILER_ID MATCHES "Clang")
   message(FATAL_ERROR "DEEPBIN_FUZZ=ON needs clang: configure with CC=clang-14 CXX=clang++-14")
 endif()
 set(DEEPBIN_FUZZ_SANITIZERS -fsanitize=address,undefined -fno-sanitize-recover=undefined -fno-omit-frame-pointer)
-foreach(lib ${DEEPBIN_FUZZ_LIBRARIES} deepbin_geometry deepbin_gripper deepbin_mdp deepbin_learner)
+foreach(lib ${DEEPBIN_FUZZ_LIBRARIES} deepbin_geometry deepbin_gripper deepbin_mdp deepbin_policy deepbin_evaluation deepbin_learner)
   target_compile_options(${lib} PRIVATE -fsanitize=fuzzer-no-link ${DEEPBIN_FUZZ_SANITIZERS})
 endforeach()
 

@@ -14,9 +14,9 @@
 
 #include "agent/agent_coordinator.hpp"
 #include "graspdb/grasp_database.hpp"
-#include "learner/policy.hpp"
 #include "planner/candidate_planner.hpp"
 #include "planner_service/planner_server.hpp"
+#include "policy/policy.hpp"
 #include "sim/pile_sim.hpp"
 
 #include <chrono>

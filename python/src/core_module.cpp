@@ -5,9 +5,9 @@
 // held throughout, since ODE's random generator and per-thread data are process-global.
 #include "config/run_catalog.hpp"
 #include "config/run_config.hpp"
+#include "evaluation/episode_stats.hpp"
 #include "graspdb/cache_name.hpp"
 #include "graspdb/grasp_database.hpp"
-#include "learner/episode_stats.hpp"
 #include "render/pile_scene.hpp"
 #include "rollout/bin_picking_session.hpp"
 #include "rollout/episode_runner.hpp"

@@ -9,8 +9,8 @@
 #include "agent/agent_options.hpp"
 #include "agent/candidate_policies.hpp"
 #include "agent/worker_session.hpp"
+#include "evaluation/episode_stats.hpp"
 #include "learner/dqn_agent.hpp"
-#include "learner/episode_stats.hpp"
 
 #include <nlohmann/json_fwd.hpp>
 

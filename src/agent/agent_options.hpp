@@ -2,8 +2,8 @@
 // output folder and, for dqn --train, the training schedule.
 #pragma once
 
+#include "evaluation/episode_stats.hpp"
 #include "learner/dqn_agent.hpp"
-#include "learner/episode_stats.hpp"
 
 #include <cstdint>
 #include <string>

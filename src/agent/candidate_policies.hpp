@@ -1,11 +1,11 @@
-// The agent's side of the one Policy interface (learner/policy.hpp): the planner's candidates
+// The agent's side of the one Policy interface (policy/policy.hpp): the planner's candidates
 // as the agent receives them (with each grasp's index in its item's list, for the log), the
 // decision sent back, and the translation between the two.
 #pragma once
 
 #include "learner/dqn_policy.hpp"
-#include "learner/policy.hpp"
 #include "mdp/pile_types.hpp"
+#include "policy/policy.hpp"
 
 #include <string>
 #include <vector>

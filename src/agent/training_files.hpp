@@ -2,8 +2,8 @@
 // per-episode worker table (row,worker_id,episode_id,steps,return) the agent writes.
 #pragma once
 
+#include "evaluation/episode_stats.hpp"
 #include "learner/dqn_agent.hpp"
-#include "learner/episode_stats.hpp"
 
 #include <cstddef>
 #include <cstdint>

@@ -3,7 +3,7 @@
 #pragma once
 
 #include "agent/candidate_policies.hpp"
-#include "learner/episode_stats.hpp"
+#include "evaluation/episode_stats.hpp"
 #include "learner/q_features.hpp"
 #include "mdp/pile_types.hpp"
 

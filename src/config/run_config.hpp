@@ -3,10 +3,10 @@
 #pragma once
 
 #include "catalog/catalog.hpp"
+#include "evaluation/robot_time_model.hpp"
 #include "graspdb/grasp_database.hpp"
 #include "gripper/gripper.hpp"
 #include "learner/dqn_config.hpp"
-#include "learner/robot_time_model.hpp"
 #include "planner/candidate_planner.hpp"
 #include "sim/sim_config.hpp"
 

@@ -1,6 +1,6 @@
 // Episode records, evaluation summary with Student-t intervals, atomic JSON/CSV writers and
 // the episodes.csv row parser.
-#include "learner/episode_stats.hpp"
+#include "evaluation/episode_stats.hpp"
 
 #include "files/atomic_file.hpp"
 

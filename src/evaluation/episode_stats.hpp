@@ -3,8 +3,8 @@
 // efficiency, picks per hour in simulated robot time, speed), and atomic JSON/CSV output.
 #pragma once
 
+#include "evaluation/robot_time_model.hpp"
 #include "files/atomic_file.hpp"
-#include "learner/robot_time_model.hpp"
 #include "mdp/pile_types.hpp"
 
 #include <cstdint>

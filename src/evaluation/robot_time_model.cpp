@@ -1,5 +1,5 @@
 // Robot time per step from the phase durations, and picks per hour.
-#include "learner/robot_time_model.hpp"
+#include "evaluation/robot_time_model.hpp"
 
 #include <fmt/format.h>
 

@@ -2,8 +2,8 @@
 // candidates, Huber/MSE gradient steps, target sync, checkpoints; learning-curve helper.
 #include "learner/dqn_agent.hpp"
 
+#include "evaluation/episode_stats.hpp"
 #include "learner/binary_io.hpp"
-#include "learner/episode_stats.hpp"
 
 #include <fmt/format.h>
 

@@ -22,7 +22,7 @@ LossKind parseLossKind(const std::string& name);
 const char* toString(LossKind kind);
 
 /// Who acts while training, besides the ε-random actions: the networks themselves (the seed's
-/// DQN), or a baseline rule (learner/baseline_policies.hpp) whose experience the networks learn from.
+/// DQN), or a baseline rule (policy/baseline_policies.hpp) whose experience the networks learn from.
 enum class BehaviourKind { Self, Greedy, GreedyHighest };
 /// "self" / "greedy" / "greedy_highest"; throws std::invalid_argument naming the value otherwise.
 BehaviourKind parseBehaviourKind(const std::string& name);

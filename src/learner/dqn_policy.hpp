@@ -5,8 +5,8 @@
 #pragma once
 
 #include "learner/dqn_agent.hpp"
-#include "learner/policy.hpp"
 #include "learner/q_features.hpp"
+#include "policy/policy.hpp"
 
 #include <Eigen/Core>
 

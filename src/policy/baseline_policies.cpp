@@ -1,5 +1,5 @@
 // Random, greedy and greedy-highest candidate policies (see baseline_policies.hpp).
-#include "learner/baseline_policies.hpp"
+#include "policy/baseline_policies.hpp"
 
 #include <fmt/format.h>
 

@@ -1,5 +1,5 @@
 // Lowest/highest oracle policies (see oracle_policies.hpp).
-#include "learner/oracle_policies.hpp"
+#include "policy/oracle_policies.hpp"
 
 #include <stdexcept>
 

@@ -1,5 +1,5 @@
 // The policy interface's shared parts, the oracles and the baselines (see policy.hpp).
-#include "learner/policy.hpp"
+#include "policy/policy.hpp"
 
 #include "common/hashing.hpp"
 

@@ -1,13 +1,13 @@
 // One policy interface for the agent process and the in-process rollouts: a choice among a
 // state's candidates (the planner's, or one oracle removal per item), random draws only from
 // the episode's generator that the caller owns, and a batched form for several workers'
-// states (the dqn scores them in one forward pass). The oracles and the baselines live here;
-// the dqn in dqn_policy.hpp.
+// states (the dqn scores them in one forward pass). The oracles and the baselines live here
+// (deepbin_policy); the dqn in learner/dqn_policy.hpp (deepbin_learner, which depends on this).
 #pragma once
 
-#include "learner/baseline_policies.hpp"
-#include "learner/oracle_policies.hpp"
 #include "mdp/pile_types.hpp"
+#include "policy/baseline_policies.hpp"
+#include "policy/oracle_policies.hpp"
 
 #include <cstddef>
 #include <cstdint>

@@ -1,7 +1,7 @@
 // The step-wise episode (see bin_picking_session.hpp).
 #include "rollout/bin_picking_session.hpp"
 
-#include "learner/oracle_policies.hpp"
+#include "policy/oracle_policies.hpp"
 
 #include <fmt/format.h>
 

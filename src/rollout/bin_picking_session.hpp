@@ -6,8 +6,8 @@
 // PileSim::step -> record -> candidates of the next state (unless done).
 #pragma once
 
-#include "learner/episode_stats.hpp"
-#include "learner/robot_time_model.hpp"
+#include "evaluation/episode_stats.hpp"
+#include "evaluation/robot_time_model.hpp"
 #include "planner/candidate_planner.hpp"
 #include "rollout/rollout_setup.hpp"
 #include "sim/pile_sim.hpp"

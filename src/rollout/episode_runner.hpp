@@ -4,13 +4,13 @@
 // the fast path for experiments and benchmarks; runEpisodes spreads episodes over processes.
 #pragma once
 
-#include "learner/baseline_policies.hpp"
+#include "evaluation/episode_stats.hpp"
 #include "learner/dqn_agent.hpp"
 #include "learner/dqn_policy.hpp"
-#include "learner/episode_stats.hpp"
-#include "learner/oracle_policies.hpp"
-#include "learner/policy.hpp"
 #include "planner/candidate_planner.hpp"
+#include "policy/baseline_policies.hpp"
+#include "policy/oracle_policies.hpp"
+#include "policy/policy.hpp"
 #include "rollout/bin_picking_session.hpp"
 #include "rollout/rollout_setup.hpp"
 #include "sim/pile_sim.hpp"

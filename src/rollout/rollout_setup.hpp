@@ -2,9 +2,9 @@
 // gripper and the planner): shared by EpisodeRunner and BinPickingSession.
 #pragma once
 
+#include "evaluation/robot_time_model.hpp"
 #include "graspdb/grasp.hpp"
 #include "gripper/gripper.hpp"
-#include "learner/robot_time_model.hpp"
 #include "planner/candidate_planner.hpp"
 #include "sim/sim_config.hpp"
 

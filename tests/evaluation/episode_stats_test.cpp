@@ -1,7 +1,7 @@
 // Tests of episode records and the evaluation summary: discounted return of a known reward
 // sequence, Student-t quantiles against known values, a summary of known episodes, clearance
 // and picks-per-hour accounting on constructed episodes, CSV/JSON (and the CSV row round trip).
-#include "learner/episode_stats.hpp"
+#include "evaluation/episode_stats.hpp"
 
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>

@@ -1,8 +1,8 @@
 // Tests of the replay buffer: round trip of stored transitions, wrap-around, sampling
 // uniformity, the candidate mask after overwriting, bad input, save/load, priorities, Welch's
 // and the paired t-test.
+#include "evaluation/episode_stats.hpp"
 #include "learner/binary_io.hpp"
-#include "learner/episode_stats.hpp"
 #include "learner/replay_buffer.hpp"
 
 #include <gtest/gtest.h>

@@ -1,6 +1,6 @@
 // Tests of the random, greedy and greedy-highest baselines on a scripted pile state with
 // candidates: seeded determinism, max p_g, highest item among the candidates, empty list.
-#include "learner/baseline_policies.hpp"
+#include "policy/baseline_policies.hpp"
 
 #include <gtest/gtest.h>
 

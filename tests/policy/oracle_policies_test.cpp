@@ -1,5 +1,5 @@
 // Tests of the lowest/highest oracle policies on a scripted pile state.
-#include "learner/oracle_policies.hpp"
+#include "policy/oracle_policies.hpp"
 
 #include <gtest/gtest.h>
 

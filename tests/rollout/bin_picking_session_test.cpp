@@ -7,8 +7,8 @@
 #include "rollout/rollout_fixture.hpp"
 
 #include "graspdb/grasp_database.hpp"
-#include "learner/baseline_policies.hpp"
-#include "learner/oracle_policies.hpp"
+#include "policy/baseline_policies.hpp"
+#include "policy/oracle_policies.hpp"
 #include "rollout/episode_runner.hpp"
 
 #include <gtest/gtest.h>
