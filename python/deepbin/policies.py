@@ -1,5 +1,5 @@
 """deepbin.policies: the baseline policies of seed §3.5 on BinPickingEnv observations, making
-exactly the choices of the C++ ones (src/learner/baseline_policies.cpp, oracle_policies.cpp),
+exactly the choices of the C++ ones (src/policy/baseline_policies.cpp, oracle_policies.cpp),
 so that episodes driven from Python match ``./deepbin bench episodes`` bit for bit.
 
 Each takes an observation (and ``random`` a NumPy generator) and returns an action index. With
