@@ -9,6 +9,7 @@
 #include "common/hashing.hpp"
 #include "catalog/catalog.hpp"
 #include "config/run_catalog.hpp"
+#include "evaluation/paper_ordering.hpp"
 #include "graspdb/grasp_database.hpp"
 #include "graspdb/grasp_statistics.hpp"
 #include "gripper/gripper.hpp"
@@ -645,7 +646,7 @@ nlohmann::json benchRender(const RenderBenchOptions& opt) {
 
 struct EpisodesBenchOptions {
   std::string catalog_dir;
-  std::vector<std::string> policies = {"lowest", "random", "greedy", "greedy_highest", "highest"};
+  std::vector<std::string> policies = deepbin::paperOrderedPolicies();
   int episodes = 100;
   std::uint64_t seed = 1;
   int threads = 0;
@@ -726,7 +727,7 @@ void addOrderingTests(const std::map<std::string, std::vector<double>>& returns,
       out["p_better_paired"][key] = nullptr;
     }
   };
-  const std::vector<std::string> order = {"lowest", "random", "greedy", "greedy_highest", "highest"};
+  const std::vector<std::string> order = deepbin::paperOrderedPolicies();
   for (std::size_t i = 0; i + 1 < order.size(); ++i) compare(order[i + 1], order[i]);
   if (returns.count("dqn")) {
     for (const std::string& other : order) compare("dqn", other);

@@ -8,6 +8,7 @@
 // ordering, and writes compare.md, compare.json and a gnuplot bar chart
 // script (compare.gp + compare.dat; `gnuplot compare.gp` renders compare.png, like Fig. 6).
 #include "evaluation/episode_stats.hpp"
+#include "evaluation/paper_ordering.hpp"
 
 #include <CLI/CLI.hpp>
 #include <fmt/format.h>
@@ -358,19 +359,18 @@ struct OrderCheck {
 };
 
 std::vector<OrderCheck> checkPaperOrdering(const std::vector<Evaluation>& evals) {
-  const std::vector<std::pair<std::string, std::string>> chain = {
-      {"lowest", "<"}, {"random", "<="}, {"greedy", "<"}, {"greedy_highest", "<"}, {"highest", ""}};
+  const std::vector<deepbin::PaperOrderingStep>& chain = deepbin::paperOrdering();
   std::map<std::string, std::size_t> by_label;
   for (std::size_t i = 0; i < evals.size(); ++i) by_label[evals[i].label] = i;
   std::vector<OrderCheck> checks;
   for (std::size_t k = 0; k + 1 < chain.size(); ++k) {
-    const auto lo = by_label.find(chain[k].first);
-    const auto hi = by_label.find(chain[k + 1].first);
+    const auto lo = by_label.find(chain[k].policy);
+    const auto hi = by_label.find(chain[k + 1].policy);
     if (lo == by_label.end() || hi == by_label.end()) continue;
     OrderCheck c;
-    c.lower = chain[k].first;
-    c.higher = chain[k + 1].first;
-    c.relation = chain[k].second;
+    c.lower = chain[k].policy;
+    c.higher = chain[k + 1].policy;
+    c.relation = chain[k].relation_to_next;
     const PairTest t = testPair(evals, hi->second, lo->second);
     c.p_one_tailed = t.test.p_greater;
     c.p_reverse = t.test.p_less;

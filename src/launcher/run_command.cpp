@@ -6,6 +6,7 @@
 // in one command.
 #include "launcher/commands.hpp"
 
+#include "evaluation/paper_ordering.hpp"
 #include "launcher/graspdb_cache.hpp"
 #include "launcher/lcm_choice.hpp"
 #include "launcher/progress_meter.hpp"
@@ -32,7 +33,8 @@ using Clock = std::chrono::steady_clock;
 /// 500 episodes where single networks did not; it costs no wall time (the simulators are the
 /// bottleneck).
 constexpr int kRunEnsemble = 5;
-const std::vector<std::string> kBaselines = {"lowest", "random", "greedy", "greedy_highest", "highest"};
+/// The non-learning policies, in the paper's ordering (evaluation/paper_ordering.hpp).
+const std::vector<std::string> kBaselines = paperOrderedPolicies();
 /// lowest and random, far below every other policy (returns −9 and 0.8 against 3-6), are run on
 /// at most this many episodes: their tests against the others are decided (t ≈ 9-10 for the dqn
 /// at 100), and random's long episodes (15 pushes each) were a third of the job's CPU time.
