@@ -64,6 +64,17 @@ std::string validBytes(const Message& msg) {
   return std::string(bytes.begin(), bytes.end());
 }
 
+/// The oracle's removal of item 4 and the action that ends an episode, for `target`.
+void saveOracleAndNoCandidate(const fs::path& dir, const std::string& target, const transport::MessageHeader& header) {
+  GraspAction oracle;
+  oracle.kind = GraspAction::Kind::OracleRemove;
+  oracle.item_id = 4;
+  saveMessage(dir, target, "oracle", transport::toMessage(oracle, header));
+  GraspAction none;
+  none.kind = GraspAction::Kind::NoCandidate;
+  saveMessage(dir, target, "no_candidate", transport::toMessage(none, header));
+}
+
 void simInfoSeeds(const fs::path& dir) {
   deepbin::sim_info_t info;
   info.utime = 1700000000000000;
@@ -124,17 +135,9 @@ void simActionSeeds(const fs::path& dir, const transport::MessageHeader& header)
   push.push_direction = Eigen::Vector3d::UnitX();
   push.push_length_m = 0.05;
   saveMessage(dir, "sim_action", "push", transport::toMessage(push, header));
-  GraspAction oracle;
-  oracle.kind = GraspAction::Kind::OracleRemove;
-  oracle.item_id = 4;
-  saveMessage(dir, "sim_action", "oracle", transport::toMessage(oracle, header));
-  GraspAction none;
-  none.kind = GraspAction::Kind::NoCandidate;
-  saveMessage(dir, "sim_action", "no_candidate", transport::toMessage(none, header));
-  GraspAction far = push;
-  far.x_m = 1e250;
+  saveOracleAndNoCandidate(dir, "sim_action", header);
   deepbin::grasp_action_t far_msg = transport::toMessage(push, header);
-  far_msg.grasp.x_m = far.x_m;
+  far_msg.grasp.x_m = 1e250;
   saveRegression(dir, "sim_action", "push_from_1e250_m", rawBytes(far_msg));
 }
 
@@ -238,13 +241,7 @@ void messageSeeds(const fs::path& dir, const transport::MessageHeader& header) {
   saveMessage(dir, "grasp_action", "grasp", transport::toMessage(grasp, header, 5));
   saveMessage(dir, "grasp_action", "tilted_grasp", transport::toMessage(tilted, header, 9));
   saveMessage(dir, "grasp_action", "push", transport::toMessage(push, header));
-  GraspAction oracle;
-  oracle.kind = GraspAction::Kind::OracleRemove;
-  oracle.item_id = 4;
-  saveMessage(dir, "grasp_action", "oracle", transport::toMessage(oracle, header));
-  GraspAction none;
-  none.kind = GraspAction::Kind::NoCandidate;
-  saveMessage(dir, "grasp_action", "no_candidate", transport::toMessage(none, header));
+  saveOracleAndNoCandidate(dir, "grasp_action", header);
 
 }
 
