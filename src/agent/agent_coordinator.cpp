@@ -521,48 +521,54 @@ void AgentCoordinator::onStepResult(int worker_id, StepKey key, const StepResult
           --spare_quota_;
           if (w.quota_cap) ++*w.quota_cap;  // (a spare episode, not its own share)
         }
-        ++w.recorded;
-        EpisodeRecord record = w.episode->record(wall_s);
-        record.seed = options_.seed;  // (the run's seed and the worker: the keys of its pile, with the episode id)
-        record.worker_id = w.worker_id;
-        // Streamed to the files and the running summary, only the latest few kept in memory.
-        episode_workers_csv_->append(
-            workerEpisodeRow(static_cast<std::size_t>(totals_.episodes()), w.worker_id, record));
-        episodes_csv_->append(episodesCsvRow(record));
-        totals_.add(record);
-        recent_records_.push_back(record);
-        recent_workers_.push_back(w.worker_id);
-        while (recent_records_.size() > kKeptRecords) {
-          recent_records_.pop_front();
-          recent_workers_.pop_front();
-        }
-        spdlog::info("worker {} episode {}: {} steps, return {:.3f}, {} ({} done)", w.worker_id, key.first,
-                     record.steps, record.discounted_return, toString(result.termination), totals_.episodes());
-        recorded_steps_ += record.steps;
-        Progress progress;
-        progress.episodes_done = totals_.episodes();
-        progress.elapsed_s = std::chrono::duration<double>(now_() - started_).count();
-        if (trainer_) {
-          pending_worker_rows_ += workerEpisodeRow(worker_rows_total_++, w.worker_id, record);
-          const double average = curve_.addEpisode(trainer_->steps(), record.discounted_return,
-                                                   trainer_->epsilon(), trainer_->lastLoss());
-          if (curve_.episodes() % 50 == 0) {
-            spdlog::info("training: {} steps, {} updates, epsilon {:.3f}, loss {:.4f}, running average {:.3f}",
-                         trainer_->steps(), trainer_->updates(), trainer_->epsilon(), trainer_->lastLoss(), average);
-          }
-          progress.steps_done = trainer_->steps();
-          progress.steps_wanted = options_.train_steps;
-          progress.running_return = average;
-        } else {
-          progress.episodes_wanted = options_.episodes;
-          progress.steps_done = recorded_steps_;
-          progress.running_return = totals_.summary(progress.elapsed_s).mean_return;
-        }
-        if (progress_sink_) progress_sink_(progress);
+        recordEpisode(w, key, result, wall_s);
       }
     }
   }
   queueIfReady(w);
+}
+
+/// An episode of `w` that ended with `result` and counts: written to episodes.csv and the
+/// worker file, added to the running summary (and, training, to the learning curve), reported.
+void AgentCoordinator::recordEpisode(WorkerSession& w, StepKey key, const StepResult& result, double wall_s) {
+  ++w.recorded;
+  EpisodeRecord record = w.episode->record(wall_s);
+  record.seed = options_.seed;  // (the run's seed and the worker: the keys of its pile, with the episode id)
+  record.worker_id = w.worker_id;
+  // Streamed to the files and the running summary, only the latest few kept in memory.
+  episode_workers_csv_->append(
+      workerEpisodeRow(static_cast<std::size_t>(totals_.episodes()), w.worker_id, record));
+  episodes_csv_->append(episodesCsvRow(record));
+  totals_.add(record);
+  recent_records_.push_back(record);
+  recent_workers_.push_back(w.worker_id);
+  while (recent_records_.size() > kKeptRecords) {
+    recent_records_.pop_front();
+    recent_workers_.pop_front();
+  }
+  spdlog::info("worker {} episode {}: {} steps, return {:.3f}, {} ({} done)", w.worker_id, key.first,
+               record.steps, record.discounted_return, toString(result.termination), totals_.episodes());
+  recorded_steps_ += record.steps;
+  Progress progress;
+  progress.episodes_done = totals_.episodes();
+  progress.elapsed_s = std::chrono::duration<double>(now_() - started_).count();
+  if (trainer_) {
+    pending_worker_rows_ += workerEpisodeRow(worker_rows_total_++, w.worker_id, record);
+    const double average = curve_.addEpisode(trainer_->steps(), record.discounted_return,
+                                             trainer_->epsilon(), trainer_->lastLoss());
+    if (curve_.episodes() % 50 == 0) {
+      spdlog::info("training: {} steps, {} updates, epsilon {:.3f}, loss {:.4f}, running average {:.3f}",
+                   trainer_->steps(), trainer_->updates(), trainer_->epsilon(), trainer_->lastLoss(), average);
+    }
+    progress.steps_done = trainer_->steps();
+    progress.steps_wanted = options_.train_steps;
+    progress.running_return = average;
+  } else {
+    progress.episodes_wanted = options_.episodes;
+    progress.steps_done = recorded_steps_;
+    progress.running_return = totals_.summary(progress.elapsed_s).mean_return;
+  }
+  if (progress_sink_) progress_sink_(progress);
 }
 
 // The transition opened in the previous step of this worker's episode ends in `state`: its

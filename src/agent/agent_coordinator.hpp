@@ -121,6 +121,8 @@ class AgentCoordinator {
   /// False (the state is held) the first time a state skips ahead of the step after the one
   /// acted on and of the next episode's start; true for those, and for a held key that comes again.
   bool confirmJump(WorkerSession& w, StepKey key);
+  /// onStepResult's last stage: a finished episode that counts, recorded and reported.
+  void recordEpisode(WorkerSession& w, StepKey key, const StepResult& result, double wall_s);
   void markLost(WorkerSession& w, Clock::time_point now);
   void restartSession(WorkerSession& w, const char* why);
   void queueIfReady(WorkerSession& w);

@@ -213,9 +213,19 @@ int check(const std::string& marker_value, double grace_s) {
   return 1;
 }
 
+/// The self-test's expectation: prints the condition and where when it fails, and counts it.
+#define SELF_TEST_CHECK(condition)                                                                 \
+  do {                                                                                             \
+    if (!(condition)) {                                                                            \
+      std::printf("self-test: %s:%d: CHECK failed: %s\n", __FILE__, __LINE__, #condition);         \
+      ++self_test_failures;                                                                        \
+    }                                                                                              \
+  } while (false)
+
 /// Starts /bin/sleep with a marker of its own and checks that the check finds it (exit 1), stops
 /// it, and then passes (exit 0).
 int selfTest() {
+  int self_test_failures = 0;
   const std::string marker_value = "self-test-" + std::to_string(::getpid());
   const std::string entry = std::string(kMarkerVariable) + "=" + marker_value;
   const pid_t child = ::fork();
@@ -234,9 +244,11 @@ int selfTest() {
     ::waitpid(child, &status, 0);
   }
   const int clean = check(marker_value, 0.5);
-  std::printf("self-test: stray found %s, stopped %s, then clean %s\n", found == 1 ? "yes" : "NO", stopped ? "yes" : "NO",
-              clean == 0 ? "yes" : "NO");
-  return found == 1 && stopped && clean == 0 ? 0 : 1;
+  SELF_TEST_CHECK(found == 1);  // the stray process was reported
+  SELF_TEST_CHECK(stopped);     // ... and stopped by the check
+  SELF_TEST_CHECK(clean == 0);  // nothing left afterwards
+  std::printf("self-test: %s\n", self_test_failures == 0 ? "passed" : "FAILED");
+  return self_test_failures == 0 ? 0 : 1;
 }
 
 }  // namespace
