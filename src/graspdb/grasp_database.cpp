@@ -50,13 +50,7 @@ double percentile90(std::vector<double> values) {
 
 std::uint64_t itemSeed(std::uint64_t seed, std::size_t item_index) {
   // splitmix64 of seed, then of (that ^ index): well-mixed, distinct per item.
-  auto mix = [](std::uint64_t z) {
-    z += 0x9e3779b97f4a7c15ULL;
-    z = (z ^ (z >> 30)) * 0xbf58476d1ce4e5b9ULL;
-    z = (z ^ (z >> 27)) * 0x94d049bb133111ebULL;
-    return z ^ (z >> 31);
-  };
-  return mix(mix(seed) ^ static_cast<std::uint64_t>(item_index));
+  return splitmix64(splitmix64(seed) ^ static_cast<std::uint64_t>(item_index));
 }
 
 std::uint64_t graspDatabaseKey(const Catalog& catalog, const ParallelJawGripper& gripper,
