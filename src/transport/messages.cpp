@@ -198,6 +198,13 @@ std::string precheckCounts(const deepbin::sim_info_t*, const std::uint8_t* data,
                                 static_cast<int>(kMaxCatalogDirBytes) + 1, length);
   if (!e.empty()) return e;
   if (length < 1) return "sim_info_t.catalog_dir's length is 0 (an LCM string counts its NUL)";
+  // The decoder skips the terminator without looking at it (found by fuzz_sim_info: the
+  // message then re-encodes to other bytes): it must be there.
+  const std::size_t terminator = length_offset + 4 + static_cast<std::size_t>(length) - 1;
+  if (terminator < size && data[terminator] != 0) {
+    return fmt::format("sim_info_t.catalog_dir does not end with its NUL (byte 0x{:02x} at offset {})",
+                       data[terminator], terminator);
+  }
   return {};
 }
 

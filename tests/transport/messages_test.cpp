@@ -547,6 +547,12 @@ TEST(Validation, SimInfoIsValidatedAndDecodedSafely) {
     EXPECT_FALSE(d) << length;
     expectReason(d.error, "catalog_dir's length");
   }
+  // The string's terminator must be a NUL (the generated decoder skips it unread).
+  std::vector<std::uint8_t> unterminated = bytes;
+  unterminated[length_at + 4 + good.catalog_dir.size()] = '$';
+  const Decoded<sim_info_t> d = decodeMessage<sim_info_t>(unterminated.data(), unterminated.size());
+  EXPECT_FALSE(d);
+  expectReason(d.error, "catalog_dir does not end with its NUL (byte 0x24 at offset");
 }
 
 TEST(Validation, ActionRejections) {
