@@ -123,6 +123,17 @@ TEST(CompareProcess, WelchStatisticsOnKnownInputs) {
   EXPECT_TRUE(fs::exists(out / "compare.gp"));
 }
 
+/// Runs deepbin_compare on the evaluations a, b and c of `dir` (into dir/cmp) and reads its
+/// compare.json into `j`; fails when compare does.
+void compareThree(const fs::path& dir, nlohmann::json& j) {
+  const fs::path out = dir / "cmp";
+  const pid_t p = spawn({kApps + "deepbin_compare", (dir / "a").string(), (dir / "b").string(), (dir / "c").string(),
+                         "--out", out.string()},
+                        (dir / "compare.log").string());
+  ASSERT_EQ(waitExitCode(p), 0) << readFile(dir / "compare.log");
+  j = nlohmann::json::parse(readFile(out / "compare.json"));
+}
+
 // Evaluations of the same piles (same seed, catalog and config apart from [learner]) are
 // also compared pair by pair over their shared (worker, episode) keys; another seed is not.
 // Differences 1, 2, 3: t = 2 / (1 / sqrt 3) with 2 dof, F(t) = 1/2 + t / (2 sqrt(2 + t^2)).
@@ -152,12 +163,9 @@ TEST(CompareProcess, PairedTestOverTheSamePilesOnly) {
   evaluation("a", "dqn", 1, "batch_size = 50", {{0, 0, 1.0}, {0, 1, 5.0}, {1, 0, 10.0}});
   evaluation("b", "greedy", 1, "batch_size = 10", {{0, 0, 0.0}, {0, 1, 3.0}, {1, 0, 7.0}, {1, 1, 100.0}});
   evaluation("c", "random", 2, "batch_size = 50", {{0, 0, 0.0}, {0, 1, 3.0}, {1, 0, 7.0}});
+  nlohmann::json j;
+  ASSERT_NO_FATAL_FAILURE(compareThree(dir.path, j));
   const fs::path out = dir.path / "cmp";
-  const pid_t p = spawn({kApps + "deepbin_compare", (dir.path / "a").string(), (dir.path / "b").string(),
-                         (dir.path / "c").string(), "--out", out.string()},
-                        (dir.path / "compare.log").string());
-  ASSERT_EQ(waitExitCode(p), 0) << readFile(dir.path / "compare.log");
-  const nlohmann::json j = nlohmann::json::parse(readFile(out / "compare.json"));
   int checked = 0;
   for (const nlohmann::json& pair : j["pairs"]) {
     const std::string a = pair["a"], b = pair["b"];
@@ -222,12 +230,9 @@ TEST(CompareProcess, PairsByTheWorkerColumnOfEpisodesCsv) {
   evaluation("a", "dqn", 9, "9", {{0, 0, 1.0}, {0, 1, 5.0}, {1, 0, 10.0}});
   evaluation("b", "greedy", 9, "9", {{0, 0, 0.0}, {1, 0, 7.0}, {0, 1, 3.0}, {1, 1, 100.0}});
   evaluation("c", "random", 9, "", {{0, 0, 0.0}, {0, 1, 4.0}, {1, 0, 8.0}});  // keys from episode_workers.csv
+  nlohmann::json j;
+  ASSERT_NO_FATAL_FAILURE(compareThree(dir.path, j));
   const fs::path out = dir.path / "cmp";
-  const pid_t p = spawn({kApps + "deepbin_compare", (dir.path / "a").string(), (dir.path / "b").string(),
-                         (dir.path / "c").string(), "--out", out.string()},
-                        (dir.path / "compare.log").string());
-  ASSERT_EQ(waitExitCode(p), 0) << readFile(dir.path / "compare.log");
-  const nlohmann::json j = nlohmann::json::parse(readFile(out / "compare.json"));
   int checked = 0;
   for (const nlohmann::json& pair : j["pairs"]) {
     const std::string a = pair["a"], b = pair["b"];
